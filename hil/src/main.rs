@@ -1,0 +1,7 @@
+//! `hil`: the single command users type. Parses arguments and hands over to the library.
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    hil::cli::run(hil::cli::Cli::parse())
+}
