@@ -20,6 +20,46 @@ pub enum Command {
     /// Tools for debugging the flight model: state derivatives and trim.
     #[command(subcommand)]
     Model(ModelCommand),
+    /// Run a scenario in one process (the reference the process set must reproduce).
+    Sim(SimArgs),
+}
+
+/// Which scenario to run.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// A built-in scenario (case1, case2, case3, high_alpha_35, high_alpha_40, delay_50ms,
+    /// delay_100ms, sensor_noise). Default: case1.
+    #[arg(long, value_name = "NAME", conflicts_with = "config")]
+    pub scenario: Option<String>,
+    /// A scenario file (see scenarios/reference.toml).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<std::path::PathBuf>,
+}
+
+/// Networks on or off, overriding the scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum NnArg {
+    /// Networks adapt online.
+    On,
+    /// Nominal backstepping only.
+    Off,
+}
+
+/// `hil sim`
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Scenario selection.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Override the scenario's `controller.nn`.
+    #[arg(long, value_enum)]
+    pub nn: Option<NnArg>,
+    /// Output directory (default: out/<scenario>/sim).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Also run with the networks off and report both.
+    #[arg(long)]
+    pub compare_baseline: bool,
 }
 
 /// `hil model ...`
@@ -108,6 +148,7 @@ pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Model(ModelCommand::Derivs(a)) => crate::model_cmd::derivs(&a),
         Command::Model(ModelCommand::Trim(a)) => crate::model_cmd::trim(&a),
+        Command::Sim(a) => crate::sim_cmd::sim(&a),
     };
     match result {
         Ok(code) => code,

@@ -3,5 +3,8 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod metrics;
 pub mod model_cmd;
 pub mod numfmt;
+pub mod sim;
+pub mod sim_cmd;

@@ -19,10 +19,21 @@ const PUBLISHED: [f64; 13] = [
 #[test]
 fn derivs_prints_the_published_check_case() {
     let out = hil(&[
-        "model", "derivs", "--state", CHECK_STATE, "--control", CHECK_CONTROL, "--xcg", "0.4",
+        "model",
+        "derivs",
+        "--state",
+        CHECK_STATE,
+        "--control",
+        CHECK_CONTROL,
+        "--xcg",
+        "0.4",
         "--json",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let xdot: Vec<f64> = v["xdot"]
         .as_array()
@@ -32,23 +43,45 @@ fn derivs_prints_the_published_check_case() {
         .collect();
     assert_eq!(xdot.len(), 13);
     for (i, (got, want)) in xdot.iter().zip(PUBLISHED).enumerate() {
-        assert!(((got - want) / want).abs() < 1e-6, "state {i}: {got} vs {want}");
+        assert!(
+            ((got - want) / want).abs() < 1e-6,
+            "state {i}: {got} vs {want}"
+        );
     }
     // The table form prints the same numbers to the book's seven digits (within one unit
     // of the last digit, since the book rounded its own computation).
     let out = hil(&[
-        "model", "derivs", "--state", CHECK_STATE, "--control", CHECK_CONTROL, "--xcg", "0.4",
+        "model",
+        "derivs",
+        "--state",
+        CHECK_STATE,
+        "--control",
+        CHECK_CONTROL,
+        "--xcg",
+        "0.4",
     ]);
     let text = String::from_utf8(out.stdout).unwrap();
-    for want in ["-0.8813491", "12.62679", "342.4439", "-266.7707", "248.1241"] {
+    for want in [
+        "-0.8813491",
+        "12.62679",
+        "342.4439",
+        "-266.7707",
+        "248.1241",
+    ] {
         assert!(text.contains(want), "missing {want} in\n{text}");
     }
 }
 
 #[test]
 fn trim_json_has_state_control_and_tiny_residual() {
-    let out = hil(&["model", "trim", "--vt", "502", "--alt", "0", "--xcg", "0.35", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = hil(&[
+        "model", "trim", "--vt", "502", "--alt", "0", "--xcg", "0.35", "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["state"].as_array().unwrap().len(), 13);
     assert_eq!(v["control"].as_array().unwrap().len(), 4);
@@ -70,21 +103,78 @@ fn untrimmable_condition_names_the_limit() {
 #[test]
 fn bad_input_is_one_line_naming_the_argument_with_exit_code_2() {
     let cases: &[(&[&str], &str)] = &[
-        (&["model", "derivs", "--state", "1,2,3", "--control", CHECK_CONTROL], "--state"),
         (
-            &["model", "derivs", "--state", &CHECK_STATE.replace("0.5", "NaN"), "--control", CHECK_CONTROL],
+            &[
+                "model",
+                "derivs",
+                "--state",
+                "1,2,3",
+                "--control",
+                CHECK_CONTROL,
+            ],
             "--state",
         ),
         (
-            &["model", "derivs", "--state", &CHECK_STATE.replacen("500", "0", 1), "--control", CHECK_CONTROL],
+            &[
+                "model",
+                "derivs",
+                "--state",
+                &CHECK_STATE.replace("0.5", "NaN"),
+                "--control",
+                CHECK_CONTROL,
+            ],
+            "--state",
+        ),
+        (
+            &[
+                "model",
+                "derivs",
+                "--state",
+                &CHECK_STATE.replacen("500", "0", 1),
+                "--control",
+                CHECK_CONTROL,
+            ],
             "vt_ft_s",
         ),
-        (&["model", "derivs", "--state", CHECK_STATE, "--control", "0.9,26,0,0"], "elevator_deg"),
-        (&["model", "derivs", "--state", CHECK_STATE, "--control", "1.5,0,0,0"], "throttle"),
-        (&["model", "derivs", "--state", CHECK_STATE, "--control", "0.9,0,0"], "--control"),
+        (
+            &[
+                "model",
+                "derivs",
+                "--state",
+                CHECK_STATE,
+                "--control",
+                "0.9,26,0,0",
+            ],
+            "elevator_deg",
+        ),
+        (
+            &[
+                "model",
+                "derivs",
+                "--state",
+                CHECK_STATE,
+                "--control",
+                "1.5,0,0,0",
+            ],
+            "throttle",
+        ),
+        (
+            &[
+                "model",
+                "derivs",
+                "--state",
+                CHECK_STATE,
+                "--control",
+                "0.9,0,0",
+            ],
+            "--control",
+        ),
         (&["model", "trim", "--vt", "-3", "--alt", "0"], "--vt"),
         (&["model", "trim", "--vt", "500", "--alt", "nan"], "--alt"),
-        (&["model", "trim", "--vt", "500", "--alt", "0", "--xcg", "2"], "--xcg"),
+        (
+            &["model", "trim", "--vt", "500", "--alt", "0", "--xcg", "2"],
+            "--xcg",
+        ),
     ];
     for (args, needle) in cases {
         let out = hil(args);

@@ -1,0 +1,417 @@
+//! What a run reports about the flight, computed the same way for `hil sim` and for the
+//! process set: one [`FrameRecord`] per base frame goes in, a [`FlightSummary`] comes out.
+
+use controller_proc::{ControlOutput, NominalModel};
+use f16_model::{CONTROL_LIMITS, Control, F16, RAD_TO_DEG, StateVector, idx};
+use scenario::Scenario;
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+/// Everything known about one base frame k.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameRecord {
+    /// Frame index k.
+    pub frame: u64,
+    /// True state x(t_k).
+    pub state: StateVector,
+    /// Command in force during the frame (the latest controller output).
+    pub command: Control,
+    /// Surface positions applied over the frame.
+    pub surfaces: Control,
+    /// The controller's step, on controller frames.
+    pub controller: Option<ControlOutput>,
+}
+
+/// RMS and peak tracking error of one channel [deg].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Tracking {
+    /// RMS error before the first damage (whole run if there is none).
+    pub rms_pre_deg: Option<f64>,
+    /// RMS error from the first damage on (null without damage).
+    pub rms_post_deg: Option<f64>,
+    /// Largest |error| over the run.
+    pub max_deg: f64,
+}
+
+/// Tracking of the three channels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrackingSet {
+    /// Angle of attack.
+    pub alpha: Tracking,
+    /// Sideslip.
+    pub beta: Tracking,
+    /// Bank angle.
+    pub phi: Tracking,
+}
+
+/// Use of one surface.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SurfaceUse {
+    /// Largest |position| [deg].
+    pub max_abs_deg: f64,
+    /// RMS position [deg].
+    pub rms_deg: f64,
+    /// Fraction of base frames with the surface at a position limit.
+    pub saturated_fraction: f64,
+    /// RMS rate of the command between controller steps [deg/s]: the chatter figure.
+    pub rms_rate_deg_s: f64,
+}
+
+/// Use of the three surfaces.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SurfaceSet {
+    /// Elevator.
+    pub elevator: SurfaceUse,
+    /// Aileron.
+    pub aileron: SurfaceUse,
+    /// Rudder.
+    pub rudder: SurfaceUse,
+}
+
+/// Average aerodynamic modelling error of the slow subsystem [percent].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct AmeSlow {
+    /// X force.
+    pub CX: f64,
+    /// Side force.
+    pub CY: f64,
+    /// Z force.
+    pub CZ: f64,
+}
+
+/// Average aerodynamic modelling error of the fast subsystem [percent].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct AmeFast {
+    /// Rolling moment.
+    pub Cl: f64,
+    /// Pitching moment.
+    pub Cm: f64,
+    /// Yawing moment.
+    pub Cn: f64,
+}
+
+/// AME tables (the seed's Tables II and III).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ame {
+    /// Slow subsystem.
+    pub slow: AmeSlow,
+    /// Fast subsystem.
+    pub fast: AmeFast,
+}
+
+/// Network figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NnFigures {
+    /// Whether the networks were on.
+    pub enabled: bool,
+    /// Largest |W1|_F over the run.
+    pub w1_norm_max: f64,
+    /// Largest |V1|_F.
+    pub v1_norm_max: f64,
+    /// Largest |W2|_F.
+    pub w2_norm_max: f64,
+    /// Largest |V2|_F.
+    pub v2_norm_max: f64,
+    /// |W1|_F, |V1|_F, |W2|_F, |V2|_F at the end.
+    pub norms_final: [f64; 4],
+    /// Controller steps that held the last command (ill-conditioned G1/G2).
+    pub held_steps: u64,
+}
+
+/// The flight part of `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FlightSummary {
+    /// Base frames simulated.
+    pub frames: u64,
+    /// Simulated time [s].
+    pub sim_time_s: f64,
+    /// SHA-256 (hex) of the little-endian f64 bytes of x(t_k) for every frame, in order.
+    pub trajectory_digest: String,
+    /// Tracking error = state minus filtered reference, at controller steps.
+    pub tracking: TrackingSet,
+    /// Surface use.
+    pub surfaces: SurfaceSet,
+    /// Average aerodynamic modelling error.
+    pub ame: Ame,
+    /// Networks.
+    pub nn: NnFigures,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Rms {
+    sum_sq: f64,
+    n: u64,
+}
+
+impl Rms {
+    fn add(&mut self, v: f64) {
+        self.sum_sq += v * v;
+        self.n += 1;
+    }
+    fn get(&self) -> Option<f64> {
+        (self.n > 0).then(|| (self.sum_sq / self.n as f64).sqrt())
+    }
+}
+
+/// Accumulates [`FrameRecord`]s into a [`FlightSummary`]. Allocation-free per frame.
+pub struct FlightMetrics {
+    scenario: Scenario,
+    truth: F16,
+    nominal: NominalModel,
+    damage_s: Option<f64>,
+    dt_s: f64,
+    period_s: f64,
+    nn_enabled: bool,
+    digest: Sha256,
+    frames: u64,
+    pre: [Rms; 3],
+    post: [Rms; 3],
+    max_err: [f64; 3],
+    pos_rms: [Rms; 3],
+    pos_max: [f64; 3],
+    saturated: [u64; 3],
+    rate_rms: [Rms; 3],
+    last_cmd: Option<[f64; 3]>,
+    ame_sum: [f64; 6],
+    ame_n: u64,
+    c_min: f64,
+    norm_max: [f64; 4],
+    norm_last: [f64; 4],
+    held: u64,
+}
+
+impl FlightMetrics {
+    /// Metrics for a run of `scenario`; `throttle` is the trim throttle the controller holds.
+    pub fn new(scenario: &Scenario, throttle: f64) -> Self {
+        Self {
+            scenario: scenario.clone(),
+            truth: F16::new(scenario.model_options()),
+            nominal: NominalModel::new(scenario, throttle),
+            damage_s: scenario.first_damage_s(),
+            dt_s: scenario.base_period_s(),
+            period_s: scenario.rates.controller_period_s,
+            nn_enabled: scenario.controller.nn == scenario::NnMode::On,
+            digest: Sha256::new(),
+            frames: 0,
+            pre: Default::default(),
+            post: Default::default(),
+            max_err: [0.0; 3],
+            pos_rms: Default::default(),
+            pos_max: [0.0; 3],
+            saturated: [0; 3],
+            rate_rms: Default::default(),
+            last_cmd: None,
+            ame_sum: [0.0; 6],
+            ame_n: 0,
+            c_min: scenario.report.ame_c_min,
+            norm_max: [0.0; 4],
+            norm_last: [0.0; 4],
+            held: 0,
+        }
+    }
+
+    /// Add frame k (frames must arrive in order, each once).
+    pub fn push(&mut self, r: &FrameRecord) {
+        for v in r.state {
+            self.digest.update(v.to_le_bytes());
+        }
+        self.frames += 1;
+        let t_s = r.frame as f64 * self.dt_s;
+        let pos = [
+            r.surfaces.elevator_deg,
+            r.surfaces.aileron_deg,
+            r.surfaces.rudder_deg,
+        ];
+        let lim = CONTROL_LIMITS.range;
+        for i in 0..3 {
+            self.pos_rms[i].add(pos[i]);
+            self.pos_max[i] = self.pos_max[i].max(pos[i].abs());
+            let (lo, hi) = lim[i + 1];
+            if pos[i] <= lo + 1e-9 || pos[i] >= hi - 1e-9 {
+                self.saturated[i] += 1;
+            }
+        }
+        let Some(c) = &r.controller else { return };
+        let x1 = [
+            r.state[idx::ALPHA_RAD],
+            r.state[idx::BETA_RAD],
+            r.state[idx::PHI_RAD],
+        ];
+        let post = self.damage_s.is_some_and(|d| t_s >= d);
+        for i in 0..3 {
+            let e = (x1[i] - c.reference_rad[i]) * RAD_TO_DEG;
+            if post {
+                self.post[i].add(e);
+            } else {
+                self.pre[i].add(e);
+            }
+            self.max_err[i] = self.max_err[i].max(e.abs());
+        }
+        let cmd = [
+            c.command.elevator_deg,
+            c.command.aileron_deg,
+            c.command.rudder_deg,
+        ];
+        if let Some(last) = self.last_cmd {
+            for i in 0..3 {
+                self.rate_rms[i].add((cmd[i] - last[i]) / self.period_s);
+            }
+        }
+        self.last_cmd = Some(cmd);
+        // AME at the controller's sampling instants: truth (with damage) vs nominal model.
+        let adj = f16_model::AeroAdjust {
+            effectiveness: self.scenario.effectiveness_at(t_s),
+            ..f16_model::AeroAdjust::TRUE_AIRCRAFT
+        };
+        let ct = self
+            .truth
+            .coefficients(&r.state, &r.surfaces, &adj)
+            .as_array();
+        let cn = self.nominal.coefficients(&r.state, &r.surfaces);
+        for i in 0..6 {
+            self.ame_sum[i] += (ct[i] - cn[i]).abs() / ct[i].abs().max(self.c_min);
+        }
+        self.ame_n += 1;
+        for i in 0..4 {
+            self.norm_max[i] = self.norm_max[i].max(c.nn_norms[i]);
+        }
+        self.norm_last = c.nn_norms;
+        self.held += u64::from(c.held);
+    }
+
+    /// The summary of everything pushed so far.
+    pub fn finish(self) -> FlightSummary {
+        let track = |i: usize| Tracking {
+            rms_pre_deg: self.pre[i].get(),
+            rms_post_deg: self.post[i].get(),
+            max_deg: self.max_err[i],
+        };
+        let n = self.frames.max(1) as f64;
+        let surf = |i: usize| SurfaceUse {
+            max_abs_deg: self.pos_max[i],
+            rms_deg: self.pos_rms[i].get().unwrap_or(0.0),
+            saturated_fraction: self.saturated[i] as f64 / n,
+            rms_rate_deg_s: self.rate_rms[i].get().unwrap_or(0.0),
+        };
+        let ame = |i: usize| 100.0 * self.ame_sum[i] / self.ame_n.max(1) as f64;
+        FlightSummary {
+            frames: self.frames,
+            sim_time_s: self.frames as f64 * self.dt_s,
+            trajectory_digest: hex(&self.digest.finalize()),
+            tracking: TrackingSet {
+                alpha: track(0),
+                beta: track(1),
+                phi: track(2),
+            },
+            surfaces: SurfaceSet {
+                elevator: surf(0),
+                aileron: surf(1),
+                rudder: surf(2),
+            },
+            ame: Ame {
+                slow: AmeSlow {
+                    CX: ame(0),
+                    CY: ame(1),
+                    CZ: ame(2),
+                },
+                fast: AmeFast {
+                    Cl: ame(3),
+                    Cm: ame(4),
+                    Cn: ame(5),
+                },
+            },
+            nn: NnFigures {
+                enabled: self.nn_enabled,
+                w1_norm_max: self.norm_max[0],
+                v1_norm_max: self.norm_max[1],
+                w2_norm_max: self.norm_max[2],
+                v2_norm_max: self.norm_max[3],
+                norms_final: self.norm_last,
+                held_steps: self.held,
+            },
+        }
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Column names of `trajectory.csv`.
+pub fn trajectory_header() -> String {
+    let mut h = vec!["t_s".to_string(), "frame".to_string()];
+    h.extend(f16_model::STATE_NAMES.iter().map(|s| s.to_string()));
+    h.extend(
+        [
+            "alpha_ref_rad",
+            "beta_ref_rad",
+            "phi_ref_rad",
+            "throttle_cmd",
+            "elevator_cmd_deg",
+            "aileron_cmd_deg",
+            "rudder_cmd_deg",
+            "throttle",
+            "elevator_deg",
+            "aileron_deg",
+            "rudder_deg",
+        ]
+        .map(String::from),
+    );
+    h.join(",")
+}
+
+/// Streams `trajectory.csv`: one row per base frame, numbers in shortest round-trip form
+/// (parsing them back gives the exact f64). References hold between controller steps.
+pub struct TrajectoryWriter<W: std::io::Write> {
+    out: W,
+    dt_s: f64,
+    reference: [f64; 3],
+    line: String,
+    ryu: ryu::Buffer,
+}
+
+impl<W: std::io::Write> TrajectoryWriter<W> {
+    /// Write the header; `initial_reference` is x1d before the first controller step.
+    pub fn new(mut out: W, dt_s: f64, initial_reference: [f64; 3]) -> std::io::Result<Self> {
+        writeln!(out, "{}", trajectory_header())?;
+        Ok(Self {
+            out,
+            dt_s,
+            reference: initial_reference,
+            line: String::with_capacity(1024),
+            ryu: ryu::Buffer::new(),
+        })
+    }
+
+    /// Append frame k.
+    pub fn push(&mut self, r: &FrameRecord) -> std::io::Result<()> {
+        use std::fmt::Write as _;
+        if let Some(c) = &r.controller {
+            self.reference = c.reference_rad;
+        }
+        self.line.clear();
+        let _ = write!(self.line, "{},{}", r.frame as f64 * self.dt_s, r.frame);
+        let (cmd, pos) = (r.command.as_array(), r.surfaces.as_array());
+        let values = r
+            .state
+            .iter()
+            .chain(&self.reference)
+            .chain(&cmd)
+            .chain(&pos);
+        for v in values {
+            self.line.push(',');
+            // ryu: shortest round-trip form, several times faster than `Display`.
+            self.line.push_str(self.ryu.format(*v));
+        }
+        self.line.push('\n');
+        self.out.write_all(self.line.as_bytes())
+    }
+
+    /// Flush and return the writer.
+    pub fn finish(mut self) -> std::io::Result<W> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}

@@ -1,0 +1,121 @@
+//! The in-process reference simulation: the frame chain of `pipeline.md` with the same
+//! library code the processes run, and no IPC. The process set must reproduce its
+//! trajectory bit for bit in lockstep.
+
+use crate::metrics::{FlightMetrics, FlightSummary, FrameRecord, TrajectoryWriter};
+use actuator_proc::Actuator;
+use controller_proc::Controller;
+use plant_proc::{Plant, PlantError};
+use scenario::Scenario;
+use sensor_proc::Sensor;
+use std::time::Instant;
+
+/// How a simulation ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOutcome {
+    /// The flight figures.
+    pub flight: FlightSummary,
+    /// Wall-clock time of the frame loop [s].
+    pub wall_time_s: f64,
+    /// Time and reason, when the plant left its envelope.
+    pub diverged: Option<(f64, String)>,
+}
+
+/// Why a simulation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The initial condition could not be trimmed.
+    #[error("{0}")]
+    Trim(#[from] f16_model::TrimError),
+    /// The trajectory file could not be written.
+    #[error("writing the trajectory: {0}")]
+    Io(#[from] std::io::Error),
+    /// The plant rejected its input.
+    #[error("{0}")]
+    Plant(PlantError),
+}
+
+/// Run a scenario to its end (or to divergence). Each frame also goes to `on_frame`, e.g. a
+/// trajectory writer.
+pub fn simulate(
+    scenario: &Scenario,
+    mut on_frame: impl FnMut(&FrameRecord) -> std::io::Result<()>,
+) -> Result<SimOutcome, SimError> {
+    let trim = scenario.trim()?;
+    let mut plant = Plant::new(scenario).map_err(SimError::Plant)?;
+    let mut sensor = Sensor::new(scenario);
+    let mut controller = Controller::with_trim(scenario, &trim);
+    let mut actuator = Actuator::new(scenario, &trim.control);
+    let mut metrics = FlightMetrics::new(scenario, trim.control.throttle);
+    let decimation = scenario.decimation();
+    let mut command = trim.control;
+    let mut diverged = None;
+    let start = Instant::now();
+    for k in 0..scenario.frames() {
+        // 1. plant publishes x(t_k); 2. sensor measures it.
+        let x = *plant.state();
+        let y = sensor.measure(&x);
+        // 3. controller on its frames.
+        let out = (k % decimation == 0).then(|| controller.step(&y));
+        if let Some(o) = &out {
+            command = o.command;
+        }
+        // 4. actuator advances one frame with the latest command.
+        let surfaces = actuator.step(&command);
+        let record = FrameRecord {
+            frame: k,
+            state: x,
+            command,
+            surfaces,
+            controller: out,
+        };
+        metrics.push(&record);
+        on_frame(&record)?;
+        // 5. plant integrates to t_{k+1}.
+        match plant.step(&surfaces) {
+            Ok(()) => {}
+            Err(PlantError::Diverged { t_s, reason }) => {
+                diverged = Some((t_s, reason));
+                break;
+            }
+            Err(e) => return Err(SimError::Plant(e)),
+        }
+    }
+    let wall_time_s = start.elapsed().as_secs_f64();
+    Ok(SimOutcome {
+        flight: metrics.finish(),
+        wall_time_s,
+        diverged,
+    })
+}
+
+/// Run a scenario and write `trajectory.csv` to `csv`.
+pub fn simulate_to_csv<W: std::io::Write>(
+    scenario: &Scenario,
+    csv: W,
+) -> Result<(SimOutcome, W), SimError> {
+    let trim = scenario.trim()?;
+    let r0 = [
+        trim.state[f16_model::idx::ALPHA_RAD],
+        trim.state[f16_model::idx::BETA_RAD],
+        trim.state[f16_model::idx::PHI_RAD],
+    ];
+    let mut writer = TrajectoryWriter::new(csv, scenario.base_period_s(), r0)?;
+    let outcome = simulate(scenario, |r| writer.push(r))?;
+    Ok((outcome, writer.finish()?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_same_scenario_gives_the_same_digest() {
+        let mut s = scenario::builtin("case1").unwrap();
+        s.duration_s = 2.0;
+        let a = simulate(&s, |_| Ok(())).unwrap();
+        let b = simulate(&s, |_| Ok(())).unwrap();
+        assert_eq!(a.flight.trajectory_digest, b.flight.trajectory_digest);
+        assert_eq!(a.flight.frames, 2000);
+    }
+}

@@ -1,0 +1,158 @@
+//! Flight tests of the controller through the in-process reference simulation: what a
+//! user of the seed's results relies on (`controller.md` section 8 and its targets).
+
+use f16_model::{CONTROL_LIMITS, Control};
+use hil::metrics::FlightSummary;
+use hil::sim::{SimOutcome, simulate};
+use scenario::{NnMode, Scenario};
+
+fn run(s: &Scenario) -> (SimOutcome, Vec<Control>) {
+    let mut commands = Vec::new();
+    let out = simulate(s, |r| {
+        if let Some(c) = &r.controller {
+            commands.push(c.command);
+        }
+        Ok(())
+    })
+    .expect("simulate");
+    (out, commands)
+}
+
+fn with_nn(mut s: Scenario, nn: NnMode) -> Scenario {
+    s.controller.nn = nn;
+    s
+}
+
+fn post(f: &FlightSummary) -> [f64; 3] {
+    let t = &f.tracking;
+    [t.alpha, t.beta, t.phi].map(|c| c.rms_post_deg.expect("damage in scenario"))
+}
+
+#[test]
+fn case1_networks_beat_the_baseline_and_meet_the_targets() {
+    let s = scenario::builtin("case1").unwrap();
+    let (nn, _) = run(&with_nn(s.clone(), NnMode::On));
+    let (base, _) = run(&with_nn(s, NnMode::Off));
+    assert!(nn.diverged.is_none() && base.diverged.is_none());
+    let [a, _, p] = post(&nn.flight);
+    let [ab, _, _] = post(&base.flight);
+    // controller.md's prototype: 0.018 deg with networks, 0.19 deg without; targets
+    // alpha <= 0.1 deg, improvement >= 2x, phi <= 2.5 deg, |beta| <= 2 deg throughout.
+    assert!(a <= 0.1, "alpha rms post {a}");
+    assert!(ab / a >= 2.0, "improvement {}", ab / a);
+    assert!(p <= 2.5, "phi rms post {p}");
+    assert!(
+        nn.flight.tracking.beta.max_deg <= 2.0,
+        "beta max {}",
+        nn.flight.tracking.beta.max_deg
+    );
+    for (i, (n, b)) in post(&nn.flight).iter().zip(post(&base.flight)).enumerate() {
+        assert!(n < &b, "channel {i}: nn {n} not better than baseline {b}");
+    }
+}
+
+fn within_limits(c: &Control) -> bool {
+    c.as_array()
+        .iter()
+        .zip(CONTROL_LIMITS.range)
+        .all(|(v, (lo, hi))| v.is_finite() && *v >= lo && *v <= hi)
+}
+
+/// high_alpha_40 is left out: at 600 ft/s the 40 deg pull takes the aircraft to a vertical
+/// climb (theta near 90 deg, where the Euler bank angle is singular), the damaged elevator
+/// cannot pitch it back down, and the speed bleeds below the envelope (README, "Scenario
+/// results"). Its own test below pins that behaviour, with and without networks.
+#[test]
+fn every_scenario_flies_to_the_end_with_commands_within_limits() {
+    for (name, _) in scenario::BUILTIN
+        .iter()
+        .filter(|(n, _)| *n != "high_alpha_40")
+    {
+        let s = scenario::builtin(name).unwrap();
+        for nn in [NnMode::On, NnMode::Off] {
+            let (out, commands) = run(&with_nn(s.clone(), nn));
+            assert!(out.diverged.is_none(), "{name} {nn:?}: {:?}", out.diverged);
+            assert_eq!(out.flight.frames, s.frames(), "{name}");
+            assert!(
+                commands.iter().all(within_limits),
+                "{name} {nn:?}: command out of limits"
+            );
+            assert_eq!(commands.len() as u64, s.frames() / s.decimation());
+        }
+    }
+}
+
+#[test]
+fn high_alpha_40_departs_in_the_vertical_climb_with_or_without_networks() {
+    let s = scenario::builtin("high_alpha_40").unwrap();
+    for nn in [NnMode::On, NnMode::Off] {
+        let (out, commands) = run(&with_nn(s.clone(), nn));
+        let (t, reason) = out.diverged.expect("departure");
+        assert!(t > 6.0 && reason.contains("vt"), "{nn:?}: {t} {reason}");
+        assert!(commands.iter().all(within_limits));
+    }
+}
+
+#[test]
+fn same_seed_same_digest_other_seed_other_digest_with_noise() {
+    let s = scenario::builtin("sensor_noise").unwrap();
+    let (a, _) = run(&s);
+    let (b, _) = run(&s);
+    assert_eq!(a.flight.trajectory_digest, b.flight.trajectory_digest);
+    let mut other = s.clone();
+    other.seed += 1;
+    let (c, _) = run(&other);
+    assert_ne!(a.flight.trajectory_digest, c.flight.trajectory_digest);
+}
+
+#[test]
+fn a_20_ms_controller_period_still_tracks() {
+    let mut s = scenario::builtin("case1").unwrap();
+    s.rates.controller_period_s = 0.02;
+    s.validate().unwrap();
+    let (out, _) = run(&s);
+    assert!(out.diverged.is_none());
+    let [a, b, p] = post(&out.flight);
+    assert!(
+        a < 0.1 && b < 0.5 && p < 3.0,
+        "T = 20 ms: alpha {a} beta {b} phi {p}"
+    );
+}
+
+#[test]
+fn network_weights_stay_bounded_over_a_long_run() {
+    // Theorem 1: weights are uniformly ultimately bounded. Fly case1 for 60 s (the
+    // manoeuvre and the damage are over by 9 s): after the manoeuvre no norm sets a new
+    // peak, and every peak stays far below 1.
+    let mut s = scenario::builtin("case1").unwrap();
+    s.duration_s = 60.0;
+    let mut peak_manoeuvre = [0.0f64; 4];
+    let mut peak_after = [0.0f64; 4];
+    simulate(&s, |r| {
+        if let Some(c) = &r.controller {
+            let peak = if r.frame < 15_000 {
+                &mut peak_manoeuvre
+            } else {
+                &mut peak_after
+            };
+            for i in 0..4 {
+                peak[i] = peak[i].max(c.nn_norms[i]);
+            }
+        }
+        Ok(())
+    })
+    .unwrap();
+    for i in 0..4 {
+        assert!(
+            peak_after[i] <= peak_manoeuvre[i],
+            "norm {i}: {} after 15 s vs peak {} during the manoeuvre",
+            peak_after[i],
+            peak_manoeuvre[i]
+        );
+        assert!(
+            peak_manoeuvre[i] < 1.0,
+            "norm {i} peaked at {}",
+            peak_manoeuvre[i]
+        );
+    }
+}

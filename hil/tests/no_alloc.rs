@@ -1,0 +1,57 @@
+//! The real-time path allocates nothing after start-up: plant, sensor, controller and
+//! actuator steps are counted by a global allocator that records every allocation.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn stepping_every_model_allocates_nothing() {
+    // Noise, actuator dynamics and delay on, networks on: every code path of a step.
+    let mut s = scenario::builtin("sensor_noise").unwrap();
+    s.actuator.dynamics = true;
+    s.actuator.delay_s = 0.02;
+    s.controller.nn1.dead_zone = 1e-9;
+    let trim = s.trim().unwrap();
+    let mut plant = plant_proc::Plant::new(&s).unwrap();
+    let mut sensor = sensor_proc::Sensor::new(&s);
+    let mut controller = controller_proc::Controller::with_trim(&s, &trim);
+    let mut actuator = actuator_proc::Actuator::new(&s, &trim.control);
+    let mut command = trim.control;
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    for k in 0..3000u64 {
+        let y = sensor.measure(plant.state());
+        if k % s.decimation() == 0 {
+            command = controller.step(&y).command;
+        }
+        let u = actuator.step(&command);
+        plant.step(&u).unwrap();
+    }
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in 3000 frames",
+        after - before
+    );
+}

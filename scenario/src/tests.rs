@@ -1,0 +1,162 @@
+use super::*;
+
+fn p(text: &str) -> Result<Scenario, ScenarioError> {
+    parse(text, Path::new("test.toml"))
+}
+
+const MINIMAL: &str = r#"
+name = "t"
+duration_s = 2.0
+[flight]
+vt_ft_s = 600.0
+altitude_ft = 10000.0
+[manoeuvre]
+"#;
+
+#[test]
+fn every_builtin_scenario_loads_and_validates() {
+    for (name, _) in BUILTIN {
+        let s = builtin(name).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(&s.name, name);
+    }
+}
+
+#[test]
+fn defaults_are_the_controller_md_values() {
+    let s = p(MINIMAL).unwrap();
+    assert_eq!(s.rates.base_rate_hz, 1000.0);
+    assert_eq!(s.rates.controller_period_s, 0.01);
+    assert_eq!(s.decimation(), 10);
+    assert_eq!(s.controller.k1, [0.9; 3]);
+    assert_eq!(s.controller.k2, [0.8; 3]);
+    assert_eq!(s.controller.nn1.neurons, 100);
+    assert_eq!(s.controller.nn2.gain_w, 0.5);
+    assert_eq!(s.controller.nn2.leakage_v, 1e-4);
+    assert_eq!(s.controller.filter.alpha.wn_rad_s, 3.0);
+    assert_eq!(s.controller.filter.phi.wa_rad_s, 8.0);
+    assert_eq!(s.frames(), 2000);
+}
+
+#[test]
+fn case1_commands_and_damage_follow_the_schedule() {
+    let s = builtin("case1").unwrap();
+    let trim = 2.5;
+    assert_eq!(s.command_deg(Channel::Alpha, 0.5, trim), trim);
+    assert_eq!(s.command_deg(Channel::Alpha, 1.0, trim), 10.0);
+    assert_eq!(s.command_deg(Channel::Alpha, 9.5, trim), trim);
+    assert_eq!(s.command_deg(Channel::Phi, 5.0, 0.0), 60.0);
+    assert_eq!(s.command_deg(Channel::Phi, 7.0, 0.0), 0.0);
+    assert_eq!(s.command_deg(Channel::Beta, 5.0, 0.0), 0.0);
+    assert_eq!(s.effectiveness_at(4.999), [1.0; 3]);
+    assert_eq!(s.effectiveness_at(5.0), [0.5, 0.5, 0.7]);
+    assert_eq!(s.first_damage_s(), Some(5.0));
+}
+
+#[test]
+fn resolved_config_round_trips_through_toml() {
+    for (name, _) in BUILTIN {
+        let s = builtin(name).unwrap();
+        let again = p(&s.to_toml()).unwrap();
+        assert_eq!(s, again, "{name}");
+    }
+}
+
+/// Each broken variant must fail with the field path (and, for values, the allowed range).
+#[test]
+fn bad_values_name_the_field_and_the_range() {
+    let cases: &[(&str, &str, &str)] = &[
+        ("duration_s = 2.0", "duration_s = -1.0", "duration_s"),
+        ("duration_s = 2.0", "duration_s = nan", "finite"),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[rates]\ncontroller_period_s = 0.0105",
+            "whole number of base frames",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[controller]\nk1 = [0.9, 1.2, 0.9]",
+            "controller.k1[1]",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[controller.nn2]\nneurons = 0",
+            "controller.nn2.neurons",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[sensor.noise_std]\nalpha_deg = -0.1",
+            "sensor.noise_std.alpha_deg",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[actuator]\ndelay_s = 0.0505",
+            "actuator.delay_s",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[controller.nn1]\ngain_w = 2.0",
+            "(0, 2)",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\nalpha = [{ at_s = 1.0 }]",
+            "manoeuvre.alpha[0]",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\nalpha = [{ at_s = 1.0, deg = 80.0 }]",
+            "[-10, 45]",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[[damage]]\nat_s = 1.0\nelevator = 1.5",
+            "damage[0].elevator",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[controller.nn1]\ninput_scale = [1.0, 2.0]",
+            "expected 10 values",
+        ),
+    ];
+    for (from, to, needle) in cases {
+        let text = MINIMAL.replace(from, to);
+        let e = p(&text).expect_err(to).to_string();
+        assert!(e.starts_with("test.toml"), "{e}");
+        assert!(e.contains(needle), "{to}: {e}");
+    }
+}
+
+#[test]
+fn schema_errors_name_the_field_and_line() {
+    let unknown = MINIMAL.replace("[manoeuvre]", "[manoeuvre]\n[controller]\nk9 = 1.0");
+    let e = p(&unknown).unwrap_err().to_string();
+    assert!(
+        e.contains("k9") && e.contains("controller") && e.contains(":9:"),
+        "{e}"
+    );
+    let wrong_type = MINIMAL.replace("vt_ft_s = 600.0", "vt_ft_s = \"fast\"");
+    let e = p(&wrong_type).unwrap_err().to_string();
+    assert!(e.contains("flight.vt_ft_s"), "{e}");
+    let missing = MINIMAL.replace("altitude_ft = 10000.0", "");
+    let e = p(&missing).unwrap_err().to_string();
+    assert!(e.contains("altitude_ft"), "{e}");
+    let e = p("").unwrap_err().to_string();
+    assert!(e.contains("empty"), "{e}");
+    let e = p("this is not toml").unwrap_err().to_string();
+    assert!(e.starts_with("test.toml:1"), "{e}");
+}
+
+#[test]
+fn unknown_builtin_lists_the_known_ones() {
+    let e = builtin("case9").unwrap_err().to_string();
+    assert!(e.contains("case1") && e.contains("sensor_noise"), "{e}");
+}
+
+#[test]
+fn the_reference_file_documents_the_real_defaults() {
+    let r = p(include_str!("../../scenarios/reference.toml")).unwrap();
+    let mut c = builtin("case1").unwrap();
+    c.name = r.name.clone();
+    c.description = r.description.clone();
+    assert_eq!(r, c);
+}
