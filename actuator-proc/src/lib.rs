@@ -9,6 +9,8 @@
 //! command; a pass-through surface does.
 #![warn(missing_docs)]
 
+pub mod process;
+
 use f16_model::{CONTROL_LIMITS, Control};
 use scenario::{Scenario, SurfaceDynamics};
 

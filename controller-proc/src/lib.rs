@@ -9,6 +9,8 @@
 //! so a step allocates nothing.
 #![warn(missing_docs)]
 
+pub mod process;
+
 pub mod filter;
 pub mod law;
 pub mod network;

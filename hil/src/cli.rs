@@ -22,6 +22,122 @@ pub enum Command {
     Model(ModelCommand),
     /// Run a scenario in one process (the reference the process set must reproduce).
     Sim(SimArgs),
+    /// Run a scenario through the process set (plant, sensor, controller, actuator) over iceoryx2.
+    Run(RunArgs),
+    /// Benchmarks of the process set and of the transport.
+    Bench(BenchArgs),
+}
+
+/// `hil bench`
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Which benchmark.
+    #[command(subcommand)]
+    pub command: BenchCommand,
+}
+
+/// `hil bench ...`
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Lockstep process set vs the in-process simulation: the cost of IPC.
+    Pipeline(PipelineBenchArgs),
+    /// Round trip and one-way latency of the ipc layer vs a Unix-socket baseline.
+    Transport(TransportBenchArgs),
+    /// (internal) the other side of `hil bench transport`.
+    #[command(hide = true)]
+    Pong(PongArgs),
+}
+
+/// `hil bench pipeline`
+#[derive(Debug, Args)]
+pub struct PipelineBenchArgs {
+    /// Built-in scenario.
+    #[arg(long, default_value = "case1")]
+    pub scenario: String,
+    /// Runs of each variant; medians are reported.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Base directory of iceoryx2's per-run files.
+    #[arg(long, default_value = ipc::run::DEFAULT_BASE, hide = true)]
+    pub ipc_base: std::path::PathBuf,
+}
+
+/// `hil bench transport`
+#[derive(Debug, Args)]
+pub struct TransportBenchArgs {
+    /// Measured round trips per row.
+    #[arg(long, default_value_t = 20_000)]
+    pub samples: usize,
+    /// Round trips before measuring.
+    #[arg(long, default_value_t = 1_000)]
+    pub warmup: usize,
+    /// Base directory of iceoryx2's per-run files.
+    #[arg(long, default_value = ipc::run::DEFAULT_BASE, hide = true)]
+    pub ipc_base: std::path::PathBuf,
+}
+
+/// `hil bench pong` (internal)
+#[derive(Debug, Args)]
+pub struct PongArgs {
+    /// Transport to answer on.
+    #[arg(long, value_enum)]
+    pub transport: crate::transport_bench::Transport,
+    /// Benchmark run id (hex).
+    #[arg(long, value_parser = |s: &str| u64::from_str_radix(s, 16))]
+    pub run_id: u64,
+    /// Socket path (socket transport).
+    #[arg(long)]
+    pub socket: std::path::PathBuf,
+    /// Core to pin to.
+    #[arg(long)]
+    pub core: Option<usize>,
+    /// Base directory of iceoryx2's per-run files.
+    #[arg(long, default_value = ipc::run::DEFAULT_BASE)]
+    pub ipc_base: std::path::PathBuf,
+}
+
+/// Frame mode of `hil run`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModeArg {
+    /// Nobody sleeps; each stage waits for its input. Deterministic.
+    Lockstep,
+    /// Absolute-deadline frames at the base rate.
+    Realtime,
+}
+
+impl From<ModeArg> for scenario::Mode {
+    fn from(m: ModeArg) -> Self {
+        match m {
+            ModeArg::Lockstep => scenario::Mode::Lockstep,
+            ModeArg::Realtime => scenario::Mode::Realtime,
+        }
+    }
+}
+
+/// `hil run`
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scenario selection.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Frame mode (default: the scenario's `pipeline.mode`, lockstep unless set).
+    #[arg(long, value_enum)]
+    pub mode: Option<ModeArg>,
+    /// Simulated duration [s], overriding the scenario's.
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    pub duration: Option<f64>,
+    /// Output directory (default: out/<scenario>/<mode>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Deadline misses allowed for a passing verdict (default: the scenario's).
+    #[arg(long, value_name = "N")]
+    pub max_misses: Option<u64>,
+    /// Override the scenario's `controller.nn`.
+    #[arg(long, value_enum)]
+    pub nn: Option<NnArg>,
+    /// Base directory of iceoryx2's per-run files.
+    #[arg(long, value_name = "DIR", default_value = ipc::run::DEFAULT_BASE, hide = true)]
+    pub ipc_base: std::path::PathBuf,
 }
 
 /// Which scenario to run.
@@ -149,6 +265,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Model(ModelCommand::Derivs(a)) => crate::model_cmd::derivs(&a),
         Command::Model(ModelCommand::Trim(a)) => crate::model_cmd::trim(&a),
         Command::Sim(a) => crate::sim_cmd::sim(&a),
+        Command::Run(a) => crate::run_cmd::run(&a),
+        Command::Bench(a) => crate::bench_cmd::bench(&a),
     };
     match result {
         Ok(code) => code,

@@ -3,6 +3,8 @@
 //! reference simulation and the tests all step the same [`Plant`].
 #![warn(missing_docs)]
 
+pub mod process;
+
 use f16_model::{AeroAdjust, Control, F16, RAD_TO_DEG, StateVector, idx};
 use scenario::Scenario;
 

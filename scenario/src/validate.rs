@@ -164,7 +164,8 @@ impl Scenario {
             let mut last = f64::NEG_INFINITY;
             for (i, s) in steps.iter().enumerate() {
                 let p = format!("manoeuvre.{name}[{i}]");
-                num(&format!("{p}.at_s"), s.at_s, closed(0.0, self.duration_s))?;
+                // Steps after the end are allowed: a shortened run (--duration) never reaches them.
+                num(&format!("{p}.at_s"), s.at_s, closed(0.0, 1e6))?;
                 if s.at_s < last {
                     return Err(err(
                         format!("{p}.at_s"),
@@ -193,7 +194,7 @@ impl Scenario {
         let mut last = f64::NEG_INFINITY;
         for (i, d) in self.damage.iter().enumerate() {
             let p = format!("damage[{i}]");
-            num(&format!("{p}.at_s"), d.at_s, closed(0.0, self.duration_s))?;
+            num(&format!("{p}.at_s"), d.at_s, closed(0.0, 1e6))?;
             if d.at_s < last {
                 return Err(err(
                     format!("{p}.at_s"),

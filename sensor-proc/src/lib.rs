@@ -6,6 +6,8 @@
 //! the model's units (rad, rad/s). Plain library, no IPC, no allocation per measurement.
 #![warn(missing_docs)]
 
+pub mod process;
+
 use f16_model::{N_STATES, StateVector};
 use scenario::seeding::{Rng, Stream};
 use scenario::{CHANNEL_NAMES, Scenario, SensorSettings};

@@ -1,0 +1,55 @@
+//! The actuators in the process set: for each frame's command, publish the frame's
+//! surface positions.
+
+use crate::Actuator;
+use f16_model::Control;
+use ipc::{Command, Surfaces, Topic, clock, flags};
+use runtime::{Ctx, Outcome, ProcessError};
+use std::time::Duration;
+
+/// Run until the controller's FINAL marker, then wait for the launcher's STOP.
+pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
+    let trim = ctx
+        .scenario
+        .trim()
+        .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
+    let mut inbox = ctx.input::<Command>(Topic::Command, "command")?;
+    let out = ctx.endpoint.publisher::<Surfaces>(Topic::Surfaces)?;
+    let mut actuator = Actuator::new(&ctx.scenario, &trim.control);
+    let dt = ctx.scenario.base_period_s();
+    ctx.enter_realtime();
+    ctx.wait_start()?;
+    let watchdog = ctx.watchdog();
+    let mut frame = 0u64;
+    loop {
+        let Some(r) = inbox.next(frame, None, watchdog)? else {
+            continue;
+        };
+        let k = r.sample.header.frame;
+        if r.is_final() {
+            let s = Surfaces {
+                flags: flags::FINAL,
+                ..Surfaces::default()
+            };
+            out.send(s, k, k as f64 * dt)?;
+            break;
+        }
+        let t0 = clock::monotonic_ns();
+        let positions = actuator.step(&Control::from_array(r.sample.command));
+        let s = Surfaces {
+            positions: positions.as_array(),
+            hop_in_ns: r.hop_ns(),
+            compute_ns: clock::monotonic_ns() - t0,
+            rejected: inbox.counters.rejected() as u32,
+            ..Surfaces::default()
+        };
+        out.send(s, k, k as f64 * dt)?;
+        frame = k + 1;
+    }
+    ctx.wait_stop(Duration::from_secs(10))?;
+    Ok(Outcome {
+        frames: frame,
+        inbox: inbox.counters,
+        extra: serde_json::json!({ "delay_frames": actuator.delay_frames() }),
+    })
+}

@@ -1,0 +1,346 @@
+//! Opening the run's publishers, subscribers and wake-up events. One pub/sub service per
+//! topic with a companion event service: a publisher sends then notifies; a subscriber
+//! drains, and sleeps on its listener only when there is nothing to read, so no wake-up
+//! is lost and nothing busy-polls.
+
+use crate::run::RunDomain;
+use crate::samples::{Header, Sample};
+use crate::{IpcError, clock};
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use std::time::Duration;
+
+/// The topics of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Topic {
+    /// plant -> sensor: [`crate::PlantState`].
+    State,
+    /// sensor -> controller: [`crate::Measurement`].
+    Measurement,
+    /// controller -> actuator: [`crate::Command`].
+    Command,
+    /// actuator -> plant: [`crate::Surfaces`].
+    Surfaces,
+    /// launcher -> everyone: [`crate::RunControl`].
+    Control,
+    /// Transport benchmark, ping direction.
+    BenchPing,
+    /// Transport benchmark, pong direction.
+    BenchPong,
+}
+
+impl Topic {
+    /// Service name of the topic (the run's root path and prefix isolate runs).
+    pub fn service(self) -> &'static str {
+        match self {
+            Topic::State => "hil/state",
+            Topic::Measurement => "hil/measurement",
+            Topic::Command => "hil/command",
+            Topic::Surfaces => "hil/surfaces",
+            Topic::Control => "hil/control",
+            Topic::BenchPing => "hil/bench/ping",
+            Topic::BenchPong => "hil/bench/pong",
+        }
+    }
+
+    /// Service name of the companion event.
+    pub fn event(self) -> &'static str {
+        match self {
+            Topic::State => "hil/state/evt",
+            Topic::Measurement => "hil/measurement/evt",
+            Topic::Command => "hil/command/evt",
+            Topic::Surfaces => "hil/surfaces/evt",
+            Topic::Control => "hil/control/evt",
+            Topic::BenchPing => "hil/bench/ping/evt",
+            Topic::BenchPong => "hil/bench/pong/evt",
+        }
+    }
+}
+
+/// Quality of service every process must agree on (iceoryx2 fixes them at creation).
+pub mod qos {
+    /// Largest subscriber queue: the launcher's and the recorder's, sized so a lockstep
+    /// run never waits on them for long and a real-time run rides out a 1 s stall.
+    pub const MAX_BUFFER: usize = 2048;
+    /// Queue of a process in the frame chain (it consumes every frame at once).
+    pub const CHAIN_BUFFER: usize = 16;
+    /// Subscribers per topic: the next stage, the launcher, the recorder, and spares.
+    pub const MAX_SUBSCRIBERS: usize = 6;
+    /// Publishers per topic (one owner, one spare for a restarting owner).
+    pub const MAX_PUBLISHERS: usize = 2;
+    /// Nodes per service.
+    pub const MAX_NODES: usize = 12;
+}
+
+/// Loss policy of the run's topics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Delivery {
+    /// Nothing is dropped: a full queue makes the publisher wait (lockstep).
+    Lossless,
+    /// A full queue drops its oldest sample; receivers count the gap (real-time).
+    DropOldest,
+}
+
+/// How receivers learn that a sample arrived.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wakeup {
+    /// Publishers notify an event; receivers sleep on it.
+    Event,
+    /// Nobody notifies; receivers poll (saves a system call per sample).
+    Poll,
+}
+
+/// A process's connection to the run: one iceoryx2 node.
+pub struct Endpoint {
+    node: Node<ipc::Service>,
+    domain: RunDomain,
+    delivery: Delivery,
+    wakeup: Wakeup,
+}
+
+impl Endpoint {
+    /// Join the run's domain as node `name`. Signal handling stays with the caller.
+    pub fn open(
+        domain: &RunDomain,
+        name: &str,
+        delivery: Delivery,
+        wakeup: Wakeup,
+    ) -> Result<Self, IpcError> {
+        let node_name = NodeName::new(name).map_err(|e| IpcError::new("node name", e))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(domain.config())
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| IpcError::new(format!("creating node {name}"), e))?;
+        Ok(Self {
+            node,
+            domain: domain.clone(),
+            delivery,
+            wakeup,
+        })
+    }
+
+    /// The run this endpoint belongs to.
+    pub fn domain(&self) -> &RunDomain {
+        &self.domain
+    }
+
+    fn service<T: Copy + core::fmt::Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: Topic,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        IpcError,
+    > {
+        let name =
+            ServiceName::new(topic.service()).map_err(|e| IpcError::new("service name", e))?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .max_publishers(qos::MAX_PUBLISHERS)
+            .max_subscribers(qos::MAX_SUBSCRIBERS)
+            .max_nodes(qos::MAX_NODES)
+            .subscriber_max_buffer_size(qos::MAX_BUFFER)
+            .subscriber_max_borrowed_samples(2)
+            .history_size(0)
+            .enable_safe_overflow(self.delivery == Delivery::DropOldest)
+            .open_or_create()
+            .map_err(|e| IpcError::new(format!("opening service {}", topic.service()), e))
+    }
+
+    fn event(
+        &self,
+        topic: Topic,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, IpcError> {
+        let name = ServiceName::new(topic.event()).map_err(|e| IpcError::new("event name", e))?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .max_nodes(qos::MAX_NODES)
+            .max_listeners(qos::MAX_SUBSCRIBERS)
+            .max_notifiers(qos::MAX_PUBLISHERS)
+            .open_or_create()
+            .map_err(|e| IpcError::new(format!("opening event {}", topic.event()), e))
+    }
+
+    /// A publisher of `T` on `topic`, with its notifier.
+    pub fn publisher<T: Copy + core::fmt::Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: Topic,
+    ) -> Result<Pub<T>, IpcError> {
+        let svc = self.service::<T>(topic)?;
+        let strategy = match self.delivery {
+            Delivery::Lossless => BackpressureStrategy::RetryUntilDelivered,
+            Delivery::DropOldest => BackpressureStrategy::DiscardData,
+        };
+        let publisher = svc
+            .publisher_builder()
+            .backpressure_strategy(strategy)
+            .create()
+            .map_err(|e| IpcError::new(format!("publisher on {}", topic.service()), e))?;
+        let notifier = self
+            .event(topic)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| IpcError::new(format!("notifier on {}", topic.event()), e))?;
+        Ok(Pub {
+            publisher,
+            notifier: (self.wakeup == Wakeup::Event).then_some(notifier),
+            run_id: self.domain.run_id(),
+            topic,
+            counts: Box::new(move || {
+                let d = svc.dynamic_config();
+                (d.number_of_publishers(), d.number_of_subscribers())
+            }),
+        })
+    }
+
+    /// A subscriber of `T` on `topic` with a queue of `buffer` samples, with its listener.
+    pub fn subscriber<T: Copy + core::fmt::Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: Topic,
+        buffer: usize,
+    ) -> Result<Sub<T>, IpcError> {
+        self.subscriber_with(topic, buffer, self.wakeup == Wakeup::Event)
+    }
+
+    /// A subscriber without a listener: publishers do not wake it, it polls at its own
+    /// pace (the launcher and the recorder, which batch many frames per wake-up).
+    pub fn polling_subscriber<T: Copy + core::fmt::Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: Topic,
+        buffer: usize,
+    ) -> Result<Sub<T>, IpcError> {
+        self.subscriber_with(topic, buffer, false)
+    }
+
+    fn subscriber_with<T: Copy + core::fmt::Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: Topic,
+        buffer: usize,
+        wakeups: bool,
+    ) -> Result<Sub<T>, IpcError> {
+        let svc = self.service::<T>(topic)?;
+        let subscriber = svc
+            .subscriber_builder()
+            .buffer_size(buffer.min(qos::MAX_BUFFER))
+            .create()
+            .map_err(|e| IpcError::new(format!("subscriber on {}", topic.service()), e))?;
+        let listener = if wakeups {
+            Some(
+                self.event(topic)?
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| IpcError::new(format!("listener on {}", topic.event()), e))?,
+            )
+        } else {
+            None
+        };
+        Ok(Sub {
+            subscriber,
+            listener,
+            topic,
+            counts: Box::new(move || {
+                let d = svc.dynamic_config();
+                (d.number_of_publishers(), d.number_of_subscribers())
+            }),
+        })
+    }
+}
+
+/// Publisher side of a topic.
+pub struct Pub<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Option<Notifier<ipc::Service>>,
+    run_id: u64,
+    topic: Topic,
+    counts: Box<dyn Fn() -> (usize, usize)>,
+}
+
+impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Pub<T> {
+    /// Send a value as it is, then wake the subscribers.
+    pub fn send_raw(&self, value: T) -> Result<(), IpcError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| IpcError::new(format!("loan on {}", self.topic.service()), e))?;
+        sample
+            .write_payload(value)
+            .send()
+            .map_err(|e| IpcError::new(format!("send on {}", self.topic.service()), e))?;
+        if let Some(n) = &self.notifier {
+            n.notify()
+                .map_err(|e| IpcError::new(format!("notify on {}", self.topic.event()), e))?;
+        }
+        Ok(())
+    }
+
+    /// Publishers and subscribers connected to the topic right now.
+    pub fn connections(&self) -> (usize, usize) {
+        (self.counts)()
+    }
+}
+
+impl<T: Sample> Pub<T> {
+    /// Stamp the header (run id, frame, time, publish time) and send. Returns the publish
+    /// time [ns].
+    pub fn send(&self, mut value: T, frame: u64, sim_time_s: f64) -> Result<u64, IpcError> {
+        let now = clock::monotonic_ns();
+        *value.header_mut() = Header {
+            run_id: self.run_id,
+            frame,
+            sim_time_s,
+            publish_ns: now,
+        };
+        self.send_raw(value)?;
+        Ok(now)
+    }
+}
+
+/// Subscriber side of a topic.
+pub struct Sub<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Option<Listener<ipc::Service>>,
+    topic: Topic,
+    counts: Box<dyn Fn() -> (usize, usize)>,
+}
+
+impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sub<T> {
+    /// The next queued sample, copied out (the shared slot is released at once).
+    pub fn try_recv(&self) -> Result<Option<T>, IpcError> {
+        match self.subscriber.receive() {
+            Ok(Some(s)) => Ok(Some(*s)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(IpcError::new(
+                format!("receive on {}", self.topic.service()),
+                e,
+            )),
+        }
+    }
+
+    /// Sleep until a publisher notifies or `timeout` passes. Returns at once if a wake-up is
+    /// pending; call [`Sub::try_recv`] first so that a sample already queued is not missed.
+    /// A signal (SIGTERM, a debugger, job control) interrupting the sleep is not an error:
+    /// the wait returns early and the caller checks its stop flag.
+    /// A polling subscriber just sleeps for `timeout`.
+    pub fn wait(&self, timeout: Duration) -> Result<(), IpcError> {
+        let Some(listener) = &self.listener else {
+            std::thread::sleep(timeout);
+            return Ok(());
+        };
+        match listener.timed_wait(|_| {}, timeout) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(IpcError::new(format!("wait on {}", self.topic.event()), e)),
+        }
+    }
+
+    /// Publishers and subscribers connected to the topic right now.
+    pub fn connections(&self) -> (usize, usize) {
+        (self.counts)()
+    }
+}

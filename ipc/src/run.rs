@@ -1,0 +1,199 @@
+//! A run's iceoryx2 domain: its own root directory and file prefix, so two runs on one
+//! machine never see each other's samples, and everything a run leaves behind can be found
+//! and removed by name.
+//!
+//! Layout: iceoryx2's node and service files live under `<base>/<run id>/`; its shared
+//! memory lives in `/dev/shm/hil<run id>_*`. The launcher holds an exclusive `flock` on
+//! `<base>/<run id>.lock` for the run's lifetime: a run whose lock can be taken is dead,
+//! and [`remove_stale_runs`] deletes what it left. A held `flock` is released by the
+//! kernel when its holder dies, even by SIGKILL, so this needs no pid bookkeeping.
+
+use crate::IpcError;
+use iceoryx2::config::Config;
+use iceoryx2::prelude::*;
+use std::fs::File;
+use std::os::fd::AsRawFd;
+use std::path::{Path as StdPath, PathBuf};
+
+/// Default base directory of the runs' iceoryx2 files.
+pub const DEFAULT_BASE: &str = "/tmp/iceoryx2/hil";
+
+/// Where shared memory segments live on Linux.
+pub const SHM_DIR: &str = "/dev/shm";
+
+/// The iceoryx2 domain of one run.
+#[derive(Clone)]
+pub struct RunDomain {
+    run_id: u64,
+    base: PathBuf,
+    config: Config,
+}
+
+impl std::fmt::Debug for RunDomain {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "RunDomain({:016x} in {})",
+            self.run_id,
+            self.base.display()
+        )
+    }
+}
+
+/// File prefix of a run's shared memory.
+pub fn shm_prefix(run_id: u64) -> String {
+    format!("hil{run_id:016x}_")
+}
+
+impl RunDomain {
+    /// The domain of `run_id` under `base` (usually [`DEFAULT_BASE`]).
+    pub fn new(run_id: u64, base: &StdPath) -> Result<Self, IpcError> {
+        let mut config = Config::default();
+        let prefix = shm_prefix(run_id);
+        config.global.prefix =
+            FileName::new(prefix.as_bytes()).map_err(|e| IpcError::new("prefix", e))?;
+        let root = base.join(format!("{run_id:016x}"));
+        let root_str = root
+            .to_str()
+            .ok_or_else(|| IpcError::msg("base path is not UTF-8"))?;
+        let path = Path::new(root_str.as_bytes())
+            .map_err(|e| IpcError::new(format!("root path {root_str}"), e))?;
+        config.global.set_root_path(&path);
+        Ok(Self {
+            run_id,
+            base: base.to_owned(),
+            config,
+        })
+    }
+
+    /// The run id.
+    pub fn run_id(&self) -> u64 {
+        self.run_id
+    }
+
+    /// The iceoryx2 configuration of this run.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The run's iceoryx2 directory.
+    pub fn root(&self) -> PathBuf {
+        self.base.join(format!("{:016x}", self.run_id))
+    }
+
+    /// Files of this run still present: iceoryx2's directory entries and shared memory.
+    pub fn leftovers(&self) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        let root = self.root();
+        if root.exists() {
+            collect_files(&root, &mut out);
+            out.push(root);
+        }
+        let prefix = shm_prefix(self.run_id);
+        if let Ok(rd) = std::fs::read_dir(SHM_DIR) {
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    out.push(e.path());
+                }
+            }
+        }
+        out
+    }
+
+    /// Remove everything of this run (call when no process of it is alive).
+    pub fn remove_all(&self) -> usize {
+        let files = self.leftovers();
+        let n = files.len();
+        let _ = std::fs::remove_dir_all(self.root());
+        for f in files {
+            let _ = std::fs::remove_file(&f);
+        }
+        let _ = std::fs::remove_file(self.lock_path());
+        n
+    }
+
+    fn lock_path(&self) -> PathBuf {
+        self.base.join(format!("{:016x}.lock", self.run_id))
+    }
+
+    /// Take the run's liveness lock (held until the returned guard is dropped).
+    pub fn lock(&self) -> Result<RunLock, IpcError> {
+        std::fs::create_dir_all(&self.base)
+            .map_err(|e| IpcError::new(format!("creating {}", self.base.display()), e))?;
+        let path = self.lock_path();
+        let file = File::create(&path)
+            .map_err(|e| IpcError::new(format!("creating {}", path.display()), e))?;
+        if !try_flock(&file) {
+            return Err(IpcError::msg(format!(
+                "run {:016x} is already locked",
+                self.run_id
+            )));
+        }
+        Ok(RunLock { _file: file })
+    }
+}
+
+fn collect_files(dir: &StdPath, out: &mut Vec<PathBuf>) {
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                collect_files(&p, out);
+            }
+            out.push(p);
+        }
+    }
+}
+
+fn try_flock(f: &File) -> bool {
+    // SAFETY: flock on a valid, owned descriptor.
+    unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
+}
+
+/// Held by the launcher for the run's lifetime: proves the run is alive.
+pub struct RunLock {
+    _file: File,
+}
+
+/// What [`remove_stale_runs`] found.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct StaleReport {
+    /// Dead runs removed.
+    pub runs: Vec<u64>,
+    /// Files and directories removed.
+    pub files: usize,
+}
+
+/// Remove the files of every run under `base` whose launcher is gone (its lock is free or
+/// missing): its iceoryx2 directory, its lock file and its `/dev/shm/hil<id>_*` segments.
+/// Only runs with a directory or lock under `base` are considered, so runs of another base
+/// directory (another user, a test) are never touched.
+pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
+    let mut report = StaleReport::default();
+    let mut ids = std::collections::BTreeSet::new();
+    if let Ok(rd) = std::fs::read_dir(base) {
+        for e in rd.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let stem = name.strip_suffix(".lock").unwrap_or(&name);
+            if stem.len() == 16
+                && let Ok(id) = u64::from_str_radix(stem, 16)
+            {
+                ids.insert(id);
+            }
+        }
+    }
+    for id in ids {
+        let Ok(domain) = RunDomain::new(id, base) else {
+            continue;
+        };
+        let alive = match File::options().write(true).open(domain.lock_path()) {
+            Ok(f) => !try_flock(&f), // taken: the launcher is alive
+            Err(_) => false,         // no lock at all: nobody owns the files
+        };
+        if !alive {
+            report.files += domain.remove_all();
+            report.runs.push(id);
+        }
+    }
+    report
+}

@@ -1,0 +1,219 @@
+//! The samples exchanged each frame: `#[repr(C)]`, fixed size, no pointers, so they live in
+//! shared memory as they are. Every one starts with a [`Header`]. Each type name carries a
+//! version: a layout change then fails loudly (`IncompatibleTypes`) instead of being read as
+//! garbage by an old peer.
+//!
+//! Timing fields are measured by the process that receives a sample and travel downstream
+//! in its own output, so the real-time processes never write a file or a histogram log:
+//! the launcher turns them into histograms.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Common header of every sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct Header {
+    /// Run this sample belongs to (random per run, chosen by the launcher).
+    pub run_id: u64,
+    /// Base frame index k.
+    pub frame: u64,
+    /// Simulation time of the frame, k * dt [s].
+    pub sim_time_s: f64,
+    /// Sender's CLOCK_MONOTONIC time just before publishing [ns].
+    pub publish_ns: u64,
+}
+
+/// Flag bits of [`PlantState::flags`] and the other samples' `flags`.
+pub mod flags {
+    /// Last sample of the run: the state is x(t_N), after the last frame; downstream
+    /// processes forward it and stop.
+    pub const FINAL: u32 = 1;
+    /// The plant left its envelope; the run ends at this frame.
+    pub const DIVERGED: u32 = 2;
+    /// The previous frame missed its deadline: the plant integrated it with the positions
+    /// it had before.
+    pub const PREV_MISSED: u32 = 4;
+    /// On a command: this frame is a controller frame and the command is fresh.
+    pub const FRESH: u32 = 8;
+    /// On a command: the controller held its last command (ill-conditioned G1/G2).
+    pub const HELD: u32 = 16;
+}
+
+/// plant -> sensor (and the launcher, the recorder): the true state x(t_k).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("hil::PlantStateV1")]
+#[repr(C)]
+pub struct PlantState {
+    /// Header; `frame` = k.
+    pub header: Header,
+    /// x(t_k) in the model's order and units (ft/s, rad, rad/s, ft, percent).
+    pub state: [f64; 13],
+    /// Surface effectiveness `[elevator, aileron, rudder]` in force during frame k.
+    pub effectiveness: [f64; 3],
+    /// Surface positions the plant applied over frame k-1 `[throttle, elevator_deg,
+    /// aileron_deg, rudder_deg]` (its actuator sample, or the held one after a miss).
+    pub applied_prev: [f64; 4],
+    /// Frame k-1: plant's publish of x(t_{k-1}) to its receipt of the frame k-1 positions
+    /// [ns]; 0 when they never came (missed).
+    pub turnaround_prev_ns: u64,
+    /// Frame k-1: actuator -> plant hop, receive time minus the positions' publish time [ns].
+    pub hop_in_prev_ns: u64,
+    /// Frame k-1: plant compute time (integration and envelope check) [ns].
+    pub compute_prev_ns: u64,
+    /// Frame k: wake-up lateness against the absolute schedule t0 + k dt [ns] (real-time
+    /// mode; 0 in lockstep).
+    pub wake_late_ns: u64,
+    /// Bits of [`flags`].
+    pub flags: u32,
+    /// Deadline misses so far.
+    pub misses: u32,
+    /// Late positions discarded so far.
+    pub late_discarded: u32,
+    /// Samples rejected so far (wrong run, frame out of order, non-finite).
+    pub rejected: u32,
+}
+
+/// sensor -> controller: the measurement of x(t_k).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("hil::MeasurementV1")]
+#[repr(C)]
+pub struct Measurement {
+    /// Header; `frame` = k.
+    pub header: Header,
+    /// y(t_k), same order and units as the state.
+    pub measured: [f64; 13],
+    /// plant -> sensor hop [ns].
+    pub hop_in_ns: u64,
+    /// Sensor compute time [ns].
+    pub compute_ns: u64,
+    /// Bits of [`flags`] (FINAL forwarded).
+    pub flags: u32,
+    /// Samples rejected so far.
+    pub rejected: u32,
+}
+
+/// controller -> actuator: the command in force for frame k, and on controller frames the
+/// controller's telemetry.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("hil::CommandV1")]
+#[repr(C)]
+pub struct Command {
+    /// Header; `frame` = k.
+    pub header: Header,
+    /// `[throttle, elevator_deg, aileron_deg, rudder_deg]`, saturated.
+    pub command: [f64; 4],
+    /// Filtered reference x1d(k) `[alpha, beta, phi]` [rad].
+    pub reference_rad: [f64; 3],
+    /// Virtual control x2d(k) `[p, q, r]` [rad/s].
+    pub virtual_rates_rad_s: [f64; 3],
+    /// Network 1 output [rad].
+    pub nn1_output: [f64; 3],
+    /// Network 2 output [rad/s].
+    pub nn2_output: [f64; 3],
+    /// Prediction errors eps1 [rad].
+    pub eps1: [f64; 3],
+    /// Prediction errors eps2 [rad/s].
+    pub eps2: [f64; 3],
+    /// `|W1|, |V1|, |W2|, |V2|` (Frobenius).
+    pub nn_norms: [f64; 4],
+    /// Condition numbers of G1 and G2.
+    pub condition: [f64; 2],
+    /// sensor -> controller hop [ns].
+    pub hop_in_ns: u64,
+    /// Controller compute time [ns].
+    pub compute_ns: u64,
+    /// Bits of [`flags`] (FRESH on controller frames, HELD, FINAL).
+    pub flags: u32,
+    /// Which of `[elevator, aileron, rudder]` saturation clipped (bit 0, 1, 2).
+    pub saturated: u32,
+    /// Samples rejected so far.
+    pub rejected: u32,
+    /// Padding to 8 bytes.
+    pub reserved: u32,
+}
+
+/// actuator -> plant: the surface positions for frame k.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("hil::SurfacesV1")]
+#[repr(C)]
+pub struct Surfaces {
+    /// Header; `frame` = k.
+    pub header: Header,
+    /// `[throttle, elevator_deg, aileron_deg, rudder_deg]` applied over frame k.
+    pub positions: [f64; 4],
+    /// controller -> actuator hop [ns].
+    pub hop_in_ns: u64,
+    /// Actuator compute time [ns].
+    pub compute_ns: u64,
+    /// Bits of [`flags`] (FINAL forwarded).
+    pub flags: u32,
+    /// Samples rejected so far.
+    pub rejected: u32,
+}
+
+/// What the launcher tells the processes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[type_name("hil::RunControlV1")]
+#[repr(C)]
+pub struct RunControl {
+    /// Run id.
+    pub run_id: u64,
+    /// [`RunControl::START`] or [`RunControl::STOP`].
+    pub command: u32,
+    /// Padding.
+    pub reserved: u32,
+    /// Real-time mode: CLOCK_MONOTONIC time of frame 0 [ns].
+    pub t0_ns: u64,
+}
+
+impl RunControl {
+    /// Start the frames (t0 given).
+    pub const START: u32 = 1;
+    /// Leave after the final frame (or now).
+    pub const STOP: u32 = 2;
+}
+
+/// A sample type carried on one topic.
+pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
+    /// The topic it travels on.
+    const TOPIC: crate::Topic;
+    /// Its header.
+    fn header(&self) -> &Header;
+    /// Its header, to stamp.
+    fn header_mut(&mut self) -> &mut Header;
+    /// Flags, if the type has them.
+    fn flags(&self) -> u32;
+    /// Whether every value a receiver acts on is finite.
+    fn is_finite(&self) -> bool;
+}
+
+macro_rules! sample {
+    ($t:ty, $topic:expr, $($field:ident),+) => {
+        impl Sample for $t {
+            fn is_finite(&self) -> bool {
+                self.header.sim_time_s.is_finite() $(&& self.$field.iter().all(|v| v.is_finite()))+
+            }
+            const TOPIC: crate::Topic = $topic;
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+            fn flags(&self) -> u32 {
+                self.flags
+            }
+        }
+    };
+}
+
+sample!(
+    PlantState,
+    crate::Topic::State,
+    state,
+    effectiveness,
+    applied_prev
+);
+sample!(Measurement, crate::Topic::Measurement, measured);
+sample!(Command, crate::Topic::Command, command, reference_rad);
+sample!(Surfaces, crate::Topic::Surfaces, positions);

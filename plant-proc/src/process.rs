@@ -1,0 +1,178 @@
+//! The plant in the process set, and the timing master of the frame chain.
+//!
+//! Frame k: publish x(t_k); wait for the actuator's frame-k positions; integrate to
+//! t_{k+1}. In lockstep the wait has no deadline (a watchdog only). In real-time mode frame
+//! k starts at the absolute time t0 + k dt and the positions are due at
+//! t0 + (k+1) dt - plant_budget: if they are late the plant integrates with the positions
+//! it had (a deadline miss), and the late sample is discarded when it arrives.
+
+use crate::{Plant, PlantError};
+use f16_model::{Control, N_STATES};
+use ipc::{PlantState, Surfaces, Topic, clock, flags};
+use runtime::{Ctx, Inbox, Outcome, ProcessError};
+use scenario::Mode;
+use sha2::{Digest, Sha256};
+use std::time::Duration;
+
+/// Timing of the frame before the one being published.
+#[derive(Debug, Clone, Copy, Default)]
+struct PrevFrame {
+    turnaround_ns: u64,
+    hop_in_ns: u64,
+    compute_ns: u64,
+    missed: bool,
+}
+
+/// Run the frames, then publish the FINAL state and wait for the launcher's STOP.
+pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
+    let mode = ctx.mode();
+    let mut plant = Plant::new(&ctx.scenario).map_err(|e| ProcessError::Model(e.to_string()))?;
+    let mut inbox = ctx.input::<Surfaces>(Topic::Surfaces, "actuator positions")?;
+    let out = ctx.endpoint.publisher::<PlantState>(Topic::State)?;
+    let s = &ctx.scenario;
+    let frames = s.frames();
+    let dt_s = s.base_period_s();
+    let dt_ns = (dt_s * 1e9).round() as u64;
+    let budget_ns = (s.pipeline.plant_budget_us * 1e3).round() as u64;
+    let spin_ns = (s.pipeline.realtime.spin_us * 1e3).round() as u64;
+    let abort_after = s.pipeline.abort_after_consecutive_misses;
+    let mut applied: Control = plant.trim().control;
+    ctx.enter_realtime();
+    let t0 = ctx.wait_start()?;
+    let watchdog = ctx.watchdog();
+
+    let mut digest = Sha256::new();
+    let mut prev = PrevFrame::default();
+    let (mut misses, mut consecutive) = (0u64, 0u64);
+    let mut max_wake_late = 0u64;
+    let mut diverged: Option<(f64, String)> = None;
+    let mut k = 0u64;
+    while k < frames {
+        let scheduled = t0 + k * dt_ns;
+        let wake_late_ns = if mode == Mode::Realtime {
+            sleep_until(scheduled, spin_ns);
+            clock::monotonic_ns().saturating_sub(scheduled)
+        } else {
+            0
+        };
+        max_wake_late = max_wake_late.max(wake_late_ns);
+        let x = *plant.state();
+        for v in &x {
+            digest.update(v.to_le_bytes());
+        }
+        let sample = state_sample(&plant, &applied, &prev, wake_late_ns, misses, &inbox, 0);
+        let published = out.send(sample, k, plant.time_s())?;
+
+        let deadline = (mode == Mode::Realtime).then(|| t0 + (k + 1) * dt_ns - budget_ns);
+        let got = inbox.next(k, deadline, watchdog)?;
+        prev = match got {
+            Some(r) if r.sample.header.frame == k && !r.is_final() => {
+                applied = Control::from_array(r.sample.positions);
+                consecutive = 0;
+                PrevFrame {
+                    turnaround_ns: r.recv_ns.saturating_sub(published),
+                    hop_in_ns: r.hop_ns(),
+                    ..PrevFrame::default()
+                }
+            }
+            _ => {
+                // Deadline passed: hold the last positions (lockstep never gets here).
+                misses += 1;
+                consecutive += 1;
+                if consecutive >= abort_after {
+                    return Err(ProcessError::Model(format!(
+                        "{consecutive} consecutive deadline misses at frame {k}: the actuator positions stopped arriving"
+                    )));
+                }
+                PrevFrame {
+                    missed: true,
+                    ..PrevFrame::default()
+                }
+            }
+        };
+        let c0 = clock::monotonic_ns();
+        let stepped = plant.step(&applied);
+        prev.compute_ns = clock::monotonic_ns() - c0;
+        k += 1;
+        match stepped {
+            Ok(()) => {}
+            Err(PlantError::Diverged { t_s, reason }) => {
+                diverged = Some((t_s, reason));
+                break;
+            }
+            Err(e) => return Err(ProcessError::Model(e.to_string())),
+        }
+    }
+    // The FINAL marker: x(t_k) after the last frame, carrying that frame's timing.
+    let fin = flags::FINAL
+        | if diverged.is_some() {
+            flags::DIVERGED
+        } else {
+            0
+        };
+    let last = state_sample(&plant, &applied, &prev, 0, misses, &inbox, fin);
+    out.send(last, k, plant.time_s())?;
+    ctx.wait_stop(Duration::from_secs(10))?;
+    let hex: String = digest
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    Ok(Outcome {
+        frames: k,
+        inbox: inbox.counters,
+        extra: serde_json::json!({
+            "trajectory_digest": hex,
+            "misses": misses,
+            "late_discarded": inbox.counters.late,
+            "max_wake_late_ns": max_wake_late,
+            "diverged_at_s": diverged.as_ref().map(|d| d.0),
+            "diverged_reason": diverged.as_ref().map(|d| d.1.clone()),
+        }),
+    })
+}
+
+fn state_sample(
+    plant: &Plant,
+    applied: &Control,
+    prev: &PrevFrame,
+    wake_late_ns: u64,
+    misses: u64,
+    inbox: &Inbox<Surfaces>,
+    extra_flags: u32,
+) -> PlantState {
+    let mut state = [0.0; N_STATES];
+    state.copy_from_slice(plant.state());
+    PlantState {
+        state,
+        effectiveness: plant.aero_adjust().effectiveness,
+        applied_prev: applied.as_array(),
+        turnaround_prev_ns: prev.turnaround_ns,
+        hop_in_prev_ns: prev.hop_in_ns,
+        compute_prev_ns: prev.compute_ns,
+        wake_late_ns,
+        flags: extra_flags | if prev.missed { flags::PREV_MISSED } else { 0 },
+        misses: misses as u32,
+        late_discarded: inbox.counters.late as u32,
+        rejected: inbox.counters.rejected() as u32,
+        ..PlantState::default()
+    }
+}
+
+/// Sleep to `deadline_ns` on the absolute clock; with `spin_ns` > 0, sleep to
+/// `deadline_ns - spin_ns` and spin the rest (trades CPU for a punctual wake-up).
+fn sleep_until(deadline_ns: u64, spin_ns: u64) {
+    if spin_ns == 0 {
+        while clock::monotonic_ns() < deadline_ns {
+            clock::sleep_until_ns(deadline_ns);
+            if runtime::signals::stop_requested() {
+                return;
+            }
+        }
+        return;
+    }
+    clock::sleep_until_ns(deadline_ns.saturating_sub(spin_ns));
+    while clock::monotonic_ns() < deadline_ns {
+        std::hint::spin_loop();
+    }
+}

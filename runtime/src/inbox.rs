@@ -1,0 +1,199 @@
+//! Validated input: every sample a process acts on belongs to this run, is the frame it
+//! expects, and holds finite values. Anything else is counted and rejected, never used.
+
+use crate::signals;
+use ipc::{Sample, Sub, clock, flags};
+use serde::Serialize;
+use std::time::{Duration, Instant};
+
+/// Why a wait ended without a sample.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WaitError {
+    /// Nothing valid arrived within the watchdog time.
+    #[error("no {what} for {waited_s:.1} s while waiting for frame {frame} (watchdog)")]
+    Watchdog {
+        /// What was awaited.
+        what: String,
+        /// Frame awaited.
+        frame: u64,
+        /// Seconds waited.
+        waited_s: f64,
+    },
+    /// A frame was skipped in lockstep, where every frame must arrive in order.
+    #[error(
+        "{what}: got frame {got} while expecting frame {expected} (lockstep needs every frame in order)"
+    )]
+    OutOfOrder {
+        /// Topic.
+        what: String,
+        /// Frame expected.
+        expected: u64,
+        /// Frame received.
+        got: u64,
+    },
+    /// A signal asked the process to stop.
+    #[error("stopped by {}", signals::name(signals::stop_signal()))]
+    Stopped,
+    /// The transport failed.
+    #[error("{0}")]
+    Ipc(String),
+}
+
+/// Counters of rejected and discarded input.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct InboxCounters {
+    /// Samples accepted.
+    pub accepted: u64,
+    /// Samples of another run (wrong run id).
+    pub wrong_run: u64,
+    /// Samples with non-finite values.
+    pub non_finite: u64,
+    /// Samples of a frame already passed (late), discarded.
+    pub late: u64,
+    /// Frames skipped because a newer one arrived first (real-time only).
+    pub skipped: u64,
+}
+
+impl InboxCounters {
+    /// Rejected samples of any kind.
+    pub fn rejected(&self) -> u64 {
+        self.wrong_run + self.non_finite
+    }
+}
+
+/// A sample with its receive time.
+#[derive(Debug, Clone, Copy)]
+pub struct Received<T> {
+    /// The sample.
+    pub sample: T,
+    /// CLOCK_MONOTONIC at receipt [ns].
+    pub recv_ns: u64,
+}
+
+impl<T: Sample> Received<T> {
+    /// Receive time minus the sender's publish time [ns].
+    pub fn hop_ns(&self) -> u64 {
+        self.recv_ns.saturating_sub(self.sample.header().publish_ns)
+    }
+
+    /// Whether it is the run's FINAL marker.
+    pub fn is_final(&self) -> bool {
+        self.sample.flags() & flags::FINAL != 0
+    }
+}
+
+/// One validated input topic.
+pub struct Inbox<T: Sample> {
+    sub: Sub<T>,
+    run_id: u64,
+    strict_order: bool,
+    poll: bool,
+    what: &'static str,
+    /// Counters so far.
+    pub counters: InboxCounters,
+}
+
+impl<T: Sample> Inbox<T> {
+    /// Validate samples of `run_id`; `strict_order` (lockstep) makes a skipped frame a fault;
+    /// `poll` yields the CPU between polls instead of sleeping on the event.
+    pub fn new(
+        sub: Sub<T>,
+        run_id: u64,
+        strict_order: bool,
+        poll: bool,
+        what: &'static str,
+    ) -> Self {
+        Self {
+            sub,
+            run_id,
+            strict_order,
+            poll,
+            what,
+            counters: InboxCounters::default(),
+        }
+    }
+
+    /// The next valid sample of frame `expected` (or later, in real-time mode; or a FINAL
+    /// marker), waiting at most until `deadline_ns` (CLOCK_MONOTONIC) if given, else until
+    /// the watchdog fires. `Ok(None)` means the deadline passed.
+    pub fn next(
+        &mut self,
+        expected: u64,
+        deadline_ns: Option<u64>,
+        watchdog: Duration,
+    ) -> Result<Option<Received<T>>, WaitError> {
+        let started = Instant::now();
+        loop {
+            while let Some(sample) = self
+                .sub
+                .try_recv()
+                .map_err(|e| WaitError::Ipc(e.to_string()))?
+            {
+                let recv_ns = clock::monotonic_ns();
+                if let Some(r) = self.check(sample, expected, recv_ns)? {
+                    return Ok(Some(r));
+                }
+            }
+            if signals::stop_requested() {
+                return Err(WaitError::Stopped);
+            }
+            let now = clock::monotonic_ns();
+            let slice = match deadline_ns {
+                Some(d) if now >= d => return Ok(None),
+                Some(d) => Duration::from_nanos(d - now).min(Duration::from_millis(50)),
+                None => {
+                    if started.elapsed() > watchdog {
+                        return Err(WaitError::Watchdog {
+                            what: self.what.to_string(),
+                            frame: expected,
+                            waited_s: started.elapsed().as_secs_f64(),
+                        });
+                    }
+                    Duration::from_millis(50)
+                }
+            };
+            if self.poll {
+                // SAFETY: sched_yield has no preconditions.
+                unsafe { libc::sched_yield() };
+                continue;
+            }
+            self.sub
+                .wait(slice)
+                .map_err(|e| WaitError::Ipc(e.to_string()))?;
+        }
+    }
+
+    fn check(
+        &mut self,
+        s: T,
+        expected: u64,
+        recv_ns: u64,
+    ) -> Result<Option<Received<T>>, WaitError> {
+        let h = s.header();
+        if h.run_id != self.run_id {
+            self.counters.wrong_run += 1;
+            return Ok(None);
+        }
+        let fin = s.flags() & flags::FINAL != 0;
+        if !fin && !s.is_finite() {
+            self.counters.non_finite += 1;
+            return Ok(None);
+        }
+        if h.frame < expected && !fin {
+            self.counters.late += 1;
+            return Ok(None);
+        }
+        if h.frame > expected && !fin {
+            if self.strict_order {
+                return Err(WaitError::OutOfOrder {
+                    what: self.what.to_string(),
+                    expected,
+                    got: h.frame,
+                });
+            }
+            self.counters.skipped += h.frame - expected;
+        }
+        self.counters.accepted += 1;
+        Ok(Some(Received { sample: s, recv_ns }))
+    }
+}

@@ -1,0 +1,295 @@
+//! What every process of the frame chain needs around its loop, in one place: the common
+//! arguments, signal handling that ends the loop cleanly, real-time scheduling set-up,
+//! validated inputs ([`Inbox`]), and the report a process leaves for the launcher.
+//!
+//! A process binary is `runtime::main("sensor", |ctx| sensor_proc::process::run(ctx))`.
+#![warn(missing_docs)]
+
+mod inbox;
+pub mod sched;
+pub mod signals;
+pub mod testing;
+
+pub use inbox::{Inbox, InboxCounters, Received, WaitError};
+
+use clap::Parser;
+use ipc::{Delivery, Endpoint, RunControl, RunDomain, Sub, Topic};
+use scenario::{Mode, Scenario};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// Arguments every process binary takes (the launcher passes them).
+#[derive(Debug, Parser)]
+pub struct ProcessArgs {
+    /// The run's resolved scenario (`DIR/config.toml`).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Run id (16 hex digits).
+    #[arg(long, value_parser = parse_run_id)]
+    pub run_id: u64,
+    /// Output directory of the run; the process writes `proc/<name>.json` there.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Base directory of the runs' iceoryx2 files.
+    #[arg(long, default_value = ipc::run::DEFAULT_BASE)]
+    pub ipc_base: PathBuf,
+}
+
+fn parse_run_id(s: &str) -> Result<u64, String> {
+    u64::from_str_radix(s, 16).map_err(|e| format!("not a 16-digit hex run id: {e}"))
+}
+
+/// Why a process stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    /// The configuration could not be used.
+    #[error("{0}")]
+    Config(String),
+    /// The transport failed.
+    #[error("{0}")]
+    Ipc(#[from] ipc::IpcError),
+    /// Waiting for an input failed (watchdog, peer fault, signal).
+    #[error("{0}")]
+    Wait(#[from] WaitError),
+    /// The model refused to go on.
+    #[error("{0}")]
+    Model(String),
+}
+
+impl ProcessError {
+    /// Exit code: 2 for configuration, 3 when stopped by a signal, 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            ProcessError::Config(_) => 2,
+            ProcessError::Wait(WaitError::Stopped) => 3,
+            _ => 1,
+        }
+    }
+}
+
+/// Everything a process loop gets.
+pub struct Ctx {
+    /// Short name (`plant`, `sensor`, `controller`, `actuator`).
+    pub name: &'static str,
+    /// The run's scenario.
+    pub scenario: Scenario,
+    /// The run's iceoryx2 endpoint.
+    pub endpoint: Endpoint,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Subscriber of the launcher's control topic.
+    pub control: Sub<RunControl>,
+    /// Warnings from the scheduling set-up.
+    pub warnings: Vec<String>,
+}
+
+impl Ctx {
+    /// The run's mode.
+    pub fn mode(&self) -> Mode {
+        self.scenario.pipeline.mode
+    }
+
+    /// Lockstep watchdog, or the real-time one (the plant's own deadlines bound its waits;
+    /// the other stages wait as long as the plant keeps publishing).
+    pub fn watchdog(&self) -> Duration {
+        Duration::from_secs_f64(self.scenario.pipeline.watchdog_s)
+    }
+
+    /// A validated input on `topic`, with the run's ordering and wait policy.
+    pub fn input<T: ipc::Sample>(
+        &self,
+        topic: Topic,
+        what: &'static str,
+    ) -> Result<Inbox<T>, ProcessError> {
+        let sub = self
+            .endpoint
+            .subscriber::<T>(topic, ipc::qos::CHAIN_BUFFER)?;
+        let p = &self.scenario.pipeline;
+        Ok(Inbox::new(
+            sub,
+            self.endpoint.domain().run_id(),
+            p.mode == Mode::Lockstep,
+            p.wait == scenario::WaitStrategy::Poll,
+            what,
+        ))
+    }
+
+    /// Wait for the launcher's START; returns its t0 [ns].
+    pub fn wait_start(&self) -> Result<u64, ProcessError> {
+        let timeout = Duration::from_secs_f64(self.scenario.pipeline.connect_timeout_s * 2.0);
+        let until = std::time::Instant::now() + timeout;
+        loop {
+            while let Some(c) = self.control.try_recv()? {
+                if c.run_id == self.endpoint.domain().run_id() && c.command == RunControl::START {
+                    return Ok(c.t0_ns);
+                }
+                if c.command == RunControl::STOP {
+                    return Err(WaitError::Stopped.into());
+                }
+            }
+            if signals::stop_requested() {
+                return Err(WaitError::Stopped.into());
+            }
+            if std::time::Instant::now() > until {
+                return Err(WaitError::Watchdog {
+                    what: "the launcher's start".into(),
+                    frame: 0,
+                    waited_s: timeout.as_secs_f64(),
+                }
+                .into());
+            }
+            self.control.wait(Duration::from_millis(20))?;
+        }
+    }
+
+    /// After the final frame: keep the ports (so the last samples stay readable) until the
+    /// launcher says STOP, a signal arrives, or `timeout` passes.
+    pub fn wait_stop(&self, timeout: Duration) -> Result<(), ProcessError> {
+        let until = std::time::Instant::now() + timeout;
+        while std::time::Instant::now() < until && !signals::stop_requested() {
+            while let Some(c) = self.control.try_recv()? {
+                if c.command == RunControl::STOP {
+                    return Ok(());
+                }
+            }
+            self.control.wait(Duration::from_millis(20))?;
+        }
+        Ok(())
+    }
+
+    /// Apply the real-time settings of this process (real-time mode only); call after every
+    /// port is open, so start-up allocation is done before memory is locked.
+    pub fn enter_realtime(&mut self) {
+        if self.mode() != Mode::Realtime {
+            return;
+        }
+        let rt = &self.scenario.pipeline.realtime;
+        let w = sched::apply(&sched::Settings {
+            core: rt.cores.get(self.name),
+            fifo_priority: rt.fifo_priority.get(self.name),
+            lock_memory: rt.lock_memory,
+            timer_slack_ns: rt.timer_slack_ns,
+        });
+        for line in &w {
+            eprintln!("warning: {}-proc: {line}", self.name);
+        }
+        self.warnings.extend(w);
+    }
+}
+
+/// What a process leaves in `DIR/proc/<name>.json`.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Report {
+    /// Process name.
+    pub process: String,
+    /// "completed", or "failed" with `error`.
+    pub status: String,
+    /// The error, when failed.
+    pub error: Option<String>,
+    /// Frames handled.
+    pub frames: u64,
+    /// Input counters.
+    pub inbox: InboxCounters,
+    /// Scheduling warnings.
+    pub warnings: Vec<String>,
+    /// Process-specific figures.
+    pub extra: serde_json::Value,
+}
+
+/// What a loop returns on success.
+pub struct Outcome {
+    /// Frames handled.
+    pub frames: u64,
+    /// Input counters.
+    pub inbox: InboxCounters,
+    /// Process-specific figures for the report.
+    pub extra: serde_json::Value,
+}
+
+/// Run a process: parse arguments, install signal handlers, load the run's scenario, open
+/// the endpoint, run `body`, write the report, map the result to an exit code.
+pub fn main(
+    name: &'static str,
+    body: impl FnOnce(&mut Ctx) -> Result<Outcome, ProcessError>,
+) -> ExitCode {
+    let args = ProcessArgs::parse();
+    ipc::quiet_logging();
+    signals::install();
+    signals::die_with_parent();
+    let report_path = args.out.join("proc").join(format!("{name}.json"));
+    let mut report = Report {
+        process: name.to_string(),
+        ..Report::default()
+    };
+    let code = match setup(name, &args) {
+        Err(e) => {
+            eprintln!("error: {name}-proc: {e}");
+            report.status = "failed".into();
+            report.error = Some(e.to_string());
+            e.exit_code()
+        }
+        Ok(mut ctx) => {
+            let result = body(&mut ctx);
+            report.warnings = ctx.warnings.clone();
+            match result {
+                Ok(o) => {
+                    report.status = "completed".into();
+                    report.frames = o.frames;
+                    report.inbox = o.inbox;
+                    report.extra = o.extra;
+                    0
+                }
+                Err(e) => {
+                    eprintln!("error: {name}-proc: {e}");
+                    report.status = "failed".into();
+                    report.error = Some(e.to_string());
+                    e.exit_code()
+                }
+            }
+        }
+    };
+    let written =
+        std::fs::create_dir_all(report_path.parent().unwrap_or(&args.out)).and_then(|_| {
+            let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+            std::fs::write(&report_path, text)
+        });
+    if let Err(e) = written {
+        eprintln!("error: {name}-proc: writing {}: {e}", report_path.display());
+        return ExitCode::from(if code == 0 { 1 } else { code });
+    }
+    ExitCode::from(code)
+}
+
+/// The run's wake-up policy.
+pub fn wakeup(s: &Scenario) -> ipc::Wakeup {
+    match s.pipeline.wait {
+        scenario::WaitStrategy::Event => ipc::Wakeup::Event,
+        scenario::WaitStrategy::Poll => ipc::Wakeup::Poll,
+    }
+}
+
+fn setup(name: &'static str, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
+    let scenario = scenario::load(&args.config).map_err(|e| ProcessError::Config(e.to_string()))?;
+    let domain = RunDomain::new(args.run_id, &args.ipc_base)?;
+    let delivery = match scenario.pipeline.mode {
+        Mode::Lockstep => Delivery::Lossless,
+        Mode::Realtime => Delivery::DropOldest,
+    };
+    let endpoint = Endpoint::open(
+        &domain,
+        &format!("{name}-proc"),
+        delivery,
+        wakeup(&scenario),
+    )?;
+    let control = endpoint.subscriber::<RunControl>(Topic::Control, 8)?;
+    Ok(Ctx {
+        name,
+        scenario,
+        endpoint,
+        out: args.out.clone(),
+        control,
+        warnings: Vec::new(),
+    })
+}

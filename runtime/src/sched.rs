@@ -1,0 +1,63 @@
+//! Real-time set-up of a process: CPU pinning, SCHED_FIFO, mlockall, timer slack. Each
+//! step that the user lacks the right for becomes a one-line warning, not a failure.
+
+/// What to apply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Settings {
+    /// Core to pin to.
+    pub core: Option<usize>,
+    /// SCHED_FIFO priority.
+    pub fifo_priority: Option<u8>,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE).
+    pub lock_memory: bool,
+    /// prctl(PR_SET_TIMERSLACK).
+    pub timer_slack_ns: u64,
+}
+
+fn errno() -> String {
+    std::io::Error::last_os_error().to_string()
+}
+
+/// Apply the settings to the calling thread (and what it spawns later); returns warnings.
+pub fn apply(s: &Settings) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if let Some(core) = s.core {
+        let available = core_affinity::get_core_ids().unwrap_or_default();
+        match available.iter().find(|c| c.id == core) {
+            Some(id) if core_affinity::set_for_current(*id) => {}
+            Some(_) => warnings.push(format!("could not pin to core {core}; running unpinned")),
+            None => warnings.push(format!(
+                "core {core} is not available (allowed: {:?}); running unpinned",
+                available.iter().map(|c| c.id).collect::<Vec<_>>()
+            )),
+        }
+    }
+    // SAFETY: plain syscalls on the calling thread with valid arguments.
+    unsafe {
+        if libc::prctl(libc::PR_SET_TIMERSLACK, s.timer_slack_ns as libc::c_ulong) != 0 {
+            warnings.push(format!(
+                "could not set the timer slack to {} ns: {}",
+                s.timer_slack_ns,
+                errno()
+            ));
+        }
+        if s.lock_memory && libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {
+            warnings.push(format!(
+                "mlockall failed ({}); memory may page (needs CAP_IPC_LOCK or a memlock limit)",
+                errno()
+            ));
+        }
+        if let Some(p) = s.fifo_priority {
+            let param = libc::sched_param {
+                sched_priority: p as libc::c_int,
+            };
+            if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) != 0 {
+                warnings.push(format!(
+                    "SCHED_FIFO priority {p} refused ({}); running at the default policy (needs CAP_SYS_NICE or an rtprio limit)",
+                    errno()
+                ));
+            }
+        }
+    }
+    warnings
+}

@@ -1,0 +1,124 @@
+//! Helpers for the integration tests: find the built binaries, run `hil`, read what a run
+//! wrote, and look for what a run left in shared memory.
+//!
+//! The binaries are the ones `cargo test --release --workspace` just built: every crate
+//! that owns a binary has an integration test of it, so cargo builds them all before any
+//! test runs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::{Mutex, MutexGuard};
+
+/// Directory of the built binaries (this test executable lives in its `deps/`).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target profile directory");
+    for b in [
+        "hil",
+        "plant-proc",
+        "sensor-proc",
+        "controller-proc",
+        "actuator-proc",
+    ] {
+        assert!(
+            dir.join(b).is_file(),
+            "{b} not built in {}: run `cargo test --release --workspace`",
+            dir.display()
+        );
+    }
+    dir.to_owned()
+}
+
+/// The `hil` command.
+pub fn hil() -> Command {
+    Command::new(bin_dir().join("hil"))
+}
+
+/// Run `hil` with arguments and wait.
+pub fn run_hil(args: &[&str]) -> Output {
+    hil().args(args).output().expect("run hil")
+}
+
+/// A scratch directory removed on drop, with its own iceoryx2 base.
+pub struct Scratch {
+    /// The directory.
+    pub path: PathBuf,
+}
+
+impl Scratch {
+    /// A fresh directory named after `tag`.
+    pub fn new(tag: &str) -> Self {
+        let path = std::env::temp_dir().join(format!("hil-it-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).expect("scratch dir");
+        Self { path }
+    }
+
+    /// A subdirectory path (not created).
+    pub fn join(&self, p: &str) -> String {
+        self.path.join(p).display().to_string()
+    }
+
+    /// The iceoryx2 base directory for runs of this test.
+    pub fn ipc_base(&self) -> String {
+        self.join("ipc")
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+    }
+}
+
+/// `summary.json` of a run directory.
+pub fn summary(dir: &str) -> serde_json::Value {
+    let text = std::fs::read_to_string(Path::new(dir).join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("summary.json is JSON")
+}
+
+/// Files of run `run_id` (hex) in /dev/shm.
+pub fn shm_files(run_id: &str) -> Vec<String> {
+    let prefix = format!("hil{run_id}_");
+    std::fs::read_dir("/dev/shm")
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Pid of the running `<name>` process whose command line mentions `marker`.
+pub fn find_process(name: &str, marker: &str) -> Option<i32> {
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let parts: Vec<String> = cmd
+            .split(|b| *b == 0)
+            .map(|s| String::from_utf8_lossy(s).into_owned())
+            .collect();
+        let is_it = parts
+            .first()
+            .is_some_and(|p| p.ends_with(&format!("/{name}")));
+        if is_it && parts.iter().any(|p| p.contains(marker)) {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+/// The processes started by `hil run` share two cores: tests that run the pipeline take
+/// this lock so they do not slow each other into timeouts.
+pub fn pipeline_lock() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
