@@ -3,7 +3,7 @@
 
 use crate::Actuator;
 use f16_model::Control;
-use ipc::{Command, Surfaces, Topic, clock, flags};
+use ipc::{Command, Surfaces, Topic, clock, flags, measurement as m};
 use runtime::{Ctx, Outcome, ProcessError};
 use std::time::Duration;
 
@@ -16,6 +16,11 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let mut inbox = ctx.input::<Command>(Topic::Command, "command")?;
     let out = ctx.endpoint.publisher::<Surfaces>(Topic::Surfaces)?;
     let mut actuator = Actuator::new(&ctx.scenario, &trim.control);
+    let mut stats = runtime::stats::LiveStats::new(
+        &ctx.endpoint,
+        3,
+        &[m::HOP_CONTROLLER_ACTUATOR, m::COMPUTE_ACTUATOR],
+    )?;
     let dt = ctx.scenario.base_period_s();
     ctx.enter_realtime();
     ctx.wait_start()?;
@@ -45,7 +50,13 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         };
         out.send(s, k, k as f64 * dt)?;
         frame = k + 1;
+        stats.record(0, s.hop_in_ns);
+        stats.record(1, s.compute_ns);
+        stats.frames = frame;
+        stats.rejected = inbox.counters.rejected();
+        stats.tick(k, k as f64 * dt, false)?;
     }
+    stats.tick(frame, frame as f64 * dt, true)?;
     ctx.wait_stop(Duration::from_secs(10))?;
     Ok(Outcome {
         frames: frame,

@@ -2,7 +2,7 @@
 //! on controller frames (k mod decimation = 0) step the law first.
 
 use crate::Controller;
-use ipc::{Command, Measurement, Topic, clock, flags};
+use ipc::{Command, Measurement, Topic, clock, flags, measurement as m};
 use runtime::{Ctx, Outcome, ProcessError};
 use std::time::Duration;
 
@@ -15,6 +15,11 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let mut inbox = ctx.input::<Measurement>(Topic::Measurement, "measurement")?;
     let out = ctx.endpoint.publisher::<Command>(Topic::Command)?;
     let mut controller = Controller::with_trim(&ctx.scenario, &trim);
+    let mut stats = runtime::stats::LiveStats::new(
+        &ctx.endpoint,
+        2,
+        &[m::HOP_SENSOR_CONTROLLER, m::COMPUTE_CONTROLLER],
+    )?;
     let decimation = ctx.scenario.decimation();
     let dt = ctx.scenario.base_period_s();
     ctx.enter_realtime();
@@ -71,7 +76,15 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         out.send(c, k, k as f64 * dt)?;
         last = c;
         frame = k + 1;
+        stats.record(0, c.hop_in_ns);
+        if c.flags & flags::FRESH != 0 {
+            stats.record(1, c.compute_ns);
+        }
+        stats.frames = frame;
+        stats.rejected = inbox.counters.rejected();
+        stats.tick(k, k as f64 * dt, false)?;
     }
+    stats.tick(frame, frame as f64 * dt, true)?;
     ctx.wait_stop(Duration::from_secs(10))?;
     Ok(Outcome {
         frames: frame,

@@ -1,13 +1,10 @@
-//! One derivative evaluation and one RK4 step of the F-16 model.
+//! One derivative evaluation and one RK4 step of the F-16 model, with the RK4 step's ratio
+//! to the derivative (the baseline) measured in the same run.
 
-use f16_model::{AeroAdjust, Control, F16, ModelOptions, TrimSpec, trim};
+use f16_model::{AeroAdjust, F16, ModelOptions, TrimSpec, trim};
 use std::hint::black_box;
 
 fn main() {
-    divan::main();
-}
-
-fn setup() -> (F16, [f64; 13], Control) {
     let m = F16::new(ModelOptions::default());
     let t = trim(
         &m,
@@ -18,30 +15,15 @@ fn setup() -> (F16, [f64; 13], Control) {
         },
     )
     .expect("trim");
-    (m, t.state, t.control)
-}
-
-#[divan::bench]
-fn derivatives(b: divan::Bencher) {
-    let (m, x, u) = setup();
-    b.bench(|| {
-        m.derivatives(
-            black_box(&x),
-            black_box(&u),
-            black_box(&AeroAdjust::TRUE_AIRCRAFT),
-        )
+    let (x, u) = (t.state, t.control);
+    let adj = AeroAdjust::TRUE_AIRCRAFT;
+    let deriv = benchkit::time(200, || {
+        m.derivatives(black_box(&x), black_box(&u), black_box(&adj))
     });
-}
-
-#[divan::bench]
-fn rk4_step(b: divan::Bencher) {
-    let (m, x, u) = setup();
-    b.bench(|| {
-        m.rk4_step(
-            black_box(&x),
-            black_box(&u),
-            black_box(&AeroAdjust::TRUE_AIRCRAFT),
-            1e-3,
-        )
+    let rk4 = benchkit::time(200, || {
+        m.rk4_step(black_box(&x), black_box(&u), black_box(&adj), 1e-3)
     });
+    benchkit::header("F-16 model (600 ft/s, 10 000 ft trim)", "derivative");
+    benchkit::row("derivatives (13 states)", &deriv, &deriv);
+    benchkit::row("rk4_step (1 ms)", &rk4, &deriv);
 }

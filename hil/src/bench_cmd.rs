@@ -11,7 +11,11 @@ use std::process::ExitCode;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
-    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
 }
 
 /// `hil bench ...`.
@@ -30,23 +34,33 @@ fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
     }
     let dir = std::env::temp_dir().join(format!("hil-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| CliError::Failed(e.into()))?;
-    let variants = [("lockstep, event wake-ups", WaitStrategy::Event), ("lockstep, polling", WaitStrategy::Poll)];
+    let variants = [
+        ("lockstep, event wake-ups", WaitStrategy::Event, false),
+        ("lockstep, events, recording", WaitStrategy::Event, true),
+        ("lockstep, polling", WaitStrategy::Poll, false),
+    ];
     let mut sim = Vec::new();
     let mut runs: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
     let mut digests = std::collections::BTreeSet::new();
     for i in 0..a.runs {
         let t = std::time::Instant::now();
-        let (o, _) = simulate_to_csv(&base, std::io::sink()).map_err(|e| CliError::Failed(anyhow::anyhow!("{e}")))?;
+        let (o, _) = simulate_to_csv(&base, std::io::sink())
+            .map_err(|e| CliError::Failed(anyhow::anyhow!("{e}")))?;
         sim.push(t.elapsed().as_secs_f64());
         digests.insert(o.flight.trajectory_digest);
-        for (j, (_, wait)) in variants.iter().enumerate() {
+        for (j, (_, wait, record)) in variants.iter().enumerate() {
             let mut s = base.clone();
             s.pipeline.mode = Mode::Lockstep;
             s.pipeline.wait = *wait;
             let out = dir.join(format!("run-{i}-{j}"));
             std::fs::create_dir_all(&out).map_err(|e| CliError::Failed(e.into()))?;
             let cfg = write_config(&s, &out)?;
-            let r = launch(&s, &cfg, &out, &a.ipc_base).map_err(|e| CliError::Failed(e.into()))?;
+            let recording = crate::launcher::Recording {
+                file: record.then(|| out.join("run.rrd")),
+                ..Default::default()
+            };
+            let r = launch(&s, &cfg, &out, &a.ipc_base, &recording)
+                .map_err(|e| CliError::Failed(e.into()))?;
             if r.status != "completed" {
                 return Err(CliError::Failed(anyhow::anyhow!(
                     "benchmark run aborted: {}",
@@ -64,11 +78,26 @@ fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         "hil bench pipeline: {} ({t} s simulated), median of {} runs each, same machine, same run",
         base.name, a.runs
     );
-    println!("{:<28} {:>12} {:>14} {:>14}", "", "wall [ms]", "x real time", "x hil sim");
-    println!("{:<28} {:>12.1} {:>14.1} {:>14.2}", "hil sim (one process)", sim_s * 1e3, t / sim_s, 1.0);
-    for ((name, _), v) in variants.iter().zip(runs) {
+    println!(
+        "{:<28} {:>12} {:>14} {:>14}",
+        "", "wall [ms]", "x real time", "x hil sim"
+    );
+    println!(
+        "{:<28} {:>12.1} {:>14.1} {:>14.2}",
+        "hil sim (one process)",
+        sim_s * 1e3,
+        t / sim_s,
+        1.0
+    );
+    for ((name, _, _), v) in variants.iter().zip(runs) {
         let m = median(v);
-        println!("{:<28} {:>12.1} {:>14.1} {:>14.2}", name, m * 1e3, t / m, m / sim_s);
+        println!(
+            "{:<28} {:>12.1} {:>14.1} {:>14.2}",
+            name,
+            m * 1e3,
+            t / m,
+            m / sim_s
+        );
     }
     if digests.len() == 1 {
         println!("every run had the same trajectory digest");

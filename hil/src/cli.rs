@@ -135,6 +135,9 @@ pub struct RunArgs {
     /// Override the scenario's `controller.nn`.
     #[arg(long, value_enum)]
     pub nn: Option<NnArg>,
+    /// Recording.
+    #[command(flatten)]
+    pub record: RecordArgs,
     /// Base directory of iceoryx2's per-run files.
     #[arg(long, value_name = "DIR", default_value = ipc::run::DEFAULT_BASE, hide = true)]
     pub ipc_base: std::path::PathBuf,
@@ -161,6 +164,38 @@ pub enum NnArg {
     Off,
 }
 
+/// Where a run is recorded (rerun).
+#[derive(Debug, Clone, Args)]
+pub struct RecordArgs {
+    /// Write the rerun recording here (default: DIR/run.rrd).
+    #[arg(long, value_name = "FILE.rrd", conflicts_with = "no_record")]
+    pub record: Option<std::path::PathBuf>,
+    /// Do not write a recording file.
+    #[arg(long)]
+    pub no_record: bool,
+    /// Start a local rerun viewer and stream the run to it.
+    #[arg(long)]
+    pub spawn: bool,
+    /// Stream the run to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy.
+    #[arg(long, value_name = "URL")]
+    pub connect: Option<String>,
+}
+
+impl RecordArgs {
+    /// The recording of a run writing into `dir`.
+    pub fn recording(&self, dir: &std::path::Path) -> crate::launcher::Recording {
+        crate::launcher::Recording {
+            file: if self.no_record {
+                None
+            } else {
+                Some(self.record.clone().unwrap_or_else(|| dir.join("run.rrd")))
+            },
+            spawn: self.spawn,
+            connect: self.connect.clone(),
+        }
+    }
+}
+
 /// `hil sim`
 #[derive(Debug, Args)]
 pub struct SimArgs {
@@ -176,6 +211,12 @@ pub struct SimArgs {
     /// Also run with the networks off and report both.
     #[arg(long)]
     pub compare_baseline: bool,
+    /// Recording.
+    #[command(flatten)]
+    pub record: RecordArgs,
+    /// Base directory of iceoryx2's per-run files (the recorder is fed over iceoryx2).
+    #[arg(long, value_name = "DIR", default_value = ipc::run::DEFAULT_BASE, hide = true)]
+    pub ipc_base: std::path::PathBuf,
 }
 
 /// `hil model ...`

@@ -3,38 +3,19 @@
 //! resolution over 1 ns .. 10 s with 3 significant digits.
 
 use hdrhistogram::Histogram;
-use ipc::{Command, Measurement, PlantState, Surfaces, flags};
+use hdrhistogram::serialization::V2DeflateSerializer;
+use hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder;
+use ipc::{Command, Measurement, PlantState, Surfaces, flags, measurement as m};
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
 
 /// Highest trackable value [ns]: 10 s.
 pub const MAX_NS: u64 = 10_000_000_000;
 
-/// The measurements, in report order: `(name, what)`.
-pub const MEASUREMENTS: [(&str, &str); 10] = [
-    (
-        "hop_plant_sensor",
-        "plant -> sensor: receive minus publish time",
-    ),
-    ("hop_sensor_controller", "sensor -> controller"),
-    ("hop_controller_actuator", "controller -> actuator"),
-    ("hop_actuator_plant", "actuator -> plant"),
-    (
-        "turnaround",
-        "plant publishes x(t_k) -> plant receives frame k's positions",
-    ),
-    ("compute_plant", "plant: RK4 step and envelope check"),
-    ("compute_sensor", "sensor: one measurement"),
-    (
-        "compute_controller",
-        "controller: one control-law step (controller frames)",
-    ),
-    ("compute_actuator", "actuator: one frame"),
-    (
-        "wake_late_plant",
-        "plant: wake-up lateness against t0 + k dt (real-time mode)",
-    ),
-];
+/// The measurements, in report order (shared with the processes' stats).
+pub use ipc::MEASUREMENTS;
 
 /// Percentiles of one measurement [ns].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
@@ -73,10 +54,108 @@ impl Percentiles {
     }
 }
 
-/// One histogram per measurement.
+/// One histogram per measurement, and optionally its interval log.
 pub struct Latency {
     hist: Vec<Histogram<u64>>,
     realtime: bool,
+    logs: Option<IntervalLogs>,
+}
+
+/// The `DIR/latency/<measurement>.hlog` files: the standard HdrHistogram interval log (V2
+/// deflate, base64), one interval per simulated second, untagged, so HdrHistogram's own
+/// tools (the Java `HistogramLogProcessor`, Python `hdrh`) read them.
+struct IntervalLogs {
+    files: Vec<Option<std::io::BufWriter<std::fs::File>>>,
+    paths: Vec<std::path::PathBuf>,
+    interval: Vec<Histogram<u64>>,
+    current: Vec<u64>,
+    dt_s: f64,
+    serializer: V2DeflateSerializer,
+    error: Option<String>,
+}
+
+impl IntervalLogs {
+    fn open(dir: &Path, dt_s: f64) -> std::io::Result<Self> {
+        std::fs::create_dir_all(dir)?;
+        Ok(Self {
+            files: MEASUREMENTS.iter().map(|_| None).collect(),
+            paths: MEASUREMENTS
+                .iter()
+                .map(|(n, _)| dir.join(format!("{n}.hlog")))
+                .collect(),
+            interval: MEASUREMENTS.iter().map(|_| new_hist()).collect(),
+            current: vec![0; MEASUREMENTS.len()],
+            dt_s,
+            serializer: V2DeflateSerializer::new(),
+            error: None,
+        })
+    }
+
+    fn record(&mut self, i: usize, v: u64, frame: u64) {
+        let second = (frame as f64 * self.dt_s).floor() as u64;
+        while self.current[i] < second {
+            self.write(i);
+            self.current[i] += 1;
+        }
+        self.interval[i].saturating_record(v);
+    }
+
+    /// Write measurement `i`'s current interval (if it has samples) and start the next.
+    fn write(&mut self, i: usize) {
+        if self.interval[i].is_empty() || self.error.is_some() {
+            self.interval[i].reset();
+            return;
+        }
+        let start = Duration::from_secs(self.current[i]);
+        let result = (|| -> Result<(), String> {
+            if self.files[i].is_none() {
+                let f = std::fs::File::create(&self.paths[i]).map_err(|e| e.to_string())?;
+                let mut w = std::io::BufWriter::new(f);
+                let now = std::time::SystemTime::now();
+                IntervalLogWriterBuilder::new()
+                    .add_comment(&format!("hil latency log: {} [ns]", MEASUREMENTS[i].1))
+                    .add_comment("one interval per simulated second; timestamps are seconds from the run's start")
+                    .with_start_time(now)
+                    .with_base_time(now)
+                    .begin_log_with(&mut w, &mut self.serializer)
+                    .map_err(|e| e.to_string())?;
+                self.files[i] = Some(w);
+            }
+            let Some(w) = self.files[i].as_mut() else {
+                return Ok(());
+            };
+            IntervalLogWriterBuilder::new()
+                .begin_log_with(w, &mut self.serializer)
+                .map_err(|e| e.to_string())?
+                .write_histogram(&self.interval[i], start, Duration::from_secs(1), None)
+                .map_err(|e| e.to_string())
+        })();
+        if let Err(e) = result {
+            self.error = Some(format!("{}: {e}", self.paths[i].display()));
+        }
+        self.interval[i].reset();
+    }
+
+    fn finish(&mut self) -> Result<Vec<std::path::PathBuf>, String> {
+        for i in 0..MEASUREMENTS.len() {
+            self.write(i);
+        }
+        for w in self.files.iter_mut().flatten() {
+            if let Err(e) = std::io::Write::flush(w) {
+                self.error.get_or_insert(e.to_string());
+            }
+        }
+        match self.error.take() {
+            Some(e) => Err(e),
+            None => Ok(self
+                .paths
+                .iter()
+                .zip(&self.files)
+                .filter(|(_, f)| f.is_some())
+                .map(|(p, _)| p.clone())
+                .collect()),
+        }
+    }
 }
 
 fn new_hist() -> Histogram<u64> {
@@ -84,17 +163,32 @@ fn new_hist() -> Histogram<u64> {
 }
 
 impl Latency {
-    /// Empty histograms; the wake-up lateness only counts in real-time mode.
-    pub fn new(realtime: bool) -> Self {
-        Self {
+    /// Empty histograms; the wake-up lateness only counts in real-time mode. With
+    /// `log_dir`, every measurement also gets an interval log there.
+    pub fn new(realtime: bool, log_dir: Option<(&Path, f64)>) -> std::io::Result<Self> {
+        Ok(Self {
             hist: MEASUREMENTS.iter().map(|_| new_hist()).collect(),
             realtime,
+            logs: log_dir
+                .map(|(d, dt)| IntervalLogs::open(d, dt))
+                .transpose()?,
+        })
+    }
+
+    fn rec(&mut self, i: u32, v: u64, frame: u64) {
+        // Values above 10 s are clamped to it (and still counted); 0 is recorded as 1 ns.
+        let v = v.max(1);
+        self.hist[i as usize].saturating_record(v);
+        if let Some(l) = &mut self.logs {
+            l.record(i as usize, v, frame);
         }
     }
 
-    fn rec(&mut self, i: usize, v: u64) {
-        // Values above 10 s are clamped to it (and still counted); 0 is recorded as 1 ns.
-        self.hist[i].saturating_record(v.max(1));
+    /// Write the last intervals and close the logs; returns the files written.
+    pub fn finish_logs(&mut self) -> Result<Vec<std::path::PathBuf>, String> {
+        self.logs
+            .as_mut()
+            .map_or(Ok(Vec::new()), IntervalLogs::finish)
     }
 
     /// A plant state: carries frame k-1's hop, turnaround and compute, and frame k's
@@ -103,34 +197,37 @@ impl Latency {
         let k = s.header.frame;
         if k > 0 {
             if s.flags & flags::PREV_MISSED == 0 {
-                self.rec(3, s.hop_in_prev_ns);
-                self.rec(4, s.turnaround_prev_ns);
+                self.rec(m::HOP_ACTUATOR_PLANT, s.hop_in_prev_ns, k - 1);
+                self.rec(m::TURNAROUND, s.turnaround_prev_ns, k - 1);
             }
-            self.rec(5, s.compute_prev_ns);
+            self.rec(m::COMPUTE_PLANT, s.compute_prev_ns, k - 1);
         }
         if self.realtime && s.flags & flags::FINAL == 0 {
-            self.rec(9, s.wake_late_ns);
+            self.rec(m::WAKE_LATE_PLANT, s.wake_late_ns, k);
         }
     }
 
     /// A measurement (not the FINAL marker).
-    pub fn sensor(&mut self, m: &Measurement) {
-        self.rec(0, m.hop_in_ns);
-        self.rec(6, m.compute_ns);
+    pub fn sensor(&mut self, meas: &Measurement) {
+        let k = meas.header.frame;
+        self.rec(m::HOP_PLANT_SENSOR, meas.hop_in_ns, k);
+        self.rec(m::COMPUTE_SENSOR, meas.compute_ns, k);
     }
 
     /// A command (not the FINAL marker).
     pub fn controller(&mut self, c: &Command) {
-        self.rec(1, c.hop_in_ns);
+        let k = c.header.frame;
+        self.rec(m::HOP_SENSOR_CONTROLLER, c.hop_in_ns, k);
         if c.flags & flags::FRESH != 0 {
-            self.rec(7, c.compute_ns);
+            self.rec(m::COMPUTE_CONTROLLER, c.compute_ns, k);
         }
     }
 
     /// Surface positions (not the FINAL marker).
     pub fn actuator(&mut self, s: &Surfaces) {
-        self.rec(2, s.hop_in_ns);
-        self.rec(8, s.compute_ns);
+        let k = s.header.frame;
+        self.rec(m::HOP_CONTROLLER_ACTUATOR, s.hop_in_ns, k);
+        self.rec(m::COMPUTE_ACTUATOR, s.compute_ns, k);
     }
 
     /// Percentiles of every measurement with samples.

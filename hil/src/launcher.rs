@@ -6,13 +6,12 @@
 //! rebuilds each frame from the samples, and feeds the same [`FlightMetrics`] and
 //! trajectory writer as `hil sim`, so the two modes report the same way.
 
-use crate::metrics::{FlightMetrics, FlightSummary, FrameRecord, TrajectoryWriter};
-use controller_proc::ControlOutput;
-use f16_model::Control;
 use ipc::{
     Command, Delivery, Endpoint, Measurement, PlantState, Pub, RunControl, RunDomain, Sub,
     Surfaces, Topic, clock, flags, qos,
 };
+use report::assemble::Assembler;
+use report::metrics::{FlightMetrics, FlightSummary, TrajectoryWriter};
 use scenario::{Mode, Scenario};
 use std::collections::BTreeMap;
 use std::os::unix::process::{CommandExt, ExitStatusExt};
@@ -22,6 +21,41 @@ use std::time::{Duration, Instant};
 
 /// The processes of the frame chain, in chain order.
 pub const PROCESSES: [&str; 4] = ["plant", "sensor", "controller", "actuator"];
+
+/// Where the recorder sends the run (no recorder when all are off).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Recording {
+    /// `.rrd` file to write.
+    pub file: Option<PathBuf>,
+    /// Start a local viewer and stream to it.
+    pub spawn: bool,
+    /// Stream to a running viewer at this URL.
+    pub connect: Option<String>,
+}
+
+impl Recording {
+    /// Whether a recorder runs at all.
+    pub fn enabled(&self) -> bool {
+        self.file.is_some() || self.spawn || self.connect.is_some()
+    }
+
+    /// The recorder's arguments.
+    pub(crate) fn args(&self) -> Vec<std::ffi::OsString> {
+        let mut a = Vec::new();
+        if let Some(f) = &self.file {
+            a.push("--record".into());
+            a.push(f.clone().into_os_string());
+        }
+        if self.spawn {
+            a.push("--spawn".into());
+        }
+        if let Some(u) = &self.connect {
+            a.push("--connect".into());
+            a.push(u.into());
+        }
+        a
+    }
+}
 
 /// How a child ended.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
@@ -35,7 +69,7 @@ pub struct ChildExit {
 }
 
 impl ChildExit {
-    fn from_status(s: ExitStatus, stopped: bool) -> Self {
+    pub(crate) fn from_status(s: ExitStatus, stopped: bool) -> Self {
         Self {
             exit_code: s.code(),
             signal: s.signal().map(|n| runtime::signals::name(n).to_string()),
@@ -47,7 +81,8 @@ impl ChildExit {
         self.exit_code == Some(0)
     }
 
-    fn describe(&self) -> String {
+    /// "killed by SIGKILL", "exited with code 1".
+    pub fn describe(&self) -> String {
         match (&self.signal, self.exit_code) {
             (Some(sig), _) => format!("killed by {sig}"),
             (None, Some(c)) => format!("exited with code {c}"),
@@ -90,6 +125,22 @@ pub struct RunResult {
     pub stale_removed: usize,
     /// Latency percentiles per measurement.
     pub latency: BTreeMap<&'static str, crate::latency::Percentiles>,
+    /// Whether a recorder ran.
+    pub recorded: bool,
+    /// The interval logs written (`DIR/latency/*.hlog`).
+    pub latency_logs: Vec<PathBuf>,
+    /// Misses per cause.
+    pub miss_causes: BTreeMap<&'static str, u64>,
+    /// The first misses, explained.
+    pub miss_list: Vec<report::assemble::Miss>,
+}
+
+/// Misses listed one by one in the summary (all are counted by cause).
+pub const MAX_MISSES_LISTED: usize = 1000;
+
+/// Time from the plant's publish of a frame to that frame's deadline [ns].
+pub fn frame_budget_ns(s: &Scenario) -> u64 {
+    ((s.base_period_s() * 1e9) - s.pipeline.plant_budget_us * 1e3).max(0.0) as u64
 }
 
 /// Why a run could not start.
@@ -105,14 +156,17 @@ pub enum LaunchError {
     Setup(String),
 }
 
-struct Kid {
+/// A started child process.
+pub(crate) struct Kid {
+    /// Short name (`plant`, ..., `recorder`).
     name: &'static str,
-    child: Child,
+    pub(crate) child: Child,
     exit: Option<ChildExit>,
     log: PathBuf,
 }
 
-fn random_run_id() -> u64 {
+/// A fresh random run id (never 0).
+pub(crate) fn random_run_id() -> u64 {
     let mut b = [0u8; 8];
     if std::fs::File::open("/dev/urandom")
         .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut b))
@@ -124,7 +178,74 @@ fn random_run_id() -> u64 {
     u64::from_le_bytes(b) | 1
 }
 
-/// Where the process binaries are: beside the running executable.
+/// Start process `name` of run `run_id`, its output going to `DIR/logs/<binary>.log`.
+pub(crate) fn spawn_child(
+    bins: &Path,
+    name: &'static str,
+    config: &Path,
+    dir: &Path,
+    ipc_base: &Path,
+    run_id: u64,
+    extra: &[std::ffi::OsString],
+) -> Result<Kid, String> {
+    let bin = runtime::binary_name(name);
+    let log = dir.join("logs").join(format!("{bin}.log"));
+    std::fs::create_dir_all(dir.join("logs"))
+        .map_err(|e| format!("creating {}/logs: {e}", dir.display()))?;
+    let out =
+        std::fs::File::create(&log).map_err(|e| format!("creating {}: {e}", log.display()))?;
+    let err = out.try_clone().map_err(|e| e.to_string())?;
+    let child = std::process::Command::new(bins.join(&bin))
+        .arg("--config")
+        .arg(config)
+        .arg("--run-id")
+        .arg(format!("{run_id:016x}"))
+        .arg("--out")
+        .arg(dir)
+        .arg("--ipc-base")
+        .arg(ipc_base)
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(out)
+        .stderr(err)
+        // Own process group: a Ctrl-C reaches the launcher only, which stops the
+        // children in order.
+        .process_group(0)
+        .spawn()
+        .map_err(|e| format!("starting {bin}: {e}"))?;
+    Ok(Kid {
+        name,
+        child,
+        exit: None,
+        log,
+    })
+}
+
+impl Kid {
+    /// Wait for the child to end by itself for up to `timeout`, then kill it.
+    pub(crate) fn finish(&mut self, timeout: Duration) -> ChildExit {
+        let until = Instant::now() + timeout;
+        loop {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                return ChildExit::from_status(s, false);
+            }
+            if Instant::now() > until {
+                let _ = self.child.kill();
+                return match self.child.wait() {
+                    Ok(s) => ChildExit::from_status(s, true),
+                    Err(_) => ChildExit {
+                        exit_code: None,
+                        signal: None,
+                        stopped_by_launcher: true,
+                    },
+                };
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+/// Where the process binaries are: beside the running executable (the recorder's too).
 pub fn binary_dir() -> Result<PathBuf, LaunchError> {
     let exe = std::env::current_exe()
         .map_err(|e| LaunchError::Setup(format!("locating the hil executable: {e}")))?;
@@ -145,6 +266,7 @@ pub fn binary_dir() -> Result<PathBuf, LaunchError> {
 }
 
 struct Monitor {
+    stats: Sub<ipc::ProcessStats>,
     state: Sub<PlantState>,
     measurement: Sub<Measurement>,
     command: Sub<Command>,
@@ -159,6 +281,7 @@ pub fn launch(
     config: &Path,
     dir: &Path,
     ipc_base: &Path,
+    recording: &Recording,
 ) -> Result<RunResult, LaunchError> {
     let setup = |e: String| LaunchError::Setup(e);
     let bins = binary_dir()?;
@@ -178,6 +301,9 @@ pub fn launch(
         let endpoint = Endpoint::open(&domain, "hil-launcher", delivery, runtime::wakeup(scenario))
             .map_err(|e| setup(e.to_string()))?;
         let mon = Monitor {
+            stats: endpoint
+                .polling_subscriber(Topic::Stats, 64)
+                .map_err(|e| setup(e.to_string()))?,
             state: endpoint
                 .polling_subscriber(Topic::State, qos::MAX_BUFFER)
                 .map_err(|e| setup(e.to_string()))?,
@@ -195,36 +321,38 @@ pub fn launch(
                 .map_err(|e| setup(e.to_string()))?,
         };
         let mut kids = Vec::new();
-        for name in PROCESSES {
-            let log = dir.join("logs").join(format!("{name}-proc.log"));
-            let out = std::fs::File::create(&log)
-                .map_err(|e| setup(format!("creating {}: {e}", log.display())))?;
-            let err = out.try_clone().map_err(|e| setup(e.to_string()))?;
-            let child = std::process::Command::new(bins.join(format!("{name}-proc")))
-                .arg("--config")
-                .arg(config)
-                .arg("--run-id")
-                .arg(format!("{run_id:016x}"))
-                .arg("--out")
-                .arg(dir)
-                .arg("--ipc-base")
-                .arg(ipc_base)
-                .stdin(Stdio::null())
-                .stdout(out)
-                .stderr(err)
-                // Own process group: a Ctrl-C reaches the launcher only, which stops the
-                // children in order.
-                .process_group(0)
-                .spawn()
-                .map_err(|e| setup(format!("starting {name}-proc: {e}")))?;
-            kids.push(Kid {
-                name,
-                child,
-                exit: None,
-                log,
-            });
+        let names: Vec<&'static str> = PROCESSES
+            .iter()
+            .copied()
+            .chain(recording.enabled().then_some("recorder"))
+            .collect();
+        for name in names {
+            let extra = if name == "recorder" {
+                recording.args()
+            } else {
+                Vec::new()
+            };
+            kids.push(
+                spawn_child(&bins, name, config, dir, ipc_base, run_id, &extra).map_err(setup)?,
+            );
         }
-        let r = supervise(scenario, &mon, &mut kids, dir, stale.runs.len(), run_id);
+        if scenario.pipeline.mode == Mode::Realtime {
+            // The children are started: keep the monitor off the chain's cores.
+            let rt = &scenario.pipeline.realtime.cores;
+            let taken: Vec<usize> = PROCESSES.iter().filter_map(|p| rt.get(p)).collect();
+            if let Some(c) = runtime::sched::free_core(&taken) {
+                runtime::sched::pin(c);
+            }
+        }
+        let r = supervise(
+            scenario,
+            &mon,
+            &mut kids,
+            dir,
+            stale.runs.len(),
+            run_id,
+            recording.enabled(),
+        );
         // Whatever happened, no child outlives the run.
         stop_all(&mon.control, run_id, &mut kids, Duration::from_secs(5));
         r.map(|mut r| {
@@ -243,7 +371,7 @@ pub fn launch(
                 && let Some((name, e)) = r.exits.iter().find(|(_, e)| !e.ok())
             {
                 r.status = "aborted";
-                r.reason = Some(format!("{name}-proc {}", e.describe()));
+                r.reason = Some(format!("{} {}", runtime::binary_name(name), e.describe()));
             }
             r
         })
@@ -303,14 +431,25 @@ fn stop_all(control: &Pub<RunControl>, run_id: u64, kids: &mut [Kid], grace: Dur
     }
 }
 
-/// Stop every child quickly (an abort): SIGTERM now, SIGKILL after `grace`.
+/// Stop every child quickly (an abort): SIGTERM now, SIGKILL after `grace` (the recorder
+/// gets longer, to flush and close its file).
 fn abort_all(kids: &mut [Kid], grace: Duration) {
     for k in kids.iter().filter(|k| k.exit.is_none()) {
         // SAFETY: signalling our own child by pid.
         unsafe { libc::kill(k.child.id() as i32, libc::SIGTERM) };
     }
-    let until = Instant::now() + grace;
-    while Instant::now() < until && kids.iter().any(|k| k.exit.is_none()) {
+    let start = Instant::now();
+    let allowed = |k: &Kid| {
+        if k.name == "recorder" {
+            grace * 20
+        } else {
+            grace
+        }
+    };
+    while kids
+        .iter()
+        .any(|k| k.exit.is_none() && start.elapsed() < allowed(k))
+    {
         for k in kids.iter_mut().filter(|k| k.exit.is_none()) {
             if let Ok(Some(s)) = k.child.try_wait() {
                 k.exit = Some(ChildExit::from_status(s, true));
@@ -347,72 +486,6 @@ fn last_log_line(kids: &[Kid], name: &str) -> Option<String> {
         .map(|l| l.trim_start_matches("error: ").to_string())
 }
 
-/// Frames rebuilt from the topics, in order.
-struct Assembler {
-    states: BTreeMap<u64, PlantState>,
-    commands: BTreeMap<u64, Command>,
-    next: u64,
-    dropped: u64,
-}
-
-impl Assembler {
-    /// The next complete frame: state k, state k+1 (its `applied_prev` are frame k's
-    /// positions) and command k. Topics arrive in order, so a piece is lost for good once
-    /// a newer sample of its topic is here; that frame is then counted as dropped.
-    fn pop(&mut self) -> Option<FrameRecord> {
-        loop {
-            let k = self.next;
-            if let (Some(s), Some(c), Some(n)) = (
-                self.states.get(&k),
-                self.commands.get(&k),
-                self.states.get(&(k + 1)),
-            ) {
-                let r = record(k, s, c, n.applied_prev);
-                self.states.remove(&k);
-                self.commands.remove(&k);
-                self.next += 1;
-                return Some(r);
-            }
-            let state_lost =
-                !self.states.contains_key(&k) && self.states.range(k + 1..).next().is_some();
-            let next_lost =
-                !self.states.contains_key(&(k + 1)) && self.states.range(k + 2..).next().is_some();
-            let command_lost =
-                !self.commands.contains_key(&k) && self.commands.range(k + 1..).next().is_some();
-            if !(state_lost || next_lost || command_lost) {
-                return None;
-            }
-            self.states.remove(&k);
-            self.commands.remove(&k);
-            self.dropped += 1;
-            self.next += 1;
-        }
-    }
-}
-
-fn record(k: u64, s: &PlantState, c: &Command, applied: [f64; 4]) -> FrameRecord {
-    let controller = (c.flags & flags::FRESH != 0).then(|| ControlOutput {
-        command: Control::from_array(c.command),
-        reference_rad: c.reference_rad,
-        virtual_rates_rad_s: c.virtual_rates_rad_s,
-        nn1_output: c.nn1_output,
-        nn2_output: c.nn2_output,
-        eps1: c.eps1,
-        eps2: c.eps2,
-        nn_norms: c.nn_norms,
-        condition: c.condition,
-        held: c.flags & flags::HELD != 0,
-        saturated: [0, 1, 2].map(|i| c.saturated & (1 << i) != 0),
-    });
-    FrameRecord {
-        frame: k,
-        state: s.state,
-        command: Control::from_array(c.command),
-        surfaces: Control::from_array(applied),
-        controller,
-    }
-}
-
 fn supervise(
     scenario: &Scenario,
     mon: &Monitor,
@@ -420,6 +493,7 @@ fn supervise(
     dir: &Path,
     stale_removed: usize,
     run_id: u64,
+    recording: bool,
 ) -> Result<RunResult, LaunchError> {
     let trim = scenario
         .trim()
@@ -453,8 +527,17 @@ fn supervise(
         leftovers: Vec::new(),
         stale_removed,
         latency: BTreeMap::new(),
+        recorded: recording,
+        latency_logs: Vec::new(),
+        miss_causes: BTreeMap::new(),
+        miss_list: Vec::new(),
     };
-    let mut latency = crate::latency::Latency::new(scenario.pipeline.mode == Mode::Realtime);
+    let log_dir = dir.join("latency");
+    let mut latency = crate::latency::Latency::new(
+        scenario.pipeline.mode == Mode::Realtime,
+        Some((&log_dir, scenario.base_period_s())),
+    )
+    .map_err(|e| LaunchError::Setup(format!("creating {}: {e}", log_dir.display())))?;
     let abort = |kids: &mut [Kid], result: &mut RunResult, reason: String| {
         abort_all(kids, Duration::from_millis(500));
         result.status = "aborted";
@@ -465,7 +548,7 @@ fn supervise(
     let connect = Duration::from_secs_f64(scenario.pipeline.connect_timeout_s);
     let started = Instant::now();
     loop {
-        let missing = mon.missing_ports();
+        let missing = mon.missing_ports(recording);
         if missing.is_empty() {
             break;
         }
@@ -477,7 +560,8 @@ fn supervise(
                 kids,
                 &mut result,
                 format!(
-                    "{name}-proc {} before the run started{detail}",
+                    "{} {} before the run started{detail}",
+                    runtime::binary_name(name),
                     e.describe()
                 ),
             );
@@ -515,17 +599,13 @@ fn supervise(
     let start = Instant::now();
 
     // 3. Watch.
-    let mut asm = Assembler {
-        states: BTreeMap::new(),
-        commands: BTreeMap::new(),
-        next: 0,
-        dropped: 0,
-    };
+    let mut asm = Assembler::new(frame_budget_ns(scenario));
     let mut finals = [false; 4];
     let mut counts = [0u64; 4];
     let mut last_progress = Instant::now();
     let mut latest = [None::<u64>; 4];
     let watchdog = Duration::from_secs_f64(scenario.pipeline.watchdog_s);
+    let mut status = StatusLine::new(scenario.base_period_s(), scenario.duration_s);
     let io_err =
         |e: std::io::Error| LaunchError::Setup(format!("writing {}: {e}", csv_path.display()));
     loop {
@@ -540,7 +620,7 @@ fn supervise(
                 result.misses = u64::from(s.misses);
                 result.late_discarded = u64::from(s.late_discarded);
             }
-            asm.states.insert(s.header.frame, s);
+            asm.push_state(s);
         }
         while let Some(m) = mon.measurement.try_recv().ok().flatten() {
             got_any = true;
@@ -550,6 +630,7 @@ fn supervise(
                 finals[1] = true;
             } else {
                 latency.sensor(&m);
+                asm.push_measurement(m);
             }
         }
         while let Some(c) = mon.command.try_recv().ok().flatten() {
@@ -560,7 +641,7 @@ fn supervise(
                 finals[2] = true;
             } else {
                 latency.controller(&c);
-                asm.commands.insert(c.header.frame, c);
+                asm.push_command(c);
             }
         }
         while let Some(s) = mon.surfaces.try_recv().ok().flatten() {
@@ -571,9 +652,20 @@ fn supervise(
                 finals[3] = true;
             } else {
                 latency.actuator(&s);
+                asm.push_surfaces(s);
             }
         }
-        while let Some(r) = asm.pop() {
+        while let Some(st) = mon.stats.try_recv().ok().flatten() {
+            status.update(&st);
+        }
+        status.draw(asm.next_frame(), result.misses_so_far(&asm));
+        while let Some((r, miss)) = asm.pop() {
+            if let Some(m) = miss {
+                *result.miss_causes.entry(m.cause).or_insert(0) += 1;
+                if result.miss_list.len() < MAX_MISSES_LISTED {
+                    result.miss_list.push(m);
+                }
+            }
             metrics.push(&r);
             csv.push(&r).map_err(io_err)?;
             result.frames_seen += 1;
@@ -590,7 +682,12 @@ fn supervise(
             abort(
                 kids,
                 &mut result,
-                format!("{name}-proc {} at frame {}{detail}", e.describe(), asm.next),
+                format!(
+                    "{} {} at frame {}{detail}",
+                    runtime::binary_name(name),
+                    e.describe(),
+                    asm.next_frame()
+                ),
             );
             break;
         }
@@ -616,7 +713,7 @@ fn supervise(
                 format!(
                     "no progress for {:.1} s at frame {} (watchdog): {stuck}-proc is not answering",
                     watchdog.as_secs_f64(),
-                    asm.next
+                    asm.next_frame()
                 ),
             );
             break;
@@ -626,67 +723,150 @@ fn supervise(
             std::thread::sleep(Duration::from_millis(1));
         }
     }
+    status.clear();
     csv.finish().map_err(io_err)?;
     let names = ["state", "measurement", "command", "surfaces"];
     for (n, c) in names.iter().zip(counts) {
         result.samples_per_topic.insert(n, c);
     }
-    result.frames_dropped = asm.dropped;
+    result.frames_dropped = asm.dropped();
     result.latency = latency.summary();
+    result.latency_logs = latency
+        .finish_logs()
+        .map_err(|e| LaunchError::Setup(format!("writing a latency log: {e}")))?;
     result.flight = metrics.finish();
     Ok(result)
 }
 
+impl RunResult {
+    fn misses_so_far(&self, asm: &Assembler) -> u64 {
+        asm.latest_state()
+            .map_or(self.misses, |s| u64::from(s.misses))
+    }
+}
+
+/// The one-line live status on the launcher's terminal, refreshed in place once a second
+/// from the processes' stats (only when stdout is a terminal).
+struct StatusLine {
+    tty: bool,
+    dt_s: f64,
+    duration_s: f64,
+    last: Option<Instant>,
+    plant: Option<ipc::ProcessStats>,
+    worst_hop_p99: [u64; 4],
+    shown: bool,
+}
+
+impl StatusLine {
+    fn new(dt_s: f64, duration_s: f64) -> Self {
+        // SAFETY: isatty on a standard descriptor.
+        let tty = unsafe { libc::isatty(1) } == 1;
+        Self {
+            tty,
+            dt_s,
+            duration_s,
+            last: None,
+            plant: None,
+            worst_hop_p99: [0; 4],
+            shown: false,
+        }
+    }
+
+    fn update(&mut self, s: &ipc::ProcessStats) {
+        if s.process == 0 {
+            self.plant = Some(*s);
+        }
+        for l in s.lines.iter().filter(|l| (l.measurement as usize) < 4) {
+            self.worst_hop_p99[l.measurement as usize] = l.p99;
+        }
+    }
+
+    fn draw(&mut self, frame: u64, misses: u64) {
+        if !self.tty
+            || self
+                .last
+                .is_some_and(|t| t.elapsed() < Duration::from_secs(1))
+        {
+            return;
+        }
+        self.last = Some(Instant::now());
+        let us = |v: u64| v as f64 / 1e3;
+        let turn = self
+            .plant
+            .map(|p| {
+                format!(
+                    "turnaround p99 {:.0} us max {:.0} us",
+                    us(p.lines[0].p99),
+                    us(p.lines[0].max)
+                )
+            })
+            .unwrap_or_else(|| "turnaround -".into());
+        let hop = self.worst_hop_p99.iter().copied().max().unwrap_or(0);
+        let line = format!(
+            "t {:.1}/{:.1} s | frame {frame} | {turn} | worst hop p99 {:.0} us | misses {misses}",
+            frame as f64 * self.dt_s,
+            self.duration_s,
+            us(hop)
+        );
+        print!("\r{line}\x1b[K");
+        let _ = std::io::Write::flush(&mut std::io::stdout());
+        self.shown = true;
+    }
+
+    fn clear(&mut self) {
+        if self.shown {
+            print!("\r\x1b[K");
+            let _ = std::io::Write::flush(&mut std::io::stdout());
+        }
+    }
+}
+
 impl Monitor {
     /// Ports not yet connected, by name.
-    fn missing_ports(&self) -> Vec<String> {
+    fn missing_ports(&self, recording: bool) -> Vec<String> {
         let mut missing = Vec::new();
-        let check = |missing: &mut Vec<String>,
-                     topic: &str,
-                     (p, s): (usize, usize),
-                     publisher: &str,
-                     subscriber: &str| {
+        // Each chain topic: its next stage, the launcher and (if any) the recorder.
+        let want = if recording { 3 } else { 2 };
+        let mut check = |topic: &str, (p, s): (usize, usize), publisher: &str, next: &str| {
             if p < 1 {
                 missing.push(format!("{publisher} publisher of {topic}"));
             }
-            if s < 2 {
-                missing.push(format!("{subscriber} subscriber of {topic}"));
+            if s < want {
+                missing.push(format!(
+                    "{} of {want} subscribers of {topic} ({next}, launcher{})",
+                    want - s,
+                    if recording { ", recorder" } else { "" }
+                ));
             }
         };
         check(
-            &mut missing,
             "state",
             self.state.connections(),
             "plant-proc",
             "sensor-proc",
         );
         check(
-            &mut missing,
             "measurement",
             self.measurement.connections(),
             "sensor-proc",
             "controller-proc",
         );
         check(
-            &mut missing,
             "command",
             self.command.connections(),
             "controller-proc",
             "actuator-proc",
         );
         check(
-            &mut missing,
             "surfaces",
             self.surfaces.connections(),
             "actuator-proc",
             "plant-proc",
         );
         let (_, subs) = self.control.connections();
-        if subs < PROCESSES.len() {
-            missing.push(format!(
-                "{} of 4 control subscribers",
-                PROCESSES.len() - subs
-            ));
+        let procs = PROCESSES.len() + usize::from(recording);
+        if subs < procs {
+            missing.push(format!("{} of {procs} control subscribers", procs - subs));
         }
         missing
     }

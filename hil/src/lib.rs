@@ -4,21 +4,18 @@
 
 pub mod bench_cmd;
 pub mod cli;
+pub use report::metrics;
 pub mod latency;
 pub mod launcher;
-pub mod metrics;
 pub mod model_cmd;
 pub mod numfmt;
 pub mod run_cmd;
 pub mod sim;
 pub mod sim_cmd;
+pub mod sim_record;
 pub mod transport_bench;
 
 /// Pin the calling thread to `core`; false if the core is not available to it.
 pub fn pin_to_core(core: usize) -> bool {
-    core_affinity::get_core_ids()
-        .unwrap_or_default()
-        .into_iter()
-        .find(|c| c.id == core)
-        .is_some_and(core_affinity::set_for_current)
+    runtime::sched::pin(core)
 }

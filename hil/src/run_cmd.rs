@@ -23,6 +23,11 @@ pub struct Deadline {
     pub budget: u64,
     /// "pass" when misses <= budget.
     pub verdict: &'static str,
+    /// Misses per cause: `plant_woke_late` (the machine's scheduler), `no_positions`, or the
+    /// stage measurement that took longest.
+    pub causes: BTreeMap<&'static str, u64>,
+    /// Every miss (up to 1000), explained.
+    pub miss_list: Vec<report::assemble::Miss>,
 }
 
 /// What the monitor saw.
@@ -83,11 +88,15 @@ pub struct RunSummary {
     pub deadline: Deadline,
     /// Latency percentiles per measurement [ns].
     pub latency_ns: BTreeMap<&'static str, crate::latency::Percentiles>,
+    /// The HdrHistogram interval logs, one per measurement (`latency/<name>.hlog`).
+    pub latency_logs: Vec<String>,
     /// Flight figures (from the monitor's frames).
     #[serde(flatten)]
     pub flight: FlightFields,
     /// What the monitor saw.
     pub monitor: MonitorFigures,
+    /// What the recorder wrote (null without a recorder).
+    pub recording: Option<serde_json::Value>,
     /// Each process: exit and report.
     pub processes: BTreeMap<&'static str, ProcessInfo>,
     /// Scheduling warnings of the processes (deduplicated).
@@ -125,7 +134,9 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     let config = std::fs::canonicalize(&config).unwrap_or(config);
     let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
     runtime::signals::install();
-    let r = launch(&s, &config, &dir, &a.ipc_base).map_err(|e| CliError::Failed(e.into()))?;
+    let recording = a.record.recording(&dir);
+    let r = launch(&s, &config, &dir, &a.ipc_base, &recording)
+        .map_err(|e| CliError::Failed(e.into()))?;
     let summary = summarise(&s, mode, &r);
     write_json(&dir.join("summary.json"), &summary)?;
     print(&summary, &dir);
@@ -166,7 +177,11 @@ fn summarise(s: &scenario::Scenario, mode: &'static str, r: &RunResult) -> RunSu
     warnings.sort();
     warnings.dedup();
     let mut processes = BTreeMap::new();
-    for name in crate::launcher::PROCESSES {
+    for name in crate::launcher::PROCESSES
+        .iter()
+        .copied()
+        .chain(r.recorded.then_some("recorder"))
+    {
         processes.insert(
             name,
             ProcessInfo {
@@ -201,8 +216,15 @@ fn summarise(s: &scenario::Scenario, mode: &'static str, r: &RunResult) -> RunSu
             } else {
                 "fail"
             },
+            causes: r.miss_causes.clone(),
+            miss_list: r.miss_list.clone(),
         },
         latency_ns: r.latency.clone(),
+        latency_logs: r
+            .latency_logs
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect(),
         flight: (&r.flight).into(),
         monitor: MonitorFigures {
             frames_seen: r.frames_seen,
@@ -210,6 +232,10 @@ fn summarise(s: &scenario::Scenario, mode: &'static str, r: &RunResult) -> RunSu
             samples_per_topic: r.samples_per_topic.clone(),
             trajectory_digest: r.flight.trajectory_digest.clone(),
         },
+        recording: r
+            .exits
+            .get("recorder")
+            .map(|exit| crate::sim_cmd::recording_json(exit, r.reports.get("recorder"))),
         processes,
         warnings,
         stale_runs_removed: r.stale_removed,
@@ -237,10 +263,32 @@ fn print(s: &RunSummary, dir: &std::path::Path) {
     for w in &s.warnings {
         println!("warning: {w}");
     }
+    if let Some(rec) = &s.recording {
+        println!(
+            "recording {} ({} rows, {} dropped)",
+            rec["file"].as_str().unwrap_or("(live only)"),
+            rec["rows"],
+            rec["dropped"]
+        );
+    }
     if s.monitor.frames_dropped > 0 {
         println!(
             "monitor: {} frames could not be rebuilt (samples dropped)",
             s.monitor.frames_dropped
+        );
+    }
+    for m in s.deadline.miss_list.iter().take(10) {
+        println!(
+            "miss at frame {} ({:.3} s): {}",
+            m.frame,
+            m.frame as f64 * s.sim_time_s / s.frames.max(1) as f64,
+            m.explanation
+        );
+    }
+    if s.deadline.misses > 10 {
+        println!(
+            "... {} misses in all; by cause: {:?}",
+            s.deadline.misses, s.deadline.causes
         );
     }
     println!("trajectory_digest {}", s.trajectory_digest);

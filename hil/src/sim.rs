@@ -2,10 +2,10 @@
 //! library code the processes run, and no IPC. The process set must reproduce its
 //! trajectory bit for bit in lockstep.
 
-use crate::metrics::{FlightMetrics, FlightSummary, FrameRecord, TrajectoryWriter};
 use actuator_proc::Actuator;
 use controller_proc::Controller;
 use plant_proc::{Plant, PlantError};
+use report::metrics::{FlightMetrics, FlightSummary, FrameRecord, TrajectoryWriter};
 use scenario::Scenario;
 use sensor_proc::Sensor;
 use std::time::Instant;
@@ -19,6 +19,8 @@ pub struct SimOutcome {
     pub wall_time_s: f64,
     /// Time and reason, when the plant left its envelope.
     pub diverged: Option<(f64, String)>,
+    /// The state after the last frame (x(t_N), or the first state outside the envelope).
+    pub final_state: f16_model::StateVector,
 }
 
 /// Why a simulation could not run.
@@ -68,6 +70,7 @@ pub fn simulate(
             command,
             surfaces,
             controller: out,
+            measured: Some(y),
         };
         metrics.push(&record);
         on_frame(&record)?;
@@ -86,6 +89,7 @@ pub fn simulate(
         flight: metrics.finish(),
         wall_time_s,
         diverged,
+        final_state: *plant.state(),
     })
 }
 
@@ -94,6 +98,15 @@ pub fn simulate_to_csv<W: std::io::Write>(
     scenario: &Scenario,
     csv: W,
 ) -> Result<(SimOutcome, W), SimError> {
+    simulate_to_csv_and(scenario, csv, |_| Ok(()))
+}
+
+/// [`simulate_to_csv`], also handing every frame to `also` (e.g. a recorder).
+pub fn simulate_to_csv_and<W: std::io::Write>(
+    scenario: &Scenario,
+    csv: W,
+    mut also: impl FnMut(&FrameRecord) -> std::io::Result<()>,
+) -> Result<(SimOutcome, W), SimError> {
     let trim = scenario.trim()?;
     let r0 = [
         trim.state[f16_model::idx::ALPHA_RAD],
@@ -101,7 +114,10 @@ pub fn simulate_to_csv<W: std::io::Write>(
         trim.state[f16_model::idx::PHI_RAD],
     ];
     let mut writer = TrajectoryWriter::new(csv, scenario.base_period_s(), r0)?;
-    let outcome = simulate(scenario, |r| writer.push(r))?;
+    let outcome = simulate(scenario, |r| {
+        writer.push(r)?;
+        also(r)
+    })?;
     Ok((outcome, writer.finish()?))
 }
 

@@ -2,9 +2,10 @@
 //! short table.
 
 use crate::cli::{CliError, NnArg, ScenarioArgs, SimArgs};
-use crate::metrics::{FlightSummary, SurfaceSet, TrackingSet};
-use crate::sim::{SimOutcome, simulate_to_csv};
+use crate::sim::{SimOutcome, simulate_to_csv, simulate_to_csv_and};
+use crate::sim_record::SimRecorder;
 use anyhow::Context as _;
+use report::metrics::{FlightSummary, SurfaceSet, TrackingSet};
 use scenario::{NnMode, Scenario};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -100,6 +101,8 @@ pub struct SimSummary {
     /// Baseline RMS-after-damage over this run's (with `--compare-baseline`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub improvement: Option<Improvement>,
+    /// What the recorder wrote (null without a recording).
+    pub recording: Option<serde_json::Value>,
 }
 
 /// The flight fields shared by every mode's summary.
@@ -110,9 +113,9 @@ pub struct FlightFields {
     /// Surfaces.
     pub surfaces: SurfaceSet,
     /// AME.
-    pub ame: crate::metrics::Ame,
+    pub ame: report::metrics::Ame,
     /// Networks.
-    pub nn: crate::metrics::NnFigures,
+    pub nn: report::metrics::NnFigures,
 }
 
 impl From<&FlightSummary> for FlightFields {
@@ -126,12 +129,20 @@ impl From<&FlightSummary> for FlightFields {
     }
 }
 
-fn run_one(s: &Scenario, dir: &Path) -> Result<SimOutcome, CliError> {
+fn run_one(
+    s: &Scenario,
+    dir: &Path,
+    recorder: Option<&mut SimRecorder>,
+) -> Result<SimOutcome, CliError> {
     let path = dir.join("trajectory.csv");
     let file =
         std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
-    let (outcome, _) = simulate_to_csv(s, std::io::BufWriter::new(file))
-        .map_err(|e| CliError::Failed(anyhow::anyhow!("{}: {e}", path.display())))?;
+    let csv = std::io::BufWriter::new(file);
+    let (outcome, _) = match recorder {
+        Some(rec) => simulate_to_csv_and(s, csv, |r| rec.frame(r)),
+        None => simulate_to_csv(s, csv),
+    }
+    .map_err(|e| CliError::Failed(anyhow::anyhow!("{}: {e}", path.display())))?;
     Ok(outcome)
 }
 
@@ -143,15 +154,25 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&s.name).join("sim"));
     prepare_out_dir(&dir)?;
-    write_config(&s, &dir)?;
-    let outcome = run_one(&s, &dir)?;
+    let config = write_config(&s, &dir)?;
+    let recording = a.record.recording(&dir);
+    let mut recorder = if recording.enabled() {
+        Some(
+            SimRecorder::start(&s, &config, &dir, &a.ipc_base, &recording)
+                .map_err(|e| CliError::Failed(anyhow::anyhow!("starting the recorder: {e}")))?,
+        )
+    } else {
+        None
+    };
+    let outcome = run_one(&s, &dir, recorder.as_mut())?;
+    let recorded = recorder.map(|r| r.finish(&outcome, &dir));
     let f = &outcome.flight;
     let (baseline, improvement) = if a.compare_baseline {
         let mut b = s.clone();
         b.controller.nn = NnMode::Off;
         let bdir = dir.join("baseline");
         prepare_out_dir(&bdir)?;
-        let bo = run_one(&b, &bdir)?;
+        let bo = run_one(&b, &bdir, None)?;
         let ratio = |base: Option<f64>, nn: Option<f64>| match (base, nn) {
             (Some(b), Some(n)) if n > 0.0 => Some(b / n),
             _ => None,
@@ -187,6 +208,9 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
         flight: f.into(),
         baseline,
         improvement,
+        recording: recorded
+            .as_ref()
+            .map(|(exit, report)| recording_json(exit, report.as_ref())),
     };
     write_json(&dir.join("summary.json"), &summary)?;
     print_table(&s, &summary, &dir);
@@ -194,6 +218,24 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
+    })
+}
+
+/// The `recording` object of a summary, from the recorder's exit and report.
+pub fn recording_json(
+    exit: &crate::launcher::ChildExit,
+    report: Option<&serde_json::Value>,
+) -> serde_json::Value {
+    let e = report.map(|r| &r["extra"]);
+    let get = |k: &str| e.map_or(serde_json::Value::Null, |e| e[k].clone());
+    serde_json::json!({
+        "file": get("file"),
+        "samples_per_topic": get("samples_per_topic"),
+        "dropped": get("dropped"),
+        "rows": get("rows"),
+        "complete": get("complete"),
+        "status": report.map_or(serde_json::Value::Null, |r| r["status"].clone()),
+        "exit": exit.describe(),
     })
 }
 
@@ -322,5 +364,13 @@ fn print_table(s: &Scenario, sum: &SimSummary, dir: &Path) {
         );
     }
     println!("trajectory_digest {}", sum.trajectory_digest);
+    if let Some(r) = &sum.recording {
+        println!(
+            "recording {} ({} rows, {} dropped)",
+            r["file"].as_str().unwrap_or("(live only)"),
+            r["rows"],
+            r["dropped"]
+        );
+    }
     println!("wrote {}", dir.display());
 }

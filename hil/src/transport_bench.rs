@@ -44,7 +44,8 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
     let fail = |e: String| CliError::Failed(anyhow::anyhow!(e));
     match a.transport {
         Transport::Socket => {
-            let mut s = UnixStream::connect(&a.socket).map_err(|e| fail(format!("connect: {e}")))?;
+            let mut s =
+                UnixStream::connect(&a.socket).map_err(|e| fail(format!("connect: {e}")))?;
             let mut buf = [0u8; PAYLOAD];
             while s.read_exact(&mut buf).is_ok() {
                 let recv = clock::monotonic_ns();
@@ -58,10 +59,19 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
         }
         t => {
             let domain = RunDomain::new(a.run_id, &a.ipc_base).map_err(|e| fail(e.to_string()))?;
-            let wake = if t == Transport::Event { Wakeup::Event } else { Wakeup::Poll };
-            let ep = Endpoint::open(&domain, "bench-pong", Delivery::DropOldest, wake).map_err(|e| fail(e.to_string()))?;
-            let sub = ep.subscriber::<PlantState>(Topic::BenchPing, 16).map_err(|e| fail(e.to_string()))?;
-            let publisher = ep.publisher::<PlantState>(Topic::BenchPong).map_err(|e| fail(e.to_string()))?;
+            let wake = if t == Transport::Event {
+                Wakeup::Event
+            } else {
+                Wakeup::Poll
+            };
+            let ep = Endpoint::open(&domain, "bench-pong", Delivery::DropOldest, wake)
+                .map_err(|e| fail(e.to_string()))?;
+            let sub = ep
+                .subscriber::<PlantState>(Topic::BenchPing, 16)
+                .map_err(|e| fail(e.to_string()))?;
+            let publisher = ep
+                .publisher::<PlantState>(Topic::BenchPong)
+                .map_err(|e| fail(e.to_string()))?;
             let idle = std::time::Instant::now();
             let mut last = idle;
             loop {
@@ -72,7 +82,9 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
                         if s.header.frame == u64::MAX {
                             break;
                         }
-                        publisher.send(s, s.header.frame, 0.0).map_err(|e| fail(e.to_string()))?;
+                        publisher
+                            .send(s, s.header.frame, 0.0)
+                            .map_err(|e| fail(e.to_string()))?;
                         last = std::time::Instant::now();
                     }
                     None => {
@@ -80,7 +92,8 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
                             break;
                         }
                         if t == Transport::Event {
-                            sub.wait(Duration::from_millis(50)).map_err(|e| fail(e.to_string()))?;
+                            sub.wait(Duration::from_millis(50))
+                                .map_err(|e| fail(e.to_string()))?;
                         } else {
                             std::hint::spin_loop();
                         }
@@ -100,10 +113,15 @@ struct Row {
 
 fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, CliError> {
     let fail = |e: String| CliError::Failed(anyhow::anyhow!(e));
-    let (ping_core, pong_core) = if pinned { (Some(0), Some(1)) } else { (None, None) };
+    let (ping_core, pong_core) = if pinned {
+        (Some(0), Some(1))
+    } else {
+        (None, None)
+    };
     let exe = std::env::current_exe().map_err(|e| fail(e.to_string()))?;
     let run_id = clock::monotonic_ns() | 1;
-    let sock = std::env::temp_dir().join(format!("hil-bench-{}-{run_id:x}.sock", std::process::id()));
+    let sock =
+        std::env::temp_dir().join(format!("hil-bench-{}-{run_id:x}.sock", std::process::id()));
     let listener = if t == Transport::Socket {
         Some(UnixListener::bind(&sock).map_err(|e| fail(format!("bind {}: {e}", sock.display())))?)
     } else {
@@ -124,7 +142,9 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
     if let Some(c) = pong_core {
         cmd.args(["--core", &c.to_string()]);
     }
-    let mut child = cmd.spawn().map_err(|e| fail(format!("starting the pong process: {e}")))?;
+    let mut child = cmd
+        .spawn()
+        .map_err(|e| fail(format!("starting the pong process: {e}")))?;
     // Pin only this thread; unpin after the row so the next row starts free.
     let saved = core_affinity_current();
     pin(ping_core);
@@ -151,13 +171,23 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
                 }
             }
             _ => {
-                let domain = RunDomain::new(run_id, &a.ipc_base).map_err(|e| fail(e.to_string()))?;
+                let domain =
+                    RunDomain::new(run_id, &a.ipc_base).map_err(|e| fail(e.to_string()))?;
                 let _lock = domain.lock().map_err(|e| fail(e.to_string()))?;
-                let wake = if t == Transport::Event { Wakeup::Event } else { Wakeup::Poll };
+                let wake = if t == Transport::Event {
+                    Wakeup::Event
+                } else {
+                    Wakeup::Poll
+                };
                 {
-                    let ep = Endpoint::open(&domain, "bench-ping", Delivery::DropOldest, wake).map_err(|e| fail(e.to_string()))?;
-                    let publisher = ep.publisher::<PlantState>(Topic::BenchPing).map_err(|e| fail(e.to_string()))?;
-                    let sub = ep.subscriber::<PlantState>(Topic::BenchPong, 16).map_err(|e| fail(e.to_string()))?;
+                    let ep = Endpoint::open(&domain, "bench-ping", Delivery::DropOldest, wake)
+                        .map_err(|e| fail(e.to_string()))?;
+                    let publisher = ep
+                        .publisher::<PlantState>(Topic::BenchPing)
+                        .map_err(|e| fail(e.to_string()))?;
+                    let sub = ep
+                        .subscriber::<PlantState>(Topic::BenchPong, 16)
+                        .map_err(|e| fail(e.to_string()))?;
                     let until = std::time::Instant::now() + Duration::from_secs(10);
                     while publisher.connections().1 < 1 || sub.connections().0 < 1 {
                         if std::time::Instant::now() > until {
@@ -166,13 +196,16 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
                         std::thread::sleep(Duration::from_millis(1));
                     }
                     for i in 0..total {
-                        let sent = publisher.send(PlantState::default(), i as u64, 0.0).map_err(|e| fail(e.to_string()))?;
+                        let sent = publisher
+                            .send(PlantState::default(), i as u64, 0.0)
+                            .map_err(|e| fail(e.to_string()))?;
                         let reply = loop {
                             if let Some(r) = sub.try_recv().map_err(|e| fail(e.to_string()))? {
                                 break r;
                             }
                             if t == Transport::Event {
-                                sub.wait(Duration::from_millis(100)).map_err(|e| fail(e.to_string()))?;
+                                sub.wait(Duration::from_millis(100))
+                                    .map_err(|e| fail(e.to_string()))?;
                             } else {
                                 std::hint::spin_loop();
                             }
@@ -214,7 +247,11 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
 }
 
 fn core_affinity_current() -> Vec<usize> {
-    core_affinity::get_core_ids().unwrap_or_default().iter().map(|c| c.id).collect()
+    core_affinity::get_core_ids()
+        .unwrap_or_default()
+        .iter()
+        .map(|c| c.id)
+        .collect()
 }
 
 fn restore_affinity(cores: &[usize]) {
@@ -250,7 +287,16 @@ pub fn transport(a: &TransportBenchArgs) -> Result<ExitCode, CliError> {
     );
     println!(
         "{:<36} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} | {:>8} {:>8} | {:>9}",
-        "round trip [us]", "p50", "p90", "p99", "p99.9", "p99.99", "max", "1way p50", "1way p99", "p50/base"
+        "round trip [us]",
+        "p50",
+        "p90",
+        "p99",
+        "p99.9",
+        "p99.99",
+        "max",
+        "1way p50",
+        "1way p99",
+        "p50/base"
     );
     let us = |v: u64| v as f64 / 1e3;
     for (t, pinned, r) in &rows {

@@ -27,6 +27,8 @@ pub enum Topic {
     Surfaces,
     /// launcher -> everyone: [`crate::RunControl`].
     Control,
+    /// every process -> launcher and recorder, once per second: [`crate::ProcessStats`].
+    Stats,
     /// Transport benchmark, ping direction.
     BenchPing,
     /// Transport benchmark, pong direction.
@@ -42,6 +44,7 @@ impl Topic {
             Topic::Command => "hil/command",
             Topic::Surfaces => "hil/surfaces",
             Topic::Control => "hil/control",
+            Topic::Stats => "hil/stats",
             Topic::BenchPing => "hil/bench/ping",
             Topic::BenchPong => "hil/bench/pong",
         }
@@ -55,6 +58,7 @@ impl Topic {
             Topic::Command => "hil/command/evt",
             Topic::Surfaces => "hil/surfaces/evt",
             Topic::Control => "hil/control/evt",
+            Topic::Stats => "hil/stats/evt",
             Topic::BenchPing => "hil/bench/ping/evt",
             Topic::BenchPong => "hil/bench/pong/evt",
         }
@@ -70,8 +74,8 @@ pub mod qos {
     pub const CHAIN_BUFFER: usize = 16;
     /// Subscribers per topic: the next stage, the launcher, the recorder, and spares.
     pub const MAX_SUBSCRIBERS: usize = 6;
-    /// Publishers per topic (one owner, one spare for a restarting owner).
-    pub const MAX_PUBLISHERS: usize = 2;
+    /// Publishers per topic: one owner (the stats topic has one per process).
+    pub const MAX_PUBLISHERS: usize = 6;
     /// Nodes per service.
     pub const MAX_NODES: usize = 12;
 }

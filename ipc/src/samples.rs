@@ -217,3 +217,122 @@ sample!(
 sample!(Measurement, crate::Topic::Measurement, measured);
 sample!(Command, crate::Topic::Command, command, reference_rad);
 sample!(Surfaces, crate::Topic::Surfaces, positions);
+
+/// The latency measurements of a run, `(name, what)`; their index is the measurement's id
+/// in [`StatLine::measurement`].
+pub const MEASUREMENTS: [(&str, &str); 10] = [
+    (
+        "hop_plant_sensor",
+        "plant -> sensor: receive minus publish time",
+    ),
+    ("hop_sensor_controller", "sensor -> controller"),
+    ("hop_controller_actuator", "controller -> actuator"),
+    ("hop_actuator_plant", "actuator -> plant"),
+    (
+        "turnaround",
+        "plant publishes x(t_k) -> plant receives frame k's positions",
+    ),
+    ("compute_plant", "plant: RK4 step and envelope check"),
+    ("compute_sensor", "sensor: one measurement"),
+    (
+        "compute_controller",
+        "controller: one control-law step (controller frames)",
+    ),
+    ("compute_actuator", "actuator: one frame"),
+    (
+        "wake_late_plant",
+        "plant: wake-up lateness against t0 + k dt (real-time mode)",
+    ),
+];
+
+/// Ids of [`MEASUREMENTS`].
+pub mod measurement {
+    /// plant -> sensor hop.
+    pub const HOP_PLANT_SENSOR: u32 = 0;
+    /// sensor -> controller hop.
+    pub const HOP_SENSOR_CONTROLLER: u32 = 1;
+    /// controller -> actuator hop.
+    pub const HOP_CONTROLLER_ACTUATOR: u32 = 2;
+    /// actuator -> plant hop.
+    pub const HOP_ACTUATOR_PLANT: u32 = 3;
+    /// Frame turnaround.
+    pub const TURNAROUND: u32 = 4;
+    /// Plant compute.
+    pub const COMPUTE_PLANT: u32 = 5;
+    /// Sensor compute.
+    pub const COMPUTE_SENSOR: u32 = 6;
+    /// Controller compute.
+    pub const COMPUTE_CONTROLLER: u32 = 7;
+    /// Actuator compute.
+    pub const COMPUTE_ACTUATOR: u32 = 8;
+    /// Plant wake-up lateness.
+    pub const WAKE_LATE_PLANT: u32 = 9;
+}
+
+/// One measurement's figures in a [`ProcessStats`] sample [ns].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct StatLine {
+    /// Index into the launcher's measurement list (`hil::latency::MEASUREMENTS`); `u32::MAX`
+    /// marks an unused line.
+    pub measurement: u32,
+    /// Padding.
+    pub reserved: u32,
+    /// Samples in the last interval.
+    pub count: u64,
+    /// Interval median.
+    pub p50: u64,
+    /// Interval 99th percentile.
+    pub p99: u64,
+    /// Interval 99.9th percentile.
+    pub p999: u64,
+    /// Interval maximum.
+    pub max: u64,
+    /// Samples since the start.
+    pub total_count: u64,
+    /// 99th percentile since the start.
+    pub total_p99: u64,
+    /// Maximum since the start.
+    pub total_max: u64,
+}
+
+/// Each process, once per second: its running percentiles and counters.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("hil::ProcessStatsV1")]
+#[repr(C)]
+pub struct ProcessStats {
+    /// Header; `frame` = last frame handled, `sim_time_s` its time.
+    pub header: Header,
+    /// 0 plant, 1 sensor, 2 controller, 3 actuator.
+    pub process: u32,
+    /// Bits of [`flags`] (FINAL on the last one).
+    pub flags: u32,
+    /// Frames handled so far.
+    pub frames: u64,
+    /// Length of the interval [ns].
+    pub interval_ns: u64,
+    /// Deadline misses so far (plant).
+    pub misses: u64,
+    /// Late samples discarded so far.
+    pub late_discarded: u64,
+    /// Samples rejected so far.
+    pub rejected: u64,
+    /// Up to four measurements of this process.
+    pub lines: [StatLine; 4],
+}
+
+impl Sample for ProcessStats {
+    const TOPIC: crate::Topic = crate::Topic::Stats;
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn header_mut(&mut self) -> &mut Header {
+        &mut self.header
+    }
+    fn flags(&self) -> u32 {
+        self.flags
+    }
+    fn is_finite(&self) -> bool {
+        true
+    }
+}

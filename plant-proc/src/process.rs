@@ -8,7 +8,7 @@
 
 use crate::{Plant, PlantError};
 use f16_model::{Control, N_STATES};
-use ipc::{PlantState, Surfaces, Topic, clock, flags};
+use ipc::{PlantState, Surfaces, Topic, clock, flags, measurement as m};
 use runtime::{Ctx, Inbox, Outcome, ProcessError};
 use scenario::Mode;
 use sha2::{Digest, Sha256};
@@ -37,6 +37,16 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let spin_ns = (s.pipeline.realtime.spin_us * 1e3).round() as u64;
     let abort_after = s.pipeline.abort_after_consecutive_misses;
     let mut applied: Control = plant.trim().control;
+    let mut stats = runtime::stats::LiveStats::new(
+        &ctx.endpoint,
+        0,
+        &[
+            m::TURNAROUND,
+            m::HOP_ACTUATOR_PLANT,
+            m::COMPUTE_PLANT,
+            m::WAKE_LATE_PLANT,
+        ],
+    )?;
     ctx.enter_realtime();
     let t0 = ctx.wait_start()?;
     let watchdog = ctx.watchdog();
@@ -94,6 +104,19 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         let stepped = plant.step(&applied);
         prev.compute_ns = clock::monotonic_ns() - c0;
         k += 1;
+        if !prev.missed {
+            stats.record(0, prev.turnaround_ns);
+            stats.record(1, prev.hop_in_ns);
+        }
+        stats.record(2, prev.compute_ns);
+        if mode == Mode::Realtime {
+            stats.record(3, wake_late_ns);
+        }
+        stats.frames = k;
+        stats.misses = misses;
+        stats.late_discarded = inbox.counters.late;
+        stats.rejected = inbox.counters.rejected();
+        stats.tick(k, plant.time_s(), false)?;
         match stepped {
             Ok(()) => {}
             Err(PlantError::Diverged { t_s, reason }) => {
@@ -112,6 +135,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         };
     let last = state_sample(&plant, &applied, &prev, 0, misses, &inbox, fin);
     out.send(last, k, plant.time_s())?;
+    stats.tick(k, plant.time_s(), true)?;
     ctx.wait_stop(Duration::from_secs(10))?;
     let hex: String = digest
         .finalize()

@@ -8,6 +8,7 @@
 mod inbox;
 pub mod sched;
 pub mod signals;
+pub mod stats;
 pub mod testing;
 
 pub use inbox::{Inbox, InboxCounters, Received, WaitError};
@@ -21,7 +22,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 /// Arguments every process binary takes (the launcher passes them).
-#[derive(Debug, Parser)]
+#[derive(Debug, clap::Args)]
 pub struct ProcessArgs {
     /// The run's resolved scenario (`DIR/config.toml`).
     #[arg(long)]
@@ -173,7 +174,7 @@ impl Ctx {
             timer_slack_ns: rt.timer_slack_ns,
         });
         for line in &w {
-            eprintln!("warning: {}-proc: {line}", self.name);
+            eprintln!("warning: {}: {line}", binary_name(self.name));
         }
         self.warnings.extend(w);
     }
@@ -214,7 +215,29 @@ pub fn main(
     name: &'static str,
     body: impl FnOnce(&mut Ctx) -> Result<Outcome, ProcessError>,
 ) -> ExitCode {
-    let args = ProcessArgs::parse();
+    main_with::<NoExtra>(name, |ctx, _| body(ctx))
+}
+
+/// No arguments beyond [`ProcessArgs`].
+#[derive(Debug, Clone, clap::Args)]
+pub struct NoExtra {}
+
+#[derive(Debug, Parser)]
+struct FullArgs<A: clap::Args> {
+    #[command(flatten)]
+    common: ProcessArgs,
+    #[command(flatten)]
+    extra: A,
+}
+
+/// [`main`] for a process with arguments of its own (`A`).
+pub fn main_with<A: clap::Args>(
+    name: &'static str,
+    body: impl FnOnce(&mut Ctx, &A) -> Result<Outcome, ProcessError>,
+) -> ExitCode {
+    let full = FullArgs::<A>::parse();
+    let args = full.common;
+    let extra = full.extra;
     ipc::quiet_logging();
     signals::install();
     signals::die_with_parent();
@@ -225,13 +248,13 @@ pub fn main(
     };
     let code = match setup(name, &args) {
         Err(e) => {
-            eprintln!("error: {name}-proc: {e}");
+            eprintln!("error: {}: {e}", binary_name(name));
             report.status = "failed".into();
             report.error = Some(e.to_string());
             e.exit_code()
         }
         Ok(mut ctx) => {
-            let result = body(&mut ctx);
+            let result = body(&mut ctx, &extra);
             report.warnings = ctx.warnings.clone();
             match result {
                 Ok(o) => {
@@ -242,7 +265,7 @@ pub fn main(
                     0
                 }
                 Err(e) => {
-                    eprintln!("error: {name}-proc: {e}");
+                    eprintln!("error: {}: {e}", binary_name(name));
                     report.status = "failed".into();
                     report.error = Some(e.to_string());
                     e.exit_code()
@@ -256,7 +279,11 @@ pub fn main(
             std::fs::write(&report_path, text)
         });
     if let Err(e) = written {
-        eprintln!("error: {name}-proc: writing {}: {e}", report_path.display());
+        eprintln!(
+            "error: {}: writing {}: {e}",
+            binary_name(name),
+            report_path.display()
+        );
         return ExitCode::from(if code == 0 { 1 } else { code });
     }
     ExitCode::from(code)
@@ -267,6 +294,15 @@ pub fn wakeup(s: &Scenario) -> ipc::Wakeup {
     match s.pipeline.wait {
         scenario::WaitStrategy::Event => ipc::Wakeup::Event,
         scenario::WaitStrategy::Poll => ipc::Wakeup::Poll,
+    }
+}
+
+/// The binary of a process: `plant` -> `plant-proc`; the recorder is `recorder`.
+pub fn binary_name(name: &str) -> String {
+    if name == "recorder" {
+        name.to_string()
+    } else {
+        format!("{name}-proc")
     }
 }
 

@@ -61,3 +61,21 @@ pub fn apply(s: &Settings) -> Vec<String> {
     }
     warnings
 }
+
+/// The first core this thread may run on that is not in `taken`.
+pub fn free_core(taken: &[usize]) -> Option<usize> {
+    core_affinity::get_core_ids()
+        .unwrap_or_default()
+        .into_iter()
+        .map(|c| c.id)
+        .find(|c| !taken.contains(c))
+}
+
+/// Pin the calling thread to `core`; false if it is not available.
+pub fn pin(core: usize) -> bool {
+    core_affinity::get_core_ids()
+        .unwrap_or_default()
+        .into_iter()
+        .find(|c| c.id == core)
+        .is_some_and(core_affinity::set_for_current)
+}

@@ -1,7 +1,7 @@
 //! The sensor in the process set: for each plant state, publish its measurement.
 
 use crate::Sensor;
-use ipc::{Measurement, PlantState, Topic, clock, flags};
+use ipc::{Measurement, PlantState, Topic, clock, flags, measurement as m};
 use runtime::{Ctx, Outcome, ProcessError};
 use std::time::Duration;
 
@@ -10,6 +10,11 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let mut inbox = ctx.input::<PlantState>(Topic::State, "plant state")?;
     let out = ctx.endpoint.publisher::<Measurement>(Topic::Measurement)?;
     let mut sensor = Sensor::new(&ctx.scenario);
+    let mut stats = runtime::stats::LiveStats::new(
+        &ctx.endpoint,
+        1,
+        &[m::HOP_PLANT_SENSOR, m::COMPUTE_SENSOR],
+    )?;
     let dt = ctx.scenario.base_period_s();
     ctx.enter_realtime();
     ctx.wait_start()?;
@@ -39,7 +44,13 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         };
         out.send(m, k, k as f64 * dt)?;
         frame = k + 1;
+        stats.record(0, m.hop_in_ns);
+        stats.record(1, m.compute_ns);
+        stats.frames = frame;
+        stats.rejected = inbox.counters.rejected();
+        stats.tick(k, k as f64 * dt, false)?;
     }
+    stats.tick(frame, frame as f64 * dt, true)?;
     ctx.wait_stop(Duration::from_secs(10))?;
     Ok(Outcome {
         frames: frame,

@@ -122,3 +122,40 @@ pub fn pipeline_lock() -> MutexGuard<'static, ()> {
     static LOCK: Mutex<()> = Mutex::new(());
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
+
+/// The Python with rerun-sdk 0.36.3 and hdrhistogram that `scripts/test.sh` sets up.
+pub fn python() -> String {
+    std::env::var("HIL_PYTHON").unwrap_or_else(|_| {
+        panic!(
+            "HIL_PYTHON is not set: run the tests with scripts/test.sh, which installs rerun-sdk==0.36.3 \
+             and hdrhistogram into a venv and points HIL_PYTHON at it"
+        )
+    })
+}
+
+/// A script of the repository's `scripts/` folder.
+pub fn script(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("scripts")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// Run `scripts/check_recording.py` on a run directory; panics with its message on failure.
+pub fn check_recording(run_dir: &str, flags: &[&str]) -> serde_json::Value {
+    let out = Command::new(python())
+        .arg(script("check_recording.py"))
+        .arg(run_dir)
+        .args(flags)
+        .output()
+        .expect("run check_recording.py");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "check_recording.py {run_dir}: {text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(text.trim()).expect("check_recording.py prints JSON")
+}

@@ -20,6 +20,8 @@ pub struct FrameRecord {
     pub surfaces: Control,
     /// The controller's step, on controller frames.
     pub controller: Option<ControlOutput>,
+    /// The sensor's measurement of x(t_k), where known (the in-process simulation).
+    pub measured: Option<StateVector>,
 }
 
 /// RMS and peak tracking error of one channel [deg].
@@ -281,6 +283,12 @@ impl FlightMetrics {
         self.held += u64::from(c.held);
     }
 
+    /// AME so far `[CX, CY, CZ, Cl, Cm, Cn]` [percent], for plotting it over the run.
+    pub fn running_ame(&self) -> [f64; 6] {
+        let n = self.ame_n.max(1) as f64;
+        self.ame_sum.map(|v| 100.0 * v / n)
+    }
+
     /// The summary of everything pushed so far.
     pub fn finish(self) -> FlightSummary {
         let track = |i: usize| Tracking {
@@ -295,7 +303,8 @@ impl FlightMetrics {
             saturated_fraction: self.saturated[i] as f64 / n,
             rms_rate_deg_s: self.rate_rms[i].get().unwrap_or(0.0),
         };
-        let ame = |i: usize| 100.0 * self.ame_sum[i] / self.ame_n.max(1) as f64;
+        let running = self.running_ame();
+        let ame = |i: usize| running[i];
         FlightSummary {
             frames: self.frames,
             sim_time_s: self.frames as f64 * self.dt_s,

@@ -1,0 +1,591 @@
+//! The recorder: a process outside the real-time chain that subscribes to every topic and
+//! writes the run through the rerun SDK, to a `.rrd` file and/or a live viewer.
+//!
+//! It polls its queues (nobody in the chain wakes it), rebuilds frames with the same
+//! [`report::assemble::Assembler`] as the launcher, and sends columns in batches
+//! (`send_columns`), so one rerun call covers thousands of frames. Entity paths are listed
+//! in [`ENTITIES`] and in the README. The blueprint travels inside the recording, so the
+//! viewer opens on the seed's views.
+#![warn(missing_docs)]
+
+mod blueprint;
+
+use f16_model::{CONTROL_LIMITS, RAD_TO_DEG, idx};
+use ipc::{Command, Measurement, PlantState, ProcessStats, Surfaces, Topic, flags, qos};
+use report::assemble::Assembler;
+use report::metrics::FlightMetrics;
+use rerun::{RecordingStream, Scalars, TextDocument, TextLog, TimeColumn};
+use runtime::{Ctx, InboxCounters, Outcome, ProcessError};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Where the recording goes (extra arguments of the recorder binary).
+#[derive(Debug, Clone, clap::Args)]
+pub struct SinkArgs {
+    /// Write the recording to this `.rrd` file.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub record: Option<PathBuf>,
+    /// Start a local rerun viewer and stream to it.
+    #[arg(long)]
+    pub spawn: bool,
+    /// Stream to a running viewer, e.g. `rerun+http://127.0.0.1:9876/proxy`.
+    #[arg(long, value_name = "URL")]
+    pub connect: Option<String>,
+}
+
+/// Every entity path the recorder writes, with what it holds.
+pub const ENTITIES: &[(&str, &str)] = &[
+    (
+        "tracking/{alpha,beta,phi}_deg/state",
+        "true state, every base frame [deg]",
+    ),
+    (
+        "tracking/{alpha,beta,phi}_deg/reference",
+        "filtered reference x1d, every base frame [deg]",
+    ),
+    (
+        "tracking/{alpha,beta,phi}_deg/measured",
+        "sensor output, every base frame [deg]",
+    ),
+    (
+        "surfaces/{elevator,aileron,rudder}_deg/commanded",
+        "controller command, every base frame [deg]",
+    ),
+    (
+        "surfaces/{elevator,aileron,rudder}_deg/actual",
+        "position the plant applied, every base frame [deg]",
+    ),
+    (
+        "surfaces/{elevator,aileron,rudder}_deg/limit_min|limit_max",
+        "position limits [deg]",
+    ),
+    (
+        "rates/{p,q,r}_deg_s/state",
+        "body rates, every base frame [deg/s]",
+    ),
+    (
+        "rates/{p,q,r}_deg_s/virtual",
+        "virtual control x2d, controller frames [deg/s]",
+    ),
+    (
+        "flight/vt_ft_s, flight/altitude_ft, flight/theta_deg",
+        "airspeed, altitude, pitch, every base frame",
+    ),
+    (
+        "flight/throttle, flight/power_pct",
+        "throttle command and engine power, every base frame",
+    ),
+    (
+        "nn/norm/{w1,v1,w2,v2}",
+        "Frobenius norms of the network weights, controller frames",
+    ),
+    (
+        "nn/eps1/{alpha,beta,phi}_rad, nn/eps2/{p,q,r}_rad_s",
+        "one-step prediction errors, controller frames",
+    ),
+    (
+        "ame/slow/{CX,CY,CZ}_pct, ame/fast/{Cl,Cm,Cn}_pct",
+        "running average aerodynamic modelling error, controller frames",
+    ),
+    ("events/damage", "damage events (text log at their time)"),
+    (
+        "events/deadline_miss",
+        "every deadline miss, with the frame's timing (text log)",
+    ),
+    (
+        "latency/<measurement>/{p50,p99,p999,max}_us",
+        "per-second percentiles from each process's stats",
+    ),
+    (
+        "config",
+        "the run's resolved scenario (text document, static)",
+    ),
+];
+
+const SERIES_FRAME: [&str; 23] = [
+    "tracking/alpha_deg/state",
+    "tracking/beta_deg/state",
+    "tracking/phi_deg/state",
+    "tracking/alpha_deg/reference",
+    "tracking/beta_deg/reference",
+    "tracking/phi_deg/reference",
+    "tracking/alpha_deg/measured",
+    "tracking/beta_deg/measured",
+    "tracking/phi_deg/measured",
+    "surfaces/elevator_deg/commanded",
+    "surfaces/aileron_deg/commanded",
+    "surfaces/rudder_deg/commanded",
+    "surfaces/elevator_deg/actual",
+    "surfaces/aileron_deg/actual",
+    "surfaces/rudder_deg/actual",
+    "rates/p_deg_s/state",
+    "rates/q_deg_s/state",
+    "rates/r_deg_s/state",
+    "flight/vt_ft_s",
+    "flight/altitude_ft",
+    "flight/theta_deg",
+    "flight/throttle",
+    "flight/power_pct",
+];
+
+const SERIES_CTRL: [&str; 19] = [
+    "rates/p_deg_s/virtual",
+    "rates/q_deg_s/virtual",
+    "rates/r_deg_s/virtual",
+    "nn/norm/w1",
+    "nn/norm/v1",
+    "nn/norm/w2",
+    "nn/norm/v2",
+    "nn/eps1/alpha_rad",
+    "nn/eps1/beta_rad",
+    "nn/eps1/phi_rad",
+    "nn/eps2/p_rad_s",
+    "nn/eps2/q_rad_s",
+    "nn/eps2/r_rad_s",
+    "ame/slow/CX_pct",
+    "ame/slow/CY_pct",
+    "ame/slow/CZ_pct",
+    "ame/fast/Cl_pct",
+    "ame/fast/Cm_pct",
+    "ame/fast/Cn_pct",
+];
+
+/// Column buffers flushed with one `send_columns` per entity.
+#[derive(Default)]
+struct Columns {
+    frame_t: Vec<f64>,
+    frame_k: Vec<i64>,
+    frame_wall: Vec<f64>,
+    frame: Vec<Vec<f64>>,
+    ctrl_t: Vec<f64>,
+    ctrl_k: Vec<i64>,
+    ctrl_wall: Vec<f64>,
+    ctrl: Vec<Vec<f64>>,
+    rows: u64,
+}
+
+impl Columns {
+    fn new() -> Self {
+        Self {
+            frame: vec![Vec::new(); SERIES_FRAME.len()],
+            ctrl: vec![Vec::new(); SERIES_CTRL.len()],
+            ..Self::default()
+        }
+    }
+
+    fn flush(&mut self, rec: &RecordingStream) -> Result<(), rerun::RecordingStreamError> {
+        if !self.frame_t.is_empty() {
+            for (name, values) in SERIES_FRAME.iter().zip(self.frame.iter_mut()) {
+                let times = [
+                    TimeColumn::new_duration_secs("sim_time", self.frame_t.iter().copied()),
+                    TimeColumn::new_sequence("frame", self.frame_k.iter().copied()),
+                    TimeColumn::new_timestamp_secs_since_epoch(
+                        "wall_time",
+                        self.frame_wall.iter().copied(),
+                    ),
+                ];
+                rec.send_columns(
+                    *name,
+                    times,
+                    Scalars::new(values.drain(..)).columns_of_unit_batches()?,
+                )?;
+            }
+            self.rows += self.frame_t.len() as u64;
+            self.frame_t.clear();
+            self.frame_k.clear();
+            self.frame_wall.clear();
+        }
+        if !self.ctrl_t.is_empty() {
+            for (name, values) in SERIES_CTRL.iter().zip(self.ctrl.iter_mut()) {
+                let times = [
+                    TimeColumn::new_duration_secs("sim_time", self.ctrl_t.iter().copied()),
+                    TimeColumn::new_sequence("frame", self.ctrl_k.iter().copied()),
+                    TimeColumn::new_timestamp_secs_since_epoch(
+                        "wall_time",
+                        self.ctrl_wall.iter().copied(),
+                    ),
+                ];
+                rec.send_columns(
+                    *name,
+                    times,
+                    Scalars::new(values.drain(..)).columns_of_unit_batches()?,
+                )?;
+            }
+            self.ctrl_t.clear();
+            self.ctrl_k.clear();
+            self.ctrl_wall.clear();
+        }
+        Ok(())
+    }
+}
+
+fn rerr(e: impl std::fmt::Display) -> ProcessError {
+    ProcessError::Model(format!("rerun: {e}"))
+}
+
+fn open_stream(ctx: &Ctx, sink: &SinkArgs) -> Result<RecordingStream, ProcessError> {
+    let run_id = format!("{:016x}", ctx.endpoint.domain().run_id());
+    let builder = rerun::RecordingStreamBuilder::new("hil")
+        .recording_id(run_id)
+        .with_blueprint(blueprint::layout());
+    let grpc_url = if sink.spawn {
+        let opts = rerun::SpawnOptions {
+            extra_args: vec!["--bind".into(), "127.0.0.1".into()],
+            ..Default::default()
+        };
+        let info = rerun::spawn(&opts).map_err(rerr)?;
+        Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port))
+    } else {
+        sink.connect.clone()
+    };
+    let file = match &sink.record {
+        Some(p) => Some(
+            rerun::sink::FileSink::new(p.clone())
+                .map_err(|e| rerr(format!("{}: {e}", p.display())))?,
+        ),
+        None => None,
+    };
+    let grpc = match grpc_url {
+        Some(u) => Some(rerun::sink::GrpcSink::new(
+            u.parse().map_err(|e| rerr(format!("--connect {u}: {e}")))?,
+        )),
+        None => None,
+    };
+    let stream = match (file, grpc) {
+        (Some(f), Some(g)) => builder.set_sinks((f, g)),
+        (Some(f), None) => builder.set_sinks((f,)),
+        (None, Some(g)) => builder.set_sinks((g,)),
+        (None, None) => {
+            return Err(ProcessError::Config(
+                "nothing to record to: give --record, --spawn or --connect".into(),
+            ));
+        }
+    };
+    stream.map_err(rerr)
+}
+
+/// Topics the recorder counts, in report order.
+const TOPICS: [&str; 5] = ["state", "measurement", "command", "surfaces", "stats"];
+
+/// Record the run until every topic has delivered its FINAL marker and the launcher says
+/// STOP (or a signal arrives: what was received so far is flushed and the file closed).
+pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
+    let ep = &ctx.endpoint;
+    let state = ep.polling_subscriber::<PlantState>(Topic::State, qos::MAX_BUFFER)?;
+    let measurement = ep.polling_subscriber::<Measurement>(Topic::Measurement, qos::MAX_BUFFER)?;
+    let command = ep.polling_subscriber::<Command>(Topic::Command, qos::MAX_BUFFER)?;
+    let surfaces = ep.polling_subscriber::<Surfaces>(Topic::Surfaces, qos::MAX_BUFFER)?;
+    let stats = ep.polling_subscriber::<ProcessStats>(Topic::Stats, 256)?;
+    stay_off_the_chain(ctx);
+    let rec = open_stream(ctx, sink)?;
+    let s = ctx.scenario.clone();
+    let dt = s.base_period_s();
+    let trim = s
+        .trim()
+        .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
+    let mut metrics = FlightMetrics::new(&s, trim.control.throttle);
+
+    rec.log_static("config", &TextDocument::new(s.to_toml()))
+        .map_err(rerr)?;
+    for d in &s.damage {
+        rec.set_duration_secs("sim_time", d.at_s);
+        rec.set_time_sequence("frame", (d.at_s / dt).round() as i64);
+        let what: Vec<String> = [
+            ("elevator", d.elevator),
+            ("aileron", d.aileron),
+            ("rudder", d.rudder),
+        ]
+        .iter()
+        .filter_map(|(n, f)| f.map(|f| format!("{n} {:.0} %", 100.0 * f)))
+        .collect();
+        rec.log(
+            "events/damage",
+            &TextLog::new(format!("damage at {:.3} s: {}", d.at_s, what.join(", "))),
+        )
+        .map_err(rerr)?;
+    }
+    let end_t = s.duration_s;
+    for (i, name) in ["elevator", "aileron", "rudder"].iter().enumerate() {
+        let (lo, hi) = CONTROL_LIMITS.range[i + 1];
+        for (which, v) in [("limit_min", lo), ("limit_max", hi)] {
+            let times = [TimeColumn::new_duration_secs("sim_time", [0.0, end_t])];
+            rec.send_columns(
+                format!("surfaces/{name}_deg/{which}"),
+                times,
+                Scalars::new([v, v])
+                    .columns_of_unit_batches()
+                    .map_err(rerr)?,
+            )
+            .map_err(rerr)?;
+        }
+    }
+
+    let budget_ns = ((dt * 1e9) - s.pipeline.plant_budget_us * 1e3).max(0.0) as u64;
+    let mut asm = Assembler::new(budget_ns);
+    let mut cols = Columns::new();
+    let mut measured: BTreeMap<u64, [f64; 3]> = BTreeMap::new();
+    let mut reference = [
+        trim.state[idx::ALPHA_RAD] * RAD_TO_DEG,
+        trim.state[idx::BETA_RAD] * RAD_TO_DEG,
+        trim.state[idx::PHI_RAD] * RAD_TO_DEG,
+    ];
+    // Wall-clock time of a frame: its state's CLOCK_MONOTONIC publish time, moved to the
+    // Unix epoch with one offset taken now.
+    let epoch_now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    let wall_offset_s = epoch_now - ipc::clock::monotonic_ns() as f64 * 1e-9;
+    let mut published: BTreeMap<u64, f64> = BTreeMap::new();
+    let mut counts = [0u64; 5];
+    let mut gaps = [0u64; 5];
+    let mut last_frame = [None::<u64>; 5];
+    let mut finals = [false; 4];
+    let mut last_flush = Instant::now();
+    let mut misses_logged = 0u64;
+    ctx.wait_start()?;
+    let mut stop_seen = false;
+    loop {
+        // After a STOP, one more full drain: samples sent before it are not lost.
+        let stopping = stop_seen;
+        let mut got = false;
+        while let Some(x) = state.try_recv()? {
+            got = true;
+            counts[0] += 1;
+            gap(0, x.header.frame, &mut last_frame, &mut gaps);
+            if x.flags & flags::FINAL != 0 {
+                finals[0] = true;
+            }
+            published.insert(
+                x.header.frame,
+                x.header.publish_ns as f64 * 1e-9 + wall_offset_s,
+            );
+            asm.push_state(x);
+        }
+        while let Some(m) = measurement.try_recv()? {
+            got = true;
+            counts[1] += 1;
+            gap(1, m.header.frame, &mut last_frame, &mut gaps);
+            if m.flags & flags::FINAL != 0 {
+                finals[1] = true;
+            } else {
+                asm.push_measurement(m);
+                let y = &m.measured;
+                measured.insert(
+                    m.header.frame,
+                    [y[idx::ALPHA_RAD], y[idx::BETA_RAD], y[idx::PHI_RAD]].map(|v| v * RAD_TO_DEG),
+                );
+            }
+        }
+        while let Some(c) = command.try_recv()? {
+            got = true;
+            counts[2] += 1;
+            gap(2, c.header.frame, &mut last_frame, &mut gaps);
+            if c.flags & flags::FINAL != 0 {
+                finals[2] = true;
+            } else {
+                asm.push_command(c);
+            }
+        }
+        while let Some(x) = surfaces.try_recv()? {
+            got = true;
+            counts[3] += 1;
+            gap(3, x.header.frame, &mut last_frame, &mut gaps);
+            if x.flags & flags::FINAL != 0 {
+                finals[3] = true;
+            } else {
+                asm.push_surfaces(x);
+            }
+        }
+        while let Some(st) = stats.try_recv()? {
+            got = true;
+            counts[4] += 1;
+            log_stats(&rec, &st)?;
+        }
+        while let Some((r, miss)) = asm.pop() {
+            if let Some(m) = miss {
+                misses_logged += 1;
+                rec.set_duration_secs("sim_time", m.frame as f64 * dt);
+                rec.set_time_sequence("frame", m.frame as i64);
+                rec.log(
+                    "events/deadline_miss",
+                    &TextLog::new(format!(
+                        "deadline miss at frame {} [{}]: {}",
+                        m.frame, m.cause, m.explanation
+                    ))
+                    .with_level(rerun::TextLogLevel::WARN),
+                )
+                .map_err(rerr)?;
+            }
+            metrics.push(&r);
+            let k = r.frame;
+            let t = k as f64 * dt;
+            let x = &r.state;
+            let wall = published.get(&k).copied().unwrap_or(epoch_now);
+            published.retain(|f, _| *f > k);
+            if let Some(c) = &r.controller {
+                reference = c.reference_rad.map(|v| v * RAD_TO_DEG);
+                let ame = metrics.running_ame();
+                let vals = [
+                    c.virtual_rates_rad_s[0] * RAD_TO_DEG,
+                    c.virtual_rates_rad_s[1] * RAD_TO_DEG,
+                    c.virtual_rates_rad_s[2] * RAD_TO_DEG,
+                    c.nn_norms[0],
+                    c.nn_norms[1],
+                    c.nn_norms[2],
+                    c.nn_norms[3],
+                    c.eps1[0],
+                    c.eps1[1],
+                    c.eps1[2],
+                    c.eps2[0],
+                    c.eps2[1],
+                    c.eps2[2],
+                    ame[0],
+                    ame[1],
+                    ame[2],
+                    ame[3],
+                    ame[4],
+                    ame[5],
+                ];
+                cols.ctrl_t.push(t);
+                cols.ctrl_k.push(k as i64);
+                cols.ctrl_wall.push(wall);
+                for (col, v) in cols.ctrl.iter_mut().zip(vals) {
+                    col.push(v);
+                }
+            }
+            let y = measured.remove(&k).unwrap_or([f64::NAN; 3]);
+            measured.retain(|f, _| *f > k);
+            let vals = [
+                x[idx::ALPHA_RAD] * RAD_TO_DEG,
+                x[idx::BETA_RAD] * RAD_TO_DEG,
+                x[idx::PHI_RAD] * RAD_TO_DEG,
+                reference[0],
+                reference[1],
+                reference[2],
+                y[0],
+                y[1],
+                y[2],
+                r.command.elevator_deg,
+                r.command.aileron_deg,
+                r.command.rudder_deg,
+                r.surfaces.elevator_deg,
+                r.surfaces.aileron_deg,
+                r.surfaces.rudder_deg,
+                x[idx::P_RAD_S] * RAD_TO_DEG,
+                x[idx::Q_RAD_S] * RAD_TO_DEG,
+                x[idx::R_RAD_S] * RAD_TO_DEG,
+                x[idx::VT_FT_S],
+                x[idx::ALTITUDE_FT],
+                x[idx::THETA_RAD] * RAD_TO_DEG,
+                r.command.throttle,
+                x[idx::POWER_PCT],
+            ];
+            cols.frame_t.push(t);
+            cols.frame_k.push(k as i64);
+            cols.frame_wall.push(wall);
+            for (col, v) in cols.frame.iter_mut().zip(vals) {
+                col.push(v);
+            }
+        }
+        if last_flush.elapsed() > Duration::from_millis(250) || cols.frame_t.len() >= 5000 {
+            cols.flush(&rec).map_err(rerr)?;
+            last_flush = Instant::now();
+        }
+        if finals.iter().all(|f| *f) || runtime::signals::stop_requested() {
+            break;
+        }
+        if stopping {
+            break;
+        }
+        while let Some(c) = ctx.control.try_recv()? {
+            stop_seen |= c.command == ipc::RunControl::STOP;
+        }
+        if !got {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+    // Keep what was received, whatever ended the loop.
+    while let Some(st) = stats.try_recv()? {
+        counts[4] += 1;
+        log_stats(&rec, &st)?;
+    }
+    cols.flush(&rec).map_err(rerr)?;
+    rec.flush_blocking().map_err(rerr)?;
+    let rows = cols.rows;
+    drop(rec);
+    let interrupted = runtime::signals::stop_requested();
+    if !stop_seen && !interrupted {
+        ctx.wait_stop(Duration::from_secs(10))?;
+    }
+    let per_topic: BTreeMap<&str, u64> = TOPICS.iter().copied().zip(counts).collect();
+    let dropped = asm.dropped() + gaps[..4].iter().sum::<u64>();
+    Ok(Outcome {
+        frames: rows,
+        inbox: InboxCounters::default(),
+        extra: serde_json::json!({
+            "samples_per_topic": per_topic,
+            "dropped": dropped,
+            "frames_dropped": asm.dropped(),
+            "gaps_per_topic": TOPICS.iter().copied().zip(gaps).collect::<BTreeMap<_, _>>(),
+            "rows": rows,
+            "deadline_misses_logged": misses_logged,
+            "complete": finals.iter().all(|f| *f),
+            "file": sink.record.as_ref().map(|p| p.display().to_string()),
+        }),
+    })
+}
+
+/// Count frames skipped on topic `i` (its samples arrive in frame order).
+fn gap(i: usize, frame: u64, last: &mut [Option<u64>; 5], gaps: &mut [u64; 5]) {
+    if let Some(l) = last[i]
+        && frame > l + 1
+    {
+        gaps[i] += frame - l - 1;
+    }
+    last[i] = Some(frame);
+}
+
+/// In real-time mode, keep off the chain's cores: take the first allowed core none of the
+/// four processes is pinned to.
+fn stay_off_the_chain(ctx: &Ctx) {
+    if ctx.mode() != scenario::Mode::Realtime {
+        return;
+    }
+    let used = &ctx.scenario.pipeline.realtime.cores;
+    let taken: Vec<usize> = ["plant", "sensor", "controller", "actuator"]
+        .iter()
+        .filter_map(|p| used.get(p))
+        .collect();
+    if let Some(c) = runtime::sched::free_core(&taken) {
+        runtime::sched::pin(c);
+    }
+}
+
+fn log_stats(rec: &RecordingStream, st: &ProcessStats) -> Result<(), ProcessError> {
+    rec.set_duration_secs("sim_time", st.header.sim_time_s);
+    rec.set_time_sequence("frame", st.header.frame as i64);
+    for l in st
+        .lines
+        .iter()
+        .filter(|l| (l.measurement as usize) < ipc::MEASUREMENTS.len())
+    {
+        if l.count == 0 {
+            continue;
+        }
+        let name = ipc::MEASUREMENTS[l.measurement as usize].0;
+        for (what, v) in [
+            ("p50_us", l.p50),
+            ("p99_us", l.p99),
+            ("p999_us", l.p999),
+            ("max_us", l.max),
+        ] {
+            rec.log(
+                format!("latency/{name}/{what}"),
+                &Scalars::single(v as f64 / 1e3),
+            )
+            .map_err(rerr)?;
+        }
+    }
+    Ok(())
+}

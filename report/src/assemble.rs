@@ -1,0 +1,333 @@
+//! Rebuild the frames of a run from its topics, for the launcher and the recorder.
+
+use crate::metrics::FrameRecord;
+use controller_proc::ControlOutput;
+use f16_model::Control;
+use ipc::{Command, Measurement, PlantState, Surfaces, flags};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Where a missed frame's time went, from the timing its samples carried.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Miss {
+    /// The frame whose positions came late.
+    pub frame: u64,
+    /// `plant_woke_late`, `no_positions`, or the measurement that took longest
+    /// (`hop_plant_sensor`, `compute_controller`, ...).
+    pub cause: &'static str,
+    /// One line for people: what happened, with the figure.
+    pub explanation: String,
+    /// Plant wake-up lateness of the frame [ns].
+    pub wake_late_ns: u64,
+    /// `[plant->sensor, sensor->controller, controller->actuator]` hops [ns], where known.
+    pub hops_ns: [Option<u64>; 3],
+    /// `[sensor, controller, actuator]` compute [ns], where known.
+    pub compute_ns: [Option<u64>; 3],
+}
+
+/// Frames after a miss to wait for its late positions before calling them lost.
+const LATE_WAIT_FRAMES: u64 = 50;
+
+/// Explain a miss of frame `k`: the plant's wake-up lateness against the frame's budget
+/// (`budget_ns`: publish to deadline), else the slowest stage of the chain.
+pub fn attribute(
+    k: u64,
+    state: &PlantState,
+    m: Option<&Measurement>,
+    c: Option<&Command>,
+    s: Option<&Surfaces>,
+    budget_ns: u64,
+) -> Miss {
+    let us = |v: u64| v as f64 / 1e3;
+    let hops = [
+        m.map(|m| m.hop_in_ns),
+        c.map(|c| c.hop_in_ns),
+        s.map(|s| s.hop_in_ns),
+    ];
+    let comp = [
+        m.map(|m| m.compute_ns),
+        c.map(|c| c.compute_ns),
+        s.map(|s| s.compute_ns),
+    ];
+    let wake = state.wake_late_ns;
+    let names = [
+        ("hop_plant_sensor", "the plant -> sensor hop"),
+        ("compute_sensor", "the sensor's compute"),
+        ("hop_sensor_controller", "the sensor -> controller hop"),
+        ("compute_controller", "the controller's compute"),
+        ("hop_controller_actuator", "the controller -> actuator hop"),
+        ("compute_actuator", "the actuator's compute"),
+    ];
+    let parts = [hops[0], comp[0], hops[1], comp[1], hops[2], comp[2]];
+    let slowest = parts
+        .iter()
+        .enumerate()
+        .filter_map(|(i, v)| v.map(|v| (i, v)))
+        .max_by_key(|(_, v)| *v);
+    let (cause, explanation) = match slowest {
+        _ if wake >= budget_ns / 2 || slowest.is_none_or(|(_, v)| wake >= v) && s.is_some() => (
+            "plant_woke_late",
+            format!(
+                "the plant woke {:.0} us late (its timer; the machine's scheduler)",
+                us(wake)
+            ),
+        ),
+        _ if s.is_none() => (
+            "no_positions",
+            format!(
+                "the positions never arrived ({LATE_WAIT_FRAMES} frames later; a stage stopped?)"
+            ),
+        ),
+        Some((i, v)) => (names[i].0, format!("{} took {:.0} us", names[i].1, us(v))),
+        None => ("no_positions", "no timing known".into()),
+    };
+    Miss {
+        frame: k,
+        cause,
+        explanation,
+        wake_late_ns: wake,
+        hops_ns: hops,
+        compute_ns: comp,
+    }
+}
+
+/// Frames rebuilt from the state and command topics, in order.
+///
+/// Frame k needs state k, command k and state k+1 (whose `applied_prev` are the positions
+/// the plant applied over frame k). Each topic arrives in order, so a piece is lost for
+/// good once a newer sample of its topic is here; that frame is then counted as dropped.
+#[derive(Debug, Default)]
+pub struct Assembler {
+    states: BTreeMap<u64, PlantState>,
+    commands: BTreeMap<u64, Command>,
+    measurements: BTreeMap<u64, Measurement>,
+    surfaces: BTreeMap<u64, Surfaces>,
+    next: u64,
+    dropped: u64,
+    budget_ns: u64,
+}
+
+impl Assembler {
+    /// An assembler that explains misses against a frame budget (publish to deadline) of
+    /// `budget_ns`.
+    pub fn new(budget_ns: u64) -> Self {
+        Self {
+            budget_ns,
+            ..Self::default()
+        }
+    }
+
+    /// Add a measurement (for explaining misses).
+    pub fn push_measurement(&mut self, m: Measurement) {
+        if m.header.frame >= self.next {
+            self.measurements.insert(m.header.frame, m);
+        }
+    }
+
+    /// Add surface positions (for explaining misses).
+    pub fn push_surfaces(&mut self, s: Surfaces) {
+        if s.header.frame >= self.next {
+            self.surfaces.insert(s.header.frame, s);
+        }
+    }
+
+    /// Add a plant state (the FINAL marker included: it closes the last frame).
+    pub fn push_state(&mut self, s: PlantState) {
+        self.states.insert(s.header.frame, s);
+    }
+
+    /// Add a command (not the FINAL marker).
+    pub fn push_command(&mut self, c: Command) {
+        self.commands.insert(c.header.frame, c);
+    }
+
+    /// The next frame to be rebuilt.
+    pub fn next_frame(&self) -> u64 {
+        self.next
+    }
+
+    /// Frames that could not be rebuilt.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    /// The newest plant state received.
+    pub fn latest_state(&self) -> Option<&PlantState> {
+        self.states.values().next_back()
+    }
+
+    /// The next complete frame, if it is here, with the explanation of its miss if it
+    /// missed its deadline. A missed frame waits for its late positions (to tell a slow
+    /// stage from a late wake-up) for up to 50 frames.
+    pub fn pop(&mut self) -> Option<(FrameRecord, Option<Miss>)> {
+        loop {
+            let k = self.next;
+            if let (Some(s), Some(c), Some(n)) = (
+                self.states.get(&k),
+                self.commands.get(&k),
+                self.states.get(&(k + 1)),
+            ) {
+                let missed = n.flags & flags::PREV_MISSED != 0;
+                let late = self.surfaces.get(&k);
+                let gave_up = self.states.range(k + LATE_WAIT_FRAMES..).next().is_some()
+                    || self.surfaces.range(k + 1..).next().is_some()
+                    || n.flags & flags::FINAL != 0;
+                if missed && late.is_none() && !gave_up {
+                    return None;
+                }
+                let r = record(k, s, c, n.applied_prev);
+                let miss = missed.then(|| {
+                    attribute(
+                        k,
+                        s,
+                        self.measurements.get(&k),
+                        Some(c),
+                        late,
+                        self.budget_ns,
+                    )
+                });
+                self.states.remove(&k);
+                self.commands.remove(&k);
+                self.measurements.retain(|f, _| *f > k);
+                self.surfaces.retain(|f, _| *f > k);
+                self.next += 1;
+                return Some((r, miss));
+            }
+            let state_lost =
+                !self.states.contains_key(&k) && self.states.range(k + 1..).next().is_some();
+            let next_lost =
+                !self.states.contains_key(&(k + 1)) && self.states.range(k + 2..).next().is_some();
+            let command_lost =
+                !self.commands.contains_key(&k) && self.commands.range(k + 1..).next().is_some();
+            if !(state_lost || next_lost || command_lost) {
+                return None;
+            }
+            self.states.remove(&k);
+            self.commands.remove(&k);
+            self.dropped += 1;
+            self.next += 1;
+        }
+    }
+}
+
+/// The frame record of state `s` and command `c` of frame `k`, with the positions the plant
+/// applied over it.
+pub fn record(k: u64, s: &PlantState, c: &Command, applied: [f64; 4]) -> FrameRecord {
+    let controller = (c.flags & flags::FRESH != 0).then(|| ControlOutput {
+        command: Control::from_array(c.command),
+        reference_rad: c.reference_rad,
+        virtual_rates_rad_s: c.virtual_rates_rad_s,
+        nn1_output: c.nn1_output,
+        nn2_output: c.nn2_output,
+        eps1: c.eps1,
+        eps2: c.eps2,
+        nn_norms: c.nn_norms,
+        condition: c.condition,
+        held: c.flags & flags::HELD != 0,
+        saturated: [0, 1, 2].map(|i| c.saturated & (1 << i) != 0),
+    });
+    FrameRecord {
+        frame: k,
+        state: s.state,
+        command: Control::from_array(c.command),
+        surfaces: Control::from_array(applied),
+        controller,
+        measured: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(k: u64) -> PlantState {
+        let mut s = PlantState::default();
+        s.header.frame = k;
+        s.applied_prev = [0.5, k as f64, 0.0, 0.0];
+        s
+    }
+
+    fn command(k: u64) -> Command {
+        let mut c = Command::default();
+        c.header.frame = k;
+        c.flags = if k.is_multiple_of(10) {
+            flags::FRESH
+        } else {
+            0
+        };
+        c
+    }
+
+    #[test]
+    fn frames_come_out_in_order_with_the_next_frames_applied_positions() {
+        let mut a = Assembler::default();
+        a.push_command(command(0));
+        a.push_state(state(0));
+        assert!(a.pop().is_none(), "needs state 1 first");
+        a.push_state(state(1));
+        let (r, miss) = a.pop().unwrap();
+        assert!(miss.is_none());
+        assert_eq!((r.frame, r.surfaces.elevator_deg), (0, 1.0));
+        assert!(r.controller.is_some());
+        assert!(a.pop().is_none());
+    }
+
+    #[test]
+    fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
+        let budget = 900_000;
+        let mut a = Assembler::new(budget);
+        let mut late_wake = state(0);
+        late_wake.wake_late_ns = 2_000_000;
+        a.push_state(late_wake);
+        a.push_command(command(0));
+        let mut s1 = state(1);
+        s1.flags = flags::PREV_MISSED;
+        a.push_state(s1);
+        assert!(a.pop().is_none(), "waits for frame 0's late positions");
+        let mut p0 = Surfaces::default();
+        p0.header.frame = 0;
+        p0.hop_in_ns = 15_000;
+        a.push_surfaces(p0);
+        let (_, miss) = a.pop().unwrap();
+        let miss = miss.unwrap();
+        assert_eq!(miss.cause, "plant_woke_late", "{miss:?}");
+
+        // Frame 1: the plant woke on time, the controller's compute took 1.2 ms.
+        a.push_command(command(1));
+        let mut m1 = Measurement::default();
+        m1.header.frame = 1;
+        m1.hop_in_ns = 20_000;
+        a.push_measurement(m1);
+        let mut c1 = command(1);
+        c1.compute_ns = 1_200_000;
+        a.push_command(c1);
+        let mut s2 = state(2);
+        s2.flags = flags::PREV_MISSED;
+        a.push_state(s2);
+        let mut p1 = Surfaces::default();
+        p1.header.frame = 1;
+        a.push_surfaces(p1);
+        let (r, miss) = a.pop().unwrap();
+        assert_eq!(r.frame, 1);
+        let miss = miss.unwrap();
+        assert_eq!(miss.cause, "compute_controller", "{miss:?}");
+        assert!(miss.explanation.contains("1200 us"), "{}", miss.explanation);
+    }
+
+    #[test]
+    fn a_lost_sample_drops_its_frame_and_the_rest_goes_on() {
+        let mut a = Assembler::default();
+        for k in 0..6 {
+            if k != 2 {
+                a.push_state(state(k));
+            }
+            a.push_command(command(k));
+        }
+        let frames: Vec<u64> = std::iter::from_fn(|| a.pop())
+            .map(|(r, _)| r.frame)
+            .collect();
+        // State 2 is missing: frames 1 (needs state 2) and 2 (needs state 2) cannot be built.
+        assert_eq!(frames, vec![0, 3, 4]);
+        assert_eq!(a.dropped(), 2);
+    }
+}

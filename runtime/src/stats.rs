@@ -1,0 +1,155 @@
+//! Running latency figures a process publishes once per second on the stats topic, for the
+//! launcher's status line and the recorder. Histograms are allocated at start-up;
+//! recording into them allocates nothing, and the percentiles come from one pass over the
+//! recorded buckets.
+
+use hdrhistogram::Histogram;
+use ipc::{ProcessStats, Pub, StatLine, Topic, clock};
+
+const MAX_NS: u64 = 10_000_000_000;
+
+struct Line {
+    measurement: u32,
+    interval: Histogram<u64>,
+    total: Histogram<u64>,
+}
+
+/// Up to four measurements of one process.
+pub struct LiveStats {
+    process: u32,
+    lines: Vec<Line>,
+    out: Pub<ProcessStats>,
+    last_ns: u64,
+    /// Frames handled so far.
+    pub frames: u64,
+    /// Deadline misses so far.
+    pub misses: u64,
+    /// Late samples discarded so far.
+    pub late_discarded: u64,
+    /// Samples rejected so far.
+    pub rejected: u64,
+}
+
+fn hist() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, MAX_NS, 3).expect("valid histogram bounds")
+}
+
+/// p50, p99, p99.9 of a histogram in one pass.
+fn quantiles(h: &Histogram<u64>) -> (u64, u64, u64) {
+    let n = h.len();
+    if n == 0 {
+        return (0, 0, 0);
+    }
+    let targets = [0.5, 0.99, 0.999].map(|q: f64| ((q * n as f64).ceil() as u64).max(1));
+    let mut out = [0u64; 3];
+    let mut seen = 0u64;
+    let mut next = 0;
+    for v in h.iter_recorded() {
+        seen += v.count_at_value();
+        while next < 3 && seen >= targets[next] {
+            out[next] = h.highest_equivalent(v.value_iterated_to());
+            next += 1;
+        }
+        if next == 3 {
+            break;
+        }
+    }
+    (out[0], out[1], out[2])
+}
+
+impl LiveStats {
+    /// Stats of process number `process` (0 plant .. 3 actuator) for the given measurement
+    /// indices (`hil::latency::MEASUREMENTS` order).
+    pub fn new(
+        endpoint: &ipc::Endpoint,
+        process: u32,
+        measurements: &[u32],
+    ) -> Result<Self, ipc::IpcError> {
+        Ok(Self {
+            process,
+            lines: measurements
+                .iter()
+                .take(4)
+                .map(|m| Line {
+                    measurement: *m,
+                    interval: hist(),
+                    total: hist(),
+                })
+                .collect(),
+            out: endpoint.publisher(Topic::Stats)?,
+            last_ns: clock::monotonic_ns(),
+            frames: 0,
+            misses: 0,
+            late_discarded: 0,
+            rejected: 0,
+        })
+    }
+
+    /// Record a value of line `i` [ns].
+    #[inline]
+    pub fn record(&mut self, i: usize, ns: u64) {
+        if let Some(l) = self.lines.get_mut(i) {
+            l.interval.saturating_record(ns.max(1));
+            l.total.saturating_record(ns.max(1));
+        }
+    }
+
+    /// Publish if a second has passed since the last publication (or `force`).
+    pub fn tick(&mut self, frame: u64, sim_time_s: f64, force: bool) -> Result<(), ipc::IpcError> {
+        let now = clock::monotonic_ns();
+        if !force && now - self.last_ns < 1_000_000_000 {
+            return Ok(());
+        }
+        let mut s = ProcessStats {
+            process: self.process,
+            flags: if force { ipc::flags::FINAL } else { 0 },
+            frames: self.frames,
+            interval_ns: now - self.last_ns,
+            misses: self.misses,
+            late_discarded: self.late_discarded,
+            rejected: self.rejected,
+            lines: [StatLine {
+                measurement: u32::MAX,
+                ..StatLine::default()
+            }; 4],
+            ..ProcessStats::default()
+        };
+        for (slot, l) in s.lines.iter_mut().zip(self.lines.iter_mut()) {
+            let (p50, p99, p999) = quantiles(&l.interval);
+            let (_, total_p99, _) = quantiles(&l.total);
+            *slot = StatLine {
+                measurement: l.measurement,
+                reserved: 0,
+                count: l.interval.len(),
+                p50,
+                p99,
+                p999,
+                max: l.interval.max(),
+                total_count: l.total.len(),
+                total_p99,
+                total_max: l.total.max(),
+            };
+            l.interval.reset();
+        }
+        self.last_ns = now;
+        self.out.send(s, frame, sim_time_s)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_pass_quantiles_match_hdrhistogram() {
+        let mut h = hist();
+        for v in 1..=100_000u64 {
+            h.record(v * 37 % 1_000_003 + 1).unwrap();
+        }
+        let (a, b, c) = quantiles(&h);
+        assert_eq!(a, h.value_at_quantile(0.5));
+        assert_eq!(b, h.value_at_quantile(0.99));
+        assert_eq!(c, h.value_at_quantile(0.999));
+    }
+}
