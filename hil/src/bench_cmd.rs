@@ -74,15 +74,19 @@ fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
     let _ = std::fs::remove_dir_all(&dir);
     let sim_s = median(sim);
     let t = base.duration_s;
-    println!(
+    runtime::say!(
         "hil bench pipeline: {} ({t} s simulated), median of {} runs each, same machine, same run",
-        base.name, a.runs
+        base.name,
+        a.runs
     );
-    println!(
+    runtime::say!(
         "{:<28} {:>12} {:>14} {:>14}",
-        "", "wall [ms]", "x real time", "x hil sim"
+        "",
+        "wall [ms]",
+        "x real time",
+        "x hil sim"
     );
-    println!(
+    runtime::say!(
         "{:<28} {:>12.1} {:>14.1} {:>14.2}",
         "hil sim (one process)",
         sim_s * 1e3,
@@ -91,7 +95,7 @@ fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
     );
     for ((name, _, _), v) in variants.iter().zip(runs) {
         let m = median(v);
-        println!(
+        runtime::say!(
             "{:<28} {:>12.1} {:>14.1} {:>14.2}",
             name,
             m * 1e3,
@@ -100,10 +104,10 @@ fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         );
     }
     if digests.len() == 1 {
-        println!("every run had the same trajectory digest");
+        runtime::say!("every run had the same trajectory digest");
         Ok(ExitCode::SUCCESS)
     } else {
-        println!("DIGESTS DIFFER between runs: {digests:?}");
+        runtime::say!("DIGESTS DIFFER between runs: {digests:?}");
         Ok(ExitCode::from(1))
     }
 }

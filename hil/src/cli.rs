@@ -312,11 +312,11 @@ pub fn run(cli: Cli) -> ExitCode {
     match result {
         Ok(code) => code,
         Err(CliError::Usage(msg)) => {
-            eprintln!("error: {msg}");
+            runtime::complain!("error: {msg}");
             ExitCode::from(2)
         }
         Err(CliError::Failed(e)) => {
-            eprintln!("error: {e:#}");
+            runtime::complain!("error: {e:#}");
             ExitCode::from(1)
         }
     }

@@ -133,6 +133,8 @@ pub struct RunResult {
     pub miss_causes: BTreeMap<&'static str, u64>,
     /// The first misses, explained.
     pub miss_list: Vec<report::assemble::Miss>,
+    /// Output files that could not be written completely.
+    pub file_errors: Vec<String>,
 }
 
 /// Misses listed one by one in the summary (all are counted by cause).
@@ -245,19 +247,25 @@ impl Kid {
     }
 }
 
-/// Where the process binaries are: beside the running executable (the recorder's too).
+/// Where the process binaries are: beside the running executable (the recorder's too), or
+/// in `HIL_BIN_DIR` when that is set (a program that embeds the launcher, e.g. a test).
 pub fn binary_dir() -> Result<PathBuf, LaunchError> {
-    let exe = std::env::current_exe()
-        .map_err(|e| LaunchError::Setup(format!("locating the hil executable: {e}")))?;
-    let dir = exe
-        .parent()
-        .ok_or_else(|| LaunchError::Setup("the hil executable has no directory".into()))?
-        .to_owned();
-    for p in PROCESSES {
-        let bin = dir.join(format!("{p}-proc"));
+    let dir = match std::env::var_os("HIL_BIN_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => {
+            let exe = std::env::current_exe()
+                .map_err(|e| LaunchError::Setup(format!("locating the hil executable: {e}")))?;
+            exe.parent()
+                .ok_or_else(|| LaunchError::Setup("the hil executable has no directory".into()))?
+                .to_owned()
+        }
+    };
+    for p in PROCESSES.iter().chain(&["recorder"]) {
+        let name = runtime::binary_name(p);
+        let bin = dir.join(&name);
         if !bin.is_file() {
             return Err(LaunchError::MissingBinary(format!(
-                "{p}-proc ({})",
+                "{name} ({})",
                 bin.display()
             )));
         }
@@ -344,15 +352,15 @@ pub fn launch(
                 runtime::sched::pin(c);
             }
         }
-        let r = supervise(
+        let setup = RunSetup {
+            domain: &domain,
             scenario,
-            &mon,
-            &mut kids,
             dir,
-            stale.runs.len(),
+            stale_removed: stale.runs.len(),
             run_id,
-            recording.enabled(),
-        );
+            recording: recording.enabled(),
+        };
+        let r = supervise(&setup, &mon, &mut kids);
         // Whatever happened, no child outlives the run.
         stop_all(&mon.control, run_id, &mut kids, Duration::from_secs(5));
         r.map(|mut r| {
@@ -361,14 +369,33 @@ pub fn launch(
                     r.exits.insert(k.name, e.clone());
                 }
                 let report = dir.join("proc").join(format!("{}.json", k.name));
-                if let Ok(text) = std::fs::read_to_string(&report)
-                    && let Ok(v) = serde_json::from_str(&text)
+                match std::fs::read_to_string(&report)
+                    .ok()
+                    .and_then(|t| serde_json::from_str(&t).ok())
                 {
-                    r.reports.insert(k.name, v);
+                    Some(v) => {
+                        r.reports.insert(k.name, v);
+                    }
+                    None => r
+                        .file_errors
+                        .push(format!("{}: missing or unreadable", report.display())),
+                }
+            }
+            if let Some(e) = r
+                .exits
+                .get("recorder")
+                .filter(|e| !e.ok() && !e.stopped_by_launcher)
+            {
+                let line = format!("recorder {}", e.describe());
+                if !r.file_errors.iter().any(|f| f.starts_with(&line)) {
+                    let detail = last_log_line(&kids, "recorder")
+                        .map(|l| format!(": {l}"))
+                        .unwrap_or_default();
+                    r.file_errors.push(format!("{line}{detail}"));
                 }
             }
             if r.status == "completed"
-                && let Some((name, e)) = r.exits.iter().find(|(_, e)| !e.ok())
+                && let Some((name, e)) = r.exits.iter().find(|(n, e)| **n != "recorder" && !e.ok())
             {
                 r.status = "aborted";
                 r.reason = Some(format!("{} {}", runtime::binary_name(name), e.describe()));
@@ -486,15 +513,29 @@ fn last_log_line(kids: &[Kid], name: &str) -> Option<String> {
         .map(|l| l.trim_start_matches("error: ").to_string())
 }
 
-fn supervise(
-    scenario: &Scenario,
-    mon: &Monitor,
-    kids: &mut [Kid],
-    dir: &Path,
+/// What `supervise` needs to know about the run it watches.
+struct RunSetup<'a> {
+    domain: &'a RunDomain,
+    scenario: &'a Scenario,
+    dir: &'a Path,
     stale_removed: usize,
     run_id: u64,
     recording: bool,
+}
+
+fn supervise(
+    run: &RunSetup<'_>,
+    mon: &Monitor,
+    kids: &mut [Kid],
 ) -> Result<RunResult, LaunchError> {
+    let RunSetup {
+        domain,
+        scenario,
+        dir,
+        stale_removed,
+        run_id,
+        recording,
+    } = *run;
     let trim = scenario
         .trim()
         .map_err(|e| LaunchError::Setup(format!("initial trim: {e}")))?;
@@ -507,8 +548,10 @@ fn supervise(
         trim.state[f16_model::idx::BETA_RAD],
         trim.state[f16_model::idx::PHI_RAD],
     ];
-    let mut csv = TrajectoryWriter::new(std::io::BufWriter::new(csv), scenario.base_period_s(), r0)
-        .map_err(|e| LaunchError::Setup(format!("writing {}: {e}", csv_path.display())))?;
+    let mut csv = Some(
+        TrajectoryWriter::new(std::io::BufWriter::new(csv), scenario.base_period_s(), r0)
+            .map_err(|e| LaunchError::Setup(format!("writing {}: {e}", csv_path.display())))?,
+    );
 
     let mut result = RunResult {
         run_id,
@@ -531,6 +574,7 @@ fn supervise(
         latency_logs: Vec::new(),
         miss_causes: BTreeMap::new(),
         miss_list: Vec::new(),
+        file_errors: Vec::new(),
     };
     let log_dir = dir.join("latency");
     let mut latency = crate::latency::Latency::new(
@@ -593,8 +637,12 @@ fn supervise(
         std::thread::sleep(Duration::from_millis(2));
     }
 
-    // 2. Start together (real time: frame 0 a little in the future).
-    let t0 = clock::monotonic_ns() + 20_000_000;
+    // Every port exists now: shut other users out of the run's shared memory.
+    domain.restrict_permissions();
+
+    // 2. Start together.
+    // Frame 0 a little in the future, so every process is back in its wait when it starts.
+    let t0 = clock::monotonic_ns() + 100_000_000;
     send_control(&mon.control, run_id, RunControl::START, t0);
     let start = Instant::now();
 
@@ -606,8 +654,6 @@ fn supervise(
     let mut latest = [None::<u64>; 4];
     let watchdog = Duration::from_secs_f64(scenario.pipeline.watchdog_s);
     let mut status = StatusLine::new(scenario.base_period_s(), scenario.duration_s);
-    let io_err =
-        |e: std::io::Error| LaunchError::Setup(format!("writing {}: {e}", csv_path.display()));
     loop {
         let mut got_any = false;
         while let Some(s) = mon.state.try_recv().ok().flatten() {
@@ -615,11 +661,10 @@ fn supervise(
             counts[0] += 1;
             latest[0] = Some(s.header.frame);
             latency.plant(&s);
-            if s.flags & flags::FINAL != 0 {
-                finals[0] = true;
-                result.misses = u64::from(s.misses);
-                result.late_discarded = u64::from(s.late_discarded);
-            }
+            // The plant's running counts: right even if it never sends its FINAL state.
+            result.misses = u64::from(s.misses);
+            result.late_discarded = u64::from(s.late_discarded);
+            finals[0] |= s.flags & flags::FINAL != 0;
             asm.push_state(s);
         }
         while let Some(m) = mon.measurement.try_recv().ok().flatten() {
@@ -667,7 +712,18 @@ fn supervise(
                 }
             }
             metrics.push(&r);
-            csv.push(&r).map_err(io_err)?;
+            // A file that cannot be written (full disk) stops being written; the run goes
+            // on undisturbed and the error is reported at the end.
+            if let Some(w) = &mut csv
+                && let Err(e) = w.push(&r)
+            {
+                result.file_errors.push(format!(
+                    "{}: {e}; the file stops at frame {}",
+                    csv_path.display(),
+                    r.frame
+                ));
+                csv = None;
+            }
             result.frames_seen += 1;
             last_progress = Instant::now();
             result.wall_time_s = start.elapsed().as_secs_f64();
@@ -679,17 +735,25 @@ fn supervise(
             let detail = last_log_line(kids, name)
                 .map(|l| format!(": {l}"))
                 .unwrap_or_default();
-            abort(
-                kids,
-                &mut result,
-                format!(
-                    "{} {} at frame {}{detail}",
-                    runtime::binary_name(name),
-                    e.describe(),
-                    asm.next_frame()
-                ),
+            let what = format!(
+                "{} {} at frame {}{detail}",
+                runtime::binary_name(name),
+                e.describe(),
+                asm.next_frame()
             );
-            break;
+            if name == "recorder" {
+                // The recording is lost from here on, not the run: the chain goes on and
+                // the launcher still writes the summary, trajectory and latency logs.
+                result
+                    .file_errors
+                    .push(format!("{what}; the recording stops there"));
+                runtime::complain!("warning: {what}; the run goes on without recording");
+                // Its ports die with it, so a lossless publisher does not wait on them.
+                domain.remove_dead_nodes();
+            } else {
+                abort(kids, &mut result, what);
+                break;
+            }
         }
         if runtime::signals::stop_requested() {
             abort(
@@ -702,11 +766,12 @@ fn supervise(
             );
             break;
         }
-        if scenario.pipeline.mode == Mode::Lockstep && last_progress.elapsed() > watchdog {
-            let names = ["plant", "sensor", "controller", "actuator"];
+        if last_progress.elapsed() > watchdog {
+            // Topic i is published by process i; the first topic that lags is the output
+            // of the stage that stopped.
             let stuck = (0..4)
                 .min_by_key(|&i| latest[i].map_or(0, |f| f + 1))
-                .map_or("plant", |i| names[(i + 1) % 4]);
+                .map_or("plant", |i| PROCESSES[i]);
             abort(
                 kids,
                 &mut result,
@@ -724,16 +789,25 @@ fn supervise(
         }
     }
     status.clear();
-    csv.finish().map_err(io_err)?;
+    if let Some(w) = csv
+        && let Err(e) = w.finish()
+    {
+        result
+            .file_errors
+            .push(format!("{}: {e}", csv_path.display()));
+    }
     let names = ["state", "measurement", "command", "surfaces"];
     for (n, c) in names.iter().zip(counts) {
         result.samples_per_topic.insert(n, c);
     }
     result.frames_dropped = asm.dropped();
     result.latency = latency.summary();
-    result.latency_logs = latency
-        .finish_logs()
-        .map_err(|e| LaunchError::Setup(format!("writing a latency log: {e}")))?;
+    match latency.finish_logs() {
+        Ok(files) => result.latency_logs = files,
+        Err(e) => result
+            .file_errors
+            .push(format!("latency log {e}; later intervals are missing")),
+    }
     result.flight = metrics.finish();
     Ok(result)
 }
@@ -808,14 +882,14 @@ impl StatusLine {
             self.duration_s,
             us(hop)
         );
-        print!("\r{line}\x1b[K");
+        runtime::say_inline!("\r{line}\x1b[K");
         let _ = std::io::Write::flush(&mut std::io::stdout());
         self.shown = true;
     }
 
     fn clear(&mut self) {
         if self.shown {
-            print!("\r\x1b[K");
+            runtime::say_inline!("\r\x1b[K");
             let _ = std::io::Write::flush(&mut std::io::stdout());
         }
     }

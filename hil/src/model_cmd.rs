@@ -94,13 +94,13 @@ pub fn derivs(a: &DerivsArgs) -> Result<ExitCode, CliError> {
                 "coefficients": { "cx": c.cx, "cy": c.cy, "cz": c.cz, "cl": c.cl, "cm": c.cm, "cn": c.cn },
             },
         });
-        println!("{v}");
+        runtime::say!("{v}");
     } else {
-        println!("{:<14} {:>16}", "state", "derivative /s");
+        runtime::say!("{:<14} {:>16}", "state", "derivative /s");
         for (name, v) in STATE_NAMES.iter().zip(xd) {
-            println!("{name:<14} {:>16}", sig(v, 7));
+            runtime::say!("{name:<14} {:>16}", sig(v, 7));
         }
-        println!(
+        runtime::say!(
             "an = {} g, alat = {} g, qbar = {} lbf/ft^2, Mach = {}",
             sig(out.an_g, 7),
             sig(out.alat_g, 7),
@@ -166,21 +166,24 @@ pub fn trim(a: &TrimArgs) -> Result<ExitCode, CliError> {
             "residual_components": accel,
             "iterations": t.iterations,
         });
-        println!("{v}");
+        runtime::say!("{v}");
     } else {
-        println!(
+        runtime::say!(
             "trim at Vt = {} ft/s, h = {} ft, xcg = {}, turn rate = {} rad/s",
-            a.vt, a.alt, a.model.xcg, a.turn_rate
+            a.vt,
+            a.alt,
+            a.model.xcg,
+            a.turn_rate
         );
-        println!("{:<14} {:>16}", "control", "value");
+        runtime::say!("{:<14} {:>16}", "control", "value");
         for (n, v) in CONTROL_NAMES.iter().zip(t.control.as_array()) {
-            println!("{n:<14} {:>16}", sig(v, 7));
+            runtime::say!("{n:<14} {:>16}", sig(v, 7));
         }
-        println!("{:<14} {:>16}", "state", "value");
+        runtime::say!("{:<14} {:>16}", "state", "value");
         for (name, v) in STATE_NAMES.iter().zip(t.state) {
-            println!("{name:<14} {:>16}", sig(v, 7));
+            runtime::say!("{name:<14} {:>16}", sig(v, 7));
         }
-        println!(
+        runtime::say!(
             "alpha = {} deg, residual |[Vt', alpha', beta', p', q', r']| = {:.3e}",
             sig(t.state[idx::ALPHA_RAD] * f16_model::RAD_TO_DEG, 7),
             t.residual

@@ -105,6 +105,8 @@ pub struct RunSummary {
     pub stale_runs_removed: usize,
     /// Files of this run left behind after clean-up (should be empty).
     pub leftover_files: Vec<String>,
+    /// Output files that could not be written completely (e.g. a full disk).
+    pub file_errors: Vec<String>,
 }
 
 /// `hil run`.
@@ -137,10 +139,21 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     let recording = a.record.recording(&dir);
     let r = launch(&s, &config, &dir, &a.ipc_base, &recording)
         .map_err(|e| CliError::Failed(e.into()))?;
-    let summary = summarise(&s, mode, &r);
-    write_json(&dir.join("summary.json"), &summary)?;
+    let mut summary = summarise(&s, mode, &r);
+    if let Err(e) = write_json(&dir.join("summary.json"), &summary) {
+        let msg = match e {
+            CliError::Failed(e) => format!("{e:#}"),
+            CliError::Usage(m) => m,
+        };
+        summary.file_errors.push(msg);
+    }
     print(&summary, &dir);
-    let ok = summary.status == "completed" && summary.deadline.verdict == "pass";
+    for e in &summary.file_errors {
+        runtime::complain!("error: output: {e}");
+    }
+    let ok = summary.status == "completed"
+        && summary.deadline.verdict == "pass"
+        && summary.file_errors.is_empty();
     Ok(if ok {
         ExitCode::SUCCESS
     } else {
@@ -165,7 +178,12 @@ fn summarise(s: &scenario::Scenario, mode: &'static str, r: &RunResult) -> RunSu
         status = "aborted";
         reason = Some("diverged".into());
     }
-    let frames = plant_frames.unwrap_or(r.flight.frames);
+    // The plant's count when it completed; otherwise the frames the monitor rebuilt.
+    let plant_completed =
+        plant.and_then(|p| p.get("status")).and_then(|v| v.as_str()) == Some("completed");
+    let frames = plant_frames
+        .filter(|_| plant_completed)
+        .unwrap_or(r.flight.frames);
     let sim_time_s = frames as f64 * s.base_period_s();
     let mut warnings: Vec<String> = r
         .reports
@@ -244,11 +262,12 @@ fn summarise(s: &scenario::Scenario, mode: &'static str, r: &RunResult) -> RunSu
             .iter()
             .map(|p| p.display().to_string())
             .collect(),
+        file_errors: r.file_errors.clone(),
     }
 }
 
 fn print(s: &RunSummary, dir: &std::path::Path) {
-    println!(
+    runtime::say!(
         "hil run {} ({}, nn {}): {} frames, {:.3} s simulated in {:.3} s ({:.1}x real time)",
         s.scenario,
         s.mode,
@@ -258,13 +277,13 @@ fn print(s: &RunSummary, dir: &std::path::Path) {
         s.wall_time_s,
         s.realtime_factor
     );
-    print!("{}", flight_table(&s.flight, None));
-    print!("{}", crate::latency::table(&s.latency_ns));
+    runtime::say_inline!("{}", flight_table(&s.flight, None));
+    runtime::say_inline!("{}", crate::latency::table(&s.latency_ns));
     for w in &s.warnings {
-        println!("warning: {w}");
+        runtime::say!("warning: {w}");
     }
     if let Some(rec) = &s.recording {
-        println!(
+        runtime::say!(
             "recording {} ({} rows, {} dropped)",
             rec["file"].as_str().unwrap_or("(live only)"),
             rec["rows"],
@@ -272,13 +291,13 @@ fn print(s: &RunSummary, dir: &std::path::Path) {
         );
     }
     if s.monitor.frames_dropped > 0 {
-        println!(
+        runtime::say!(
             "monitor: {} frames could not be rebuilt (samples dropped)",
             s.monitor.frames_dropped
         );
     }
     for m in s.deadline.miss_list.iter().take(10) {
-        println!(
+        runtime::say!(
             "miss at frame {} ({:.3} s): {}",
             m.frame,
             m.frame as f64 * s.sim_time_s / s.frames.max(1) as f64,
@@ -286,14 +305,15 @@ fn print(s: &RunSummary, dir: &std::path::Path) {
         );
     }
     if s.deadline.misses > 10 {
-        println!(
+        runtime::say!(
             "... {} misses in all; by cause: {:?}",
-            s.deadline.misses, s.deadline.causes
+            s.deadline.misses,
+            s.deadline.causes
         );
     }
-    println!("trajectory_digest {}", s.trajectory_digest);
-    println!("wrote {}", dir.display());
-    println!(
+    runtime::say!("trajectory_digest {}", s.trajectory_digest);
+    runtime::say!("wrote {}", dir.display());
+    runtime::say!(
         "status {}{}; deadline misses {} (budget {}), late samples discarded {}: verdict {}",
         s.status,
         s.reason

@@ -339,7 +339,7 @@ pub fn flight_table(f: &FlightFields, baseline: Option<&Baseline>) -> String {
 }
 
 fn print_table(s: &Scenario, sum: &SimSummary, dir: &Path) {
-    println!(
+    runtime::say!(
         "hil sim {} (nn {}): {} frames, {:.3} s simulated in {:.3} s ({:.0}x real time)",
         s.name,
         if sum.flight.nn.enabled { "on" } else { "off" },
@@ -348,9 +348,9 @@ fn print_table(s: &Scenario, sum: &SimSummary, dir: &Path) {
         sum.wall_time_s,
         sum.realtime_factor
     );
-    print!("{}", flight_table(&sum.flight, sum.baseline.as_ref()));
+    runtime::say_inline!("{}", flight_table(&sum.flight, sum.baseline.as_ref()));
     if let Some(i) = &sum.improvement {
-        println!(
+        runtime::say!(
             "improvement (baseline rms post / nn rms post): alpha {} beta {} phi {}",
             opt(i.alpha, 2),
             opt(i.beta, 2),
@@ -358,19 +358,19 @@ fn print_table(s: &Scenario, sum: &SimSummary, dir: &Path) {
         );
     }
     if let Some(r) = &sum.diverged_reason {
-        println!(
+        runtime::say!(
             "DIVERGED at t = {:.3} s: {r}",
             sum.diverged_at_s.unwrap_or(f64::NAN)
         );
     }
-    println!("trajectory_digest {}", sum.trajectory_digest);
+    runtime::say!("trajectory_digest {}", sum.trajectory_digest);
     if let Some(r) = &sum.recording {
-        println!(
+        runtime::say!(
             "recording {} ({} rows, {} dropped)",
             r["file"].as_str().unwrap_or("(live only)"),
             r["rows"],
             r["dropped"]
         );
     }
-    println!("wrote {}", dir.display());
+    runtime::say!("wrote {}", dir.display());
 }

@@ -274,18 +274,19 @@ pub fn transport(a: &TransportBenchArgs) -> Result<ExitCode, CliError> {
     let mut rows = Vec::new();
     for pinned in [false, true] {
         if pinned && cores < 2 {
-            println!("(pinned rows skipped: only {cores} core available)");
+            runtime::say!("(pinned rows skipped: only {cores} core available)");
             continue;
         }
         for t in [Transport::Socket, Transport::Event, Transport::Poll] {
             rows.push((t, pinned, run_row(a, t, pinned)?));
         }
     }
-    println!(
+    runtime::say!(
         "hil bench transport: {} round trips per row after {} warm-up, {PAYLOAD}-byte payload, two processes",
-        a.samples, a.warmup
+        a.samples,
+        a.warmup
     );
-    println!(
+    runtime::say!(
         "{:<36} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} | {:>8} {:>8} | {:>9}",
         "round trip [us]",
         "p50",
@@ -306,7 +307,7 @@ pub fn transport(a: &TransportBenchArgs) -> Result<ExitCode, CliError> {
             .map(|(_, _, b)| b.rtt.p50)
             .unwrap_or(r.rtt.p50);
         let _ = t;
-        println!(
+        runtime::say!(
             "{:<36} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9.1} {:>9.1} | {:>8.1} {:>8.1} | {:>9.2}",
             r.name,
             us(r.rtt.p50),

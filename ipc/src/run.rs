@@ -81,6 +81,23 @@ impl RunDomain {
         self.base.join(format!("{:016x}", self.run_id))
     }
 
+    /// Remove what dead processes of this run left in iceoryx2 (their ports), so live
+    /// publishers stop waiting for a subscriber that will never read again. Returns how
+    /// many dead nodes were cleaned up.
+    pub fn remove_dead_nodes(&self) -> usize {
+        let mut dead = 0;
+        let _ =
+            iceoryx2::node::Node::<iceoryx2::service::ipc::Service>::list(&self.config, |state| {
+                if let iceoryx2::node::NodeState::Dead(view) = state
+                    && view.try_remove_stale_resources().is_ok()
+                {
+                    dead += 1;
+                }
+                CallbackProgression::Continue
+            });
+        dead
+    }
+
     /// Files of this run still present: iceoryx2's directory entries and shared memory.
     pub fn leftovers(&self) -> Vec<PathBuf> {
         let mut out = Vec::new();
@@ -100,6 +117,32 @@ impl RunDomain {
         out
     }
 
+    /// Make every shared-memory file of this run owner-only (0600). iceoryx2 0.10 creates
+    /// its data segments, configs and event sockets owner-only already, but its global
+    /// management segment world-writable (0666); the processes of the run have it open, so
+    /// tightening it afterwards changes nothing for them and shuts other users out.
+    /// Returns the files changed.
+    pub fn restrict_permissions(&self) -> usize {
+        use std::os::unix::fs::PermissionsExt;
+        let prefix = shm_prefix(self.run_id);
+        let mut changed = 0;
+        if let Ok(rd) = std::fs::read_dir(SHM_DIR) {
+            for e in rd.flatten() {
+                if !e.file_name().to_string_lossy().starts_with(&prefix) {
+                    continue;
+                }
+                if let Ok(m) = e.metadata()
+                    && m.permissions().mode() & 0o077 != 0
+                    && std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(0o600))
+                        .is_ok()
+                {
+                    changed += 1;
+                }
+            }
+        }
+        changed
+    }
+
     /// Remove everything of this run (call when no process of it is alive).
     pub fn remove_all(&self) -> usize {
         let files = self.leftovers();
@@ -116,10 +159,13 @@ impl RunDomain {
         self.base.join(format!("{:016x}.lock", self.run_id))
     }
 
-    /// Take the run's liveness lock (held until the returned guard is dropped).
+    /// Take the run's liveness lock (held until the returned guard is dropped). Created
+    /// under the base directory's clean-up lock, so a concurrent [`remove_stale_runs`]
+    /// never sees a lock file that exists but is not held yet.
     pub fn lock(&self) -> Result<RunLock, IpcError> {
         std::fs::create_dir_all(&self.base)
             .map_err(|e| IpcError::new(format!("creating {}", self.base.display()), e))?;
+        let _gc = gc_lock(&self.base)?;
         let path = self.lock_path();
         let file = File::create(&path)
             .map_err(|e| IpcError::new(format!("creating {}", path.display()), e))?;
@@ -143,6 +189,26 @@ fn collect_files(dir: &StdPath, out: &mut Vec<PathBuf>) {
             out.push(p);
         }
     }
+}
+
+/// The base directory's clean-up lock (exclusive, blocking), held while a run takes its
+/// liveness lock and while stale runs are removed.
+fn gc_lock(base: &StdPath) -> Result<File, IpcError> {
+    let path = base.join(".gc.lock");
+    let f = File::options()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| IpcError::new(format!("opening {}", path.display()), e))?;
+    // SAFETY: flock on a valid, owned descriptor; released when `f` is closed.
+    if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX) } != 0 {
+        return Err(IpcError::new(
+            format!("locking {}", path.display()),
+            std::io::Error::last_os_error(),
+        ));
+    }
+    Ok(f)
 }
 
 fn try_flock(f: &File) -> bool {
@@ -170,6 +236,9 @@ pub struct StaleReport {
 /// directory (another user, a test) are never touched.
 pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
     let mut report = StaleReport::default();
+    let Ok(_gc) = gc_lock(base) else {
+        return report; // no base directory yet: nothing can be stale
+    };
     let mut ids = std::collections::BTreeSet::new();
     if let Ok(rd) = std::fs::read_dir(base) {
         for e in rd.flatten() {

@@ -56,6 +56,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let (mut misses, mut consecutive) = (0u64, 0u64);
     let mut max_wake_late = 0u64;
     let mut diverged: Option<(f64, String)> = None;
+    let mut stalled: Option<String> = None;
     let mut k = 0u64;
     while k < frames {
         let scheduled = t0 + k * dt_ns;
@@ -90,9 +91,10 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
                 misses += 1;
                 consecutive += 1;
                 if consecutive >= abort_after {
-                    return Err(ProcessError::Model(format!(
+                    // This frame still gets the held positions; the run ends after it.
+                    stalled = Some(format!(
                         "{consecutive} consecutive deadline misses at frame {k}: the actuator positions stopped arriving"
-                    )));
+                    ));
                 }
                 PrevFrame {
                     missed: true,
@@ -125,6 +127,9 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
             }
             Err(e) => return Err(ProcessError::Model(e.to_string())),
         }
+        if stalled.is_some() {
+            break;
+        }
     }
     // The FINAL marker: x(t_k) after the last frame, carrying that frame's timing.
     let fin = flags::FINAL
@@ -135,7 +140,12 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         };
     let last = state_sample(&plant, &applied, &prev, 0, misses, &inbox, fin);
     out.send(last, k, plant.time_s())?;
+    stats.misses = misses;
     stats.tick(k, plant.time_s(), true)?;
+    if let Some(why) = stalled {
+        // Everyone downstream got the FINAL state and ends normally; the plant fails.
+        return Err(ProcessError::Model(why));
+    }
     ctx.wait_stop(Duration::from_secs(10))?;
     let hex: String = digest
         .finalize()

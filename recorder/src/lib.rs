@@ -271,14 +271,16 @@ const TOPICS: [&str; 5] = ["state", "measurement", "command", "surfaces", "stats
 /// Record the run until every topic has delivered its FINAL marker and the launcher says
 /// STOP (or a signal arrives: what was received so far is flushed and the file closed).
 pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
+    // The stream first: the launcher starts the frames once every port is subscribed, so
+    // rerun's start-up (threads, file) is over before frame 0.
+    stay_off_the_chain(ctx);
+    let rec = open_stream(ctx, sink)?;
     let ep = &ctx.endpoint;
     let state = ep.polling_subscriber::<PlantState>(Topic::State, qos::MAX_BUFFER)?;
     let measurement = ep.polling_subscriber::<Measurement>(Topic::Measurement, qos::MAX_BUFFER)?;
     let command = ep.polling_subscriber::<Command>(Topic::Command, qos::MAX_BUFFER)?;
     let surfaces = ep.polling_subscriber::<Surfaces>(Topic::Surfaces, qos::MAX_BUFFER)?;
     let stats = ep.polling_subscriber::<ProcessStats>(Topic::Stats, 256)?;
-    stay_off_the_chain(ctx);
-    let rec = open_stream(ctx, sink)?;
     let s = ctx.scenario.clone();
     let dt = s.base_period_s();
     let trim = s

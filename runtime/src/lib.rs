@@ -92,10 +92,11 @@ impl Ctx {
         self.scenario.pipeline.mode
     }
 
-    /// Lockstep watchdog, or the real-time one (the plant's own deadlines bound its waits;
-    /// the other stages wait as long as the plant keeps publishing).
+    /// How long a process waits for an input before giving up: twice the launcher's
+    /// watchdog, so the launcher (which can tell which stage stopped) fires first and the
+    /// processes' own watchdog is the backstop for a launcher that died.
     pub fn watchdog(&self) -> Duration {
-        Duration::from_secs_f64(self.scenario.pipeline.watchdog_s)
+        Duration::from_secs_f64(2.0 * self.scenario.pipeline.watchdog_s)
     }
 
     /// A validated input on `topic`, with the run's ordering and wait policy.
@@ -174,7 +175,7 @@ impl Ctx {
             timer_slack_ns: rt.timer_slack_ns,
         });
         for line in &w {
-            eprintln!("warning: {}: {line}", binary_name(self.name));
+            complain!("warning: {}: {line}", binary_name(self.name));
         }
         self.warnings.extend(w);
     }
@@ -248,7 +249,7 @@ pub fn main_with<A: clap::Args>(
     };
     let code = match setup(name, &args) {
         Err(e) => {
-            eprintln!("error: {}: {e}", binary_name(name));
+            complain!("error: {}: {e}", binary_name(name));
             report.status = "failed".into();
             report.error = Some(e.to_string());
             e.exit_code()
@@ -265,7 +266,7 @@ pub fn main_with<A: clap::Args>(
                     0
                 }
                 Err(e) => {
-                    eprintln!("error: {}: {e}", binary_name(name));
+                    complain!("error: {}: {e}", binary_name(name));
                     report.status = "failed".into();
                     report.error = Some(e.to_string());
                     e.exit_code()
@@ -279,12 +280,12 @@ pub fn main_with<A: clap::Args>(
             std::fs::write(&report_path, text)
         });
     if let Err(e) = written {
-        eprintln!(
-            "error: {}: writing {}: {e}",
+        // The process did its job; the launcher notices the missing report and says so.
+        complain!(
+            "warning: {}: could not write {}: {e}",
             binary_name(name),
             report_path.display()
         );
-        return ExitCode::from(if code == 0 { 1 } else { code });
     }
     ExitCode::from(code)
 }
@@ -328,4 +329,34 @@ fn setup(name: &'static str, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
         control,
         warnings: Vec::new(),
     })
+}
+
+/// `println!` that never panics: a closed stdout (a pipe whose reader left, a full disk
+/// behind a redirect) must not crash a run, only lose the text.
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `print!` that never panics (see [`say!`]).
+#[macro_export]
+macro_rules! say_inline {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut out = std::io::stdout();
+        let _ = write!(out, $($arg)*);
+        let _ = out.flush();
+    }};
+}
+
+/// `eprintln!` that never panics (see [`say!`]).
+#[macro_export]
+macro_rules! complain {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
 }

@@ -117,6 +117,26 @@ fn bad_values_name_the_field_and_the_range() {
             "[manoeuvre]\n[controller.nn1]\ninput_scale = [1.0, 2.0]",
             "expected 10 values",
         ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[pipeline]\nmode = \"realtime\"\nwait = \"poll\"",
+            "pipeline.wait",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[pipeline]\nplant_budget_us = 1000.0",
+            "pipeline.plant_budget_us",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[pipeline.realtime]\nfifo_priority = { sensor = 120 }",
+            "pipeline.realtime.fifo_priority.sensor",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[pipeline]\nabort_after_consecutive_misses = 0",
+            "abort_after_consecutive_misses",
+        ),
     ];
     for (from, to, needle) in cases {
         let text = MINIMAL.replace(from, to);

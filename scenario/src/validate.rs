@@ -334,6 +334,68 @@ impl Scenario {
             self.report.ame_c_min,
             left_open(0.0, 10.0),
         )?;
+        self.validate_pipeline(dt)
+    }
+
+    fn validate_pipeline(&self, dt: f64) -> R {
+        let p = &self.pipeline;
+        if p.wait == WaitStrategy::Poll && p.mode == Mode::Realtime {
+            return Err(err(
+                "pipeline.wait",
+                "\"poll\"",
+                "\"poll\" is allowed in lockstep only: polling SCHED_FIFO processes on a shared core starve each other",
+            ));
+        }
+        let frame_us = dt * 1e6;
+        let below_frame = Range {
+            lo: 0.0,
+            lo_open: false,
+            hi: frame_us,
+            hi_open: true,
+        };
+        num("pipeline.plant_budget_us", p.plant_budget_us, below_frame)?;
+        num("pipeline.watchdog_s", p.watchdog_s, closed(0.01, 3600.0))?;
+        num(
+            "pipeline.connect_timeout_s",
+            p.connect_timeout_s,
+            closed(0.1, 600.0),
+        )?;
+        if p.abort_after_consecutive_misses == 0 {
+            return Err(err(
+                "pipeline.abort_after_consecutive_misses",
+                0,
+                "allowed range [1, 2^64)",
+            ));
+        }
+        let rt = &p.realtime;
+        num("pipeline.realtime.spin_us", rt.spin_us, below_frame)?;
+        if rt.timer_slack_ns == 0 {
+            return Err(err(
+                "pipeline.realtime.timer_slack_ns",
+                0,
+                "allowed range [1, 2^64) ns (0 would restore the default slack)",
+            ));
+        }
+        for name in ["plant", "sensor", "controller", "actuator"] {
+            if let Some(prio) = rt.fifo_priority.get(name)
+                && !(1..=99).contains(&prio)
+            {
+                return Err(err(
+                    format!("pipeline.realtime.fifo_priority.{name}"),
+                    prio,
+                    "allowed range [1, 99]",
+                ));
+            }
+            if let Some(core) = rt.cores.get(name)
+                && core > 1023
+            {
+                return Err(err(
+                    format!("pipeline.realtime.cores.{name}"),
+                    core,
+                    "allowed range [0, 1023]",
+                ));
+            }
+        }
         Ok(())
     }
 }

@@ -265,8 +265,20 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
     let s = Scratch::new("hlog");
     let out = s.join("rt");
     let o = run_hil(&[
-        "run", "--scenario", "case1", "--mode", "realtime", "--duration", "3", "--max-misses", "3000", "--no-record",
-        "--out", &out, "--ipc-base", &s.ipc_base(),
+        "run",
+        "--scenario",
+        "case1",
+        "--mode",
+        "realtime",
+        "--duration",
+        "3",
+        "--max-misses",
+        "3000",
+        "--no-record",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
     let v = summary(&out);
@@ -277,14 +289,31 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&check.stdout);
-    assert!(check.status.success(), "{text}{}", String::from_utf8_lossy(&check.stderr));
+    assert!(
+        check.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
     let c: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
     assert_eq!(c["measurements"]["hop_plant_sensor"]["count"], 3000);
-    assert!(c["measurements"]["turnaround"]["intervals"].as_u64().unwrap() >= 3);
+    assert!(
+        c["measurements"]["turnaround"]["intervals"]
+            .as_u64()
+            .unwrap()
+            >= 3
+    );
     // Counts add up: every frame once in the turnaround or as a miss; hops every frame.
     let misses = v["deadline"]["misses"].as_u64().unwrap();
-    assert_eq!(v["latency_ns"]["turnaround"]["count"].as_u64().unwrap() + misses, 3000);
-    let causes: u64 = v["deadline"]["causes"].as_object().unwrap().values().map(|x| x.as_u64().unwrap()).sum();
+    assert_eq!(
+        v["latency_ns"]["turnaround"]["count"].as_u64().unwrap() + misses,
+        3000
+    );
+    let causes: u64 = v["deadline"]["causes"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|x| x.as_u64().unwrap())
+        .sum();
     assert_eq!(causes, misses, "every miss explained");
     assert_eq!(v["latency_ns"]["compute_controller"]["count"], 300);
 }
