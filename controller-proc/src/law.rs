@@ -67,8 +67,14 @@ pub struct Controller {
     trim_alpha_deg: f64,
     manoeuvre: Scenario,
     filters: [CommandFilter; 3],
-    /// x1d(k), x1d(k+1), x1d(k+2).
-    refs: [Vector3<f64>; 3],
+    /// x1d(k), x1d(k+1), ..., x1d(k+d+2), with d the compensated delay in steps.
+    refs: Vec<Vector3<f64>>,
+    /// Compensated transport delay [controller steps] (0: the seed's law).
+    delay_steps: usize,
+    /// Commands sent and not yet applied, oldest first: u(k-d) .. u(k-1).
+    in_flight: Vec<Vector3<f64>>,
+    /// The controller's copy of the actuators, when the compensation includes them.
+    actuator: Option<ActuatorModel>,
     nn: bool,
     nn1: Network,
     nn2: Network,
@@ -121,7 +127,12 @@ impl Controller {
             trim_alpha_deg: x0[idx::ALPHA_RAD] * RAD_TO_DEG,
             manoeuvre: scenario.clone(),
             filters,
-            refs: [Vector3::zeros(); 3],
+            refs: vec![Vector3::zeros(); scenario.compensation_steps() + 3],
+            delay_steps: scenario.compensation_steps(),
+            in_flight: vec![u0; scenario.compensation_steps()],
+            actuator: (scenario.compensation_steps() > 0
+                && scenario.controller.delay_compensation.include_actuator)
+                .then(|| ActuatorModel::new(scenario, &trim.control)),
             nn: c.nn == NnMode::On,
             nn1: Network::new(&c.nn1, 10, &mut r1),
             nn2: Network::new(&c.nn2, 16, &mut r2),
@@ -146,10 +157,11 @@ impl Controller {
         ) / RAD_TO_DEG
     }
 
-    /// Advance the filters so that x1d(k), x1d(k+1), x1d(k+2) are known (zero-order hold of
-    /// the command over each period: x1d(k+2) uses the command at (k+1) T).
+    /// Advance the filters so that x1d(k) .. x1d(k+d+2) are known (zero-order hold of the
+    /// command over each period: x1d(j) uses the command at (j-1) T).
     fn advance_references(&mut self, k: u64) {
         let t = self.period_s;
+        let n = self.refs.len();
         let next = |filters: &mut [CommandFilter; 3], c: Vector3<f64>| {
             Vector3::new(
                 filters[0].advance(c[0]),
@@ -158,21 +170,71 @@ impl Controller {
             )
         };
         if k == 0 {
-            let y0 = Vector3::new(
+            self.refs[0] = Vector3::new(
                 self.filters[0].output(),
                 self.filters[1].output(),
                 self.filters[2].output(),
             );
-            let c0 = self.command_rad(0.0);
-            let y1 = next(&mut self.filters, c0);
-            let c1 = self.command_rad(t);
-            let y2 = next(&mut self.filters, c1);
-            self.refs = [y0, y1, y2];
+            for i in 1..n {
+                let c = self.command_rad((i - 1) as f64 * t);
+                self.refs[i] = next(&mut self.filters, c);
+            }
         } else {
-            let c = self.command_rad((k + 1) as f64 * t);
+            let c = self.command_rad((k + n as u64 - 2) as f64 * t);
             let y = next(&mut self.filters, c);
-            self.refs = [self.refs[1], self.refs[2], y];
+            self.refs.rotate_left(1);
+            self.refs[n - 1] = y;
         }
+    }
+
+    /// The state d steps ahead: Euler steps of the nominal model from `y` with the commands
+    /// in flight (through the actuator model when it is on) and network 1's correction of
+    /// the slow subsystem. Returns it with the position applied during the current step.
+    fn predict(&mut self, y: &StateVector) -> (StateVector, Vector3<f64>) {
+        let mut act = self.actuator;
+        let mut x = *y;
+        let mut applied_now = self.in_flight[0];
+        for j in 0..self.delay_steps {
+            let u = match &mut act {
+                Some(a) => a.advance(&self.in_flight[j]),
+                None => self.in_flight[j],
+            };
+            if j == 0 {
+                applied_now = u;
+            }
+            let (a, xdot) = self.nominal.affine_and_rates(&x, self.period_s);
+            let x1 = Vector3::new(x[idx::ALPHA_RAD], x[idx::BETA_RAD], x[idx::PHI_RAD]);
+            let x2 = Vector3::new(x[idx::P_RAD_S], x[idx::Q_RAD_S], x[idx::R_RAD_S]);
+            // Network 1 models the slow subsystem's error D1 and is evaluated at the predicted
+            // state. Network 2 learns D2 - (x2d(k+1) - x2d(k)), a target that mixes in the
+            // virtual control's change, so it is no model of the aircraft: the fast
+            // subsystem is predicted with the nominal model (tried otherwise: worse).
+            let correction = if self.nn {
+                let r1 = self.refs[j + 1];
+                let z1 = [
+                    x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], r1[0], r1[1], r1[2], 1.0,
+                ];
+                self.nn1.predict(&z1)
+            } else {
+                Vector3::zeros()
+            };
+            let x1n = a.f1 + a.g1 * x2 + correction;
+            let x2n = a.f2 + a.g2 * u;
+            for (xi, d) in x.iter_mut().zip(xdot) {
+                *xi += self.period_s * d;
+            }
+            x[idx::ALPHA_RAD] = x1n[0];
+            x[idx::BETA_RAD] = x1n[1];
+            x[idx::PHI_RAD] = x1n[2];
+            x[idx::P_RAD_S] = x2n[0];
+            x[idx::Q_RAD_S] = x2n[1];
+            x[idx::R_RAD_S] = x2n[2];
+        }
+        // The controller's actuator copy moves on by one step with what reached it.
+        if let Some(a) = &mut self.actuator {
+            applied_now = a.advance(&self.in_flight[0]);
+        }
+        (x, applied_now)
     }
 
     /// One controller step on measurement `y` of step k (k counts controller steps).
@@ -180,25 +242,21 @@ impl Controller {
         let k = self.step;
         self.step += 1;
         self.advance_references(k);
+        let d = self.delay_steps;
         let x1 = Vector3::new(y[idx::ALPHA_RAD], y[idx::BETA_RAD], y[idx::PHI_RAD]);
         let x2 = Vector3::new(y[idx::P_RAD_S], y[idx::Q_RAD_S], y[idx::R_RAD_S]);
-        let [xd0, xd1, xd2] = self.refs;
+        let (xd1, xd2) = (self.refs[1], self.refs[2]);
         let mut out = ControlOutput {
-            reference_rad: xd0.into(),
+            reference_rad: self.refs[0].into(),
             ..ControlOutput::default()
         };
 
         let Affine { f1, g1, f2, g2 } = self.nominal.affine(y, self.period_s);
         out.condition = [cond(&g1), cond(&g2)];
-        let inverses = if out.condition.iter().all(|c| *c <= self.condition_limit) {
-            g1.try_inverse().zip(g2.try_inverse())
-        } else {
-            None
-        };
         let finite_input = y.iter().all(|v| v.is_finite());
-        let Some((g1_inv, g2_inv)) = inverses.filter(|_| finite_input) else {
+        if !finite_input || out.condition.iter().any(|c| *c > self.condition_limit) {
             return self.hold(out);
-        };
+        }
 
         // Step 3: network 1 learns from the transition it predicted at k-1.
         if self.nn
@@ -208,7 +266,7 @@ impl Controller {
             self.nn1.update(&eps1);
             out.eps1 = eps1.into();
         }
-        // Step 4: virtual control.
+        // Network 1 at the measured state: the prediction it will be trained on.
         let o1 = if self.nn {
             let z1 = [
                 x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], xd1[0], xd1[1], xd1[2], 1.0,
@@ -217,14 +275,60 @@ impl Controller {
         } else {
             Vector3::zeros()
         };
-        let e1 = x1 - xd0;
-        let x2d = g1_inv * (xd1 - f1 - o1 + self.k1.component_mul(&e1));
-        let e2 = x2 - x2d;
-        // Step 5: network 2 learns (needs e2(k)).
+
+        // The state the law acts on: measured, or predicted over the compensated delay.
+        let (law_y, applied_now) = if d == 0 {
+            (*y, Vector3::zeros())
+        } else {
+            self.predict(y)
+        };
+        let (lf1, lg1, lf2, lg2) = if d == 0 {
+            (f1, g1, f2, g2)
+        } else {
+            let a = self.nominal.affine(&law_y, self.period_s);
+            (a.f1, a.g1, a.f2, a.g2)
+        };
+        let (r0, r1, r2) = (self.refs[d], self.refs[d + 1], self.refs[d + 2]);
+        let inverses = if d == 0
+            || [cond(&lg1), cond(&lg2)]
+                .iter()
+                .all(|c| *c <= self.condition_limit)
+        {
+            lg1.try_inverse().zip(lg2.try_inverse())
+        } else {
+            None
+        };
+        let Some((g1_inv, g2_inv)) = inverses else {
+            return self.hold(out);
+        };
+        let lx1 = Vector3::new(
+            law_y[idx::ALPHA_RAD],
+            law_y[idx::BETA_RAD],
+            law_y[idx::PHI_RAD],
+        );
+        let lx2 = Vector3::new(
+            law_y[idx::P_RAD_S],
+            law_y[idx::Q_RAD_S],
+            law_y[idx::R_RAD_S],
+        );
+        let lo1 = if d == 0 || !self.nn {
+            o1
+        } else {
+            let z1 = [
+                lx1[0], lx1[1], lx1[2], lx2[0], lx2[1], lx2[2], r1[0], r1[1], r1[2], 1.0,
+            ];
+            self.nn1.predict(&z1)
+        };
+
+        // Step 4: virtual control.
+        let e1 = lx1 - r0;
+        let x2d = g1_inv * (r1 - lf1 - lo1 + self.k1.component_mul(&e1));
+        let e2 = lx2 - x2d;
+        // Step 5: network 2 learns from the measured rates (needs x2d(k)).
         if self.nn
             && let Some(m) = &self.memory
         {
-            let eps2 = e2 - m.pred2;
+            let eps2 = (x2 - x2d) - m.pred2;
             self.nn2.update(&eps2);
             out.eps2 = eps2.into();
         }
@@ -239,8 +343,18 @@ impl Controller {
         } else {
             Vector3::zeros()
         };
-        let nu = -self.kc * (g1.transpose() * self.k1.component_mul(&e1));
-        let u = g2_inv * (x2d - f2 - o2 + self.k2.component_mul(&e2) + nu);
+        let lo2 = if d == 0 || !self.nn {
+            o2
+        } else {
+            #[rustfmt::skip]
+            let z2 = [
+                lx1[0], lx1[1], lx1[2], lx2[0], lx2[1], lx2[2], x2d[0], x2d[1], x2d[2],
+                r1[0], r1[1], r1[2], r2[0], r2[1], r2[2], 1.0,
+            ];
+            self.nn2.predict(&z2)
+        };
+        let nu = -self.kc * (lg1.transpose() * self.k1.component_mul(&e1));
+        let u = g2_inv * (x2d - lf2 - lo2 + self.k2.component_mul(&e2) + nu);
         if !u.iter().all(|v| v.is_finite()) {
             return self.hold(out);
         }
@@ -250,15 +364,22 @@ impl Controller {
             u_sat[i] = u[i].clamp(lo, hi);
             out.saturated[i] = u_sat[i] != u[i];
         }
+        // The networks learn causally: from the measured transition, with the command that
+        // actually acts on the aircraft during this step (the one sent d steps ago).
+        let applied = if d == 0 { u_sat } else { applied_now };
         self.memory = Some(Memory {
             pred1: f1 + g1 * x2 + o1,
-            pred2: f2 + g2 * u_sat - x2d + o2,
+            pred2: f2 + g2 * applied - x2d + o2,
         });
+        if d > 0 {
+            self.in_flight.rotate_left(1);
+            self.in_flight[d - 1] = u_sat;
+        }
         self.last_u = u_sat;
         out.command = self.command(&u_sat);
         out.virtual_rates_rad_s = x2d.into();
-        out.nn1_output = o1.into();
-        out.nn2_output = o2.into();
+        out.nn1_output = lo1.into();
+        out.nn2_output = lo2.into();
         out.nn_norms = self.norms();
         out
     }
@@ -288,5 +409,46 @@ impl Controller {
             self.nn2.w_norm(),
             self.nn2.v_norm(),
         ]
+    }
+}
+
+/// The controller's copy of the actuators (delay compensation with `include_actuator`):
+/// the same second-order surfaces, stepped at the base rate through a controller period.
+#[derive(Debug, Clone, Copy)]
+struct ActuatorModel {
+    surfaces: [actuator_proc::Surface; 3],
+    substeps: u64,
+    dynamics: bool,
+}
+
+impl ActuatorModel {
+    fn new(s: &Scenario, trim: &Control) -> Self {
+        let a = &s.actuator;
+        let l = CONTROL_LIMITS.range;
+        let dt = s.base_period_s();
+        Self {
+            surfaces: [
+                actuator_proc::Surface::new(&a.elevator, l[1], dt, trim.elevator_deg),
+                actuator_proc::Surface::new(&a.aileron, l[2], dt, trim.aileron_deg),
+                actuator_proc::Surface::new(&a.rudder, l[3], dt, trim.rudder_deg),
+            ],
+            substeps: s.decimation(),
+            dynamics: a.dynamics,
+        }
+    }
+
+    /// One controller period with command `u` [rad]: the mean position over it [rad].
+    fn advance(&mut self, u: &Vector3<f64>) -> Vector3<f64> {
+        if !self.dynamics {
+            return *u;
+        }
+        let mut sum = Vector3::zeros();
+        for _ in 0..self.substeps {
+            for i in 0..3 {
+                sum[i] += self.surfaces[i].position_deg;
+                self.surfaces[i].advance(u[i] * RAD_TO_DEG);
+            }
+        }
+        sum / (self.substeps as f64 * RAD_TO_DEG)
     }
 }

@@ -17,12 +17,33 @@ pub struct Network {
     h: DVector<f64>,
     /// Scratch for the back-propagated hidden-layer error.
     s: DVector<f64>,
+    /// Scratch input and activations of [`Network::predict`].
+    pz: DVector<f64>,
+    ph: DVector<f64>,
     p: NetworkSettings,
 }
 
 #[inline(always)]
 fn sigmoid(x: f64) -> f64 {
     1.0 / (1.0 + (-x).exp())
+}
+
+/// `W^T sigmoid(V^T (S raw))`, with `z` and `h` as the buffers of the scaled input and the
+/// hidden activations.
+fn eval(
+    v: &DMatrix<f64>,
+    w: &OMatrix<f64, Dyn, U3>,
+    scale: &DVector<f64>,
+    raw: &[f64],
+    z: &mut DVector<f64>,
+    h: &mut DVector<f64>,
+) -> Vector3<f64> {
+    for ((z, r), s) in z.iter_mut().zip(raw).zip(scale.iter()) {
+        *z = r * s;
+    }
+    h.gemv_tr(1.0, v, z, 0.0);
+    h.apply(|x| *x = sigmoid(*x));
+    w.tr_mul(h)
 }
 
 impl Network {
@@ -45,6 +66,8 @@ impl Network {
             z: DVector::zeros(inputs),
             h: DVector::zeros(n),
             s: DVector::zeros(n),
+            pz: DVector::zeros(inputs),
+            ph: DVector::zeros(n),
             p: p.clone(),
         }
     }
@@ -57,12 +80,21 @@ impl Network {
     /// Forward pass; keeps `z` and `h` for the next [`Network::update`].
     pub fn forward(&mut self, raw: &[f64]) -> Vector3<f64> {
         debug_assert_eq!(raw.len(), self.z.len());
-        for ((z, r), s) in self.z.iter_mut().zip(raw).zip(self.scale.iter()) {
-            *z = r * s;
-        }
-        self.h.gemv_tr(1.0, &self.v, &self.z, 0.0);
-        self.h.apply(|x| *x = sigmoid(*x));
-        self.w.tr_mul(&self.h)
+        eval(&self.v, &self.w, &self.scale, raw, &mut self.z, &mut self.h)
+    }
+
+    /// Forward pass that leaves the training state alone (for predictions at states the
+    /// network will not be updated on).
+    pub fn predict(&mut self, raw: &[f64]) -> Vector3<f64> {
+        debug_assert_eq!(raw.len(), self.pz.len());
+        eval(
+            &self.v,
+            &self.w,
+            &self.scale,
+            raw,
+            &mut self.pz,
+            &mut self.ph,
+        )
     }
 
     /// One update with the prediction error `eps` of the last forward pass. Returns whether

@@ -80,6 +80,12 @@ impl NominalModel {
 
     /// The affine discrete model at measured state `y` for period `t_s`.
     pub fn affine(&self, y: &StateVector, t_s: f64) -> Affine {
+        self.affine_and_rates(y, t_s).0
+    }
+
+    /// [`NominalModel::affine`] and the nominal state derivatives at zero deflection (for
+    /// propagating the states the affine model does not cover).
+    pub fn affine_and_rates(&self, y: &StateVector, t_s: f64) -> (Affine, StateVector) {
         let xd = self.model.derivatives(y, &self.zero_control(), &self.adj);
         let (a, b, ph, th) = (
             y[idx::ALPHA_RAD],
@@ -105,12 +111,13 @@ impl NominalModel {
         let qs = air_data(y[idx::VT_FT_S], y[idx::ALTITUDE_FT]).qbar_psf * WING_AREA_FT2;
         let geom = Matrix3::from_diagonal(&Vector3::new(SPAN_FT, CHORD_FT, SPAN_FT));
         let g2 = self.c_i * geom * self.control_matrix_per_rad(y) * qs;
-        Affine {
+        let affine = Affine {
             f1: x1 + f1 * t_s,
             g1: g1 * t_s,
             f2: x2 + f2 * t_s,
             g2: g2 * t_s,
-        }
+        };
+        (affine, xd)
     }
 
     /// Nominal `[CX, CY, CZ, Cl, Cm, Cn]` at a state and surface positions: the basic and

@@ -147,7 +147,7 @@ pub struct RunArgs {
 #[derive(Debug, Clone, Args)]
 pub struct ScenarioArgs {
     /// A built-in scenario (case1, case2, case3, high_alpha_35, high_alpha_40, delay_50ms,
-    /// delay_100ms, sensor_noise). Default: case1.
+    /// delay_100ms, sensor_noise, delay_50ms_comp, delay_100ms_comp). Default: case1.
     #[arg(long, value_name = "NAME", conflicts_with = "config")]
     pub scenario: Option<String>,
     /// A scenario file (see scenarios/reference.toml).

@@ -156,3 +156,76 @@ fn network_weights_stay_bounded_over_a_long_run() {
         );
     }
 }
+
+fn tracking_figures(f: &FlightSummary) -> Vec<(String, f64)> {
+    let t = &f.tracking;
+    let mut v = Vec::new();
+    for (name, c) in [("alpha", t.alpha), ("beta", t.beta), ("phi", t.phi)] {
+        v.push((format!("{name} rms pre"), c.rms_pre_deg.unwrap()));
+        v.push((format!("{name} rms post"), c.rms_post_deg.unwrap()));
+        v.push((format!("{name} max"), c.max_deg));
+    }
+    v
+}
+
+#[test]
+fn delay_compensation_disabled_is_bit_identical_and_zero_delay_is_the_plain_law() {
+    let plain = scenario::builtin("case1").unwrap();
+    let (reference, _) = run(&plain);
+    let mut off = plain.clone();
+    off.controller.delay_compensation = scenario::DelayCompensation {
+        enabled: false,
+        delay_s: 0.1,
+        include_actuator: true,
+    };
+    off.validate().unwrap();
+    assert_eq!(
+        run(&off).0.flight.trajectory_digest,
+        reference.flight.trajectory_digest
+    );
+    let mut zero = plain.clone();
+    zero.controller.delay_compensation = scenario::DelayCompensation {
+        enabled: true,
+        delay_s: 0.0,
+        include_actuator: false,
+    };
+    zero.validate().unwrap();
+    let (z, _) = run(&zero);
+    for ((name, a), (_, b)) in tracking_figures(&z.flight)
+        .iter()
+        .zip(tracking_figures(&reference.flight))
+    {
+        assert!(
+            (a - b).abs() <= 0.01 * b.abs().max(1e-9),
+            "{name}: {a} vs plain {b}"
+        );
+    }
+}
+
+#[test]
+fn at_100_ms_the_compensated_law_beats_the_plain_one_on_every_tracking_figure() {
+    for nn in [NnMode::On, NnMode::Off] {
+        let (plain, _) = run(&with_nn(scenario::builtin("delay_100ms").unwrap(), nn));
+        let (comp, commands) = run(&with_nn(scenario::builtin("delay_100ms_comp").unwrap(), nn));
+        assert!(comp.diverged.is_none() && commands.iter().all(within_limits));
+        for ((name, c), (_, p)) in tracking_figures(&comp.flight)
+            .iter()
+            .zip(tracking_figures(&plain.flight))
+        {
+            assert!(
+                c < &p,
+                "{nn:?} {name}: compensated {c} not better than plain {p}"
+            );
+        }
+        // controller.md's prototype, networks off: alpha 0.45 deg, phi 2.9 deg, surfaces
+        // at a limit <= 3 % of the time.
+        if nn == NnMode::Off {
+            let [a, _, p] = post(&comp.flight);
+            assert!(a < 0.5 && p < 3.2, "alpha {a} phi {p}");
+            let s = &comp.flight.surfaces;
+            for u in [s.elevator, s.aileron, s.rudder] {
+                assert!(u.saturated_fraction <= 0.03, "{}", u.saturated_fraction);
+            }
+        }
+    }
+}

@@ -118,6 +118,16 @@ impl Scenario {
         (self.duration_s * self.rates.base_rate_hz).round() as u64
     }
 
+    /// Controller periods the delay compensation predicts over (0 when it is off).
+    pub fn compensation_steps(&self) -> usize {
+        let dc = &self.controller.delay_compensation;
+        if dc.enabled {
+            (dc.delay_s / self.rates.controller_period_s).round() as usize
+        } else {
+            0
+        }
+    }
+
     /// Transport delay in whole base frames.
     pub fn delay_frames(&self) -> u64 {
         (self.actuator.delay_s * self.rates.base_rate_hz).round() as u64
@@ -216,6 +226,14 @@ pub const BUILTIN: &[(&str, &str)] = &[
     (
         "sensor_noise",
         include_str!("../../scenarios/sensor_noise.toml"),
+    ),
+    (
+        "delay_50ms_comp",
+        include_str!("../../scenarios/delay_50ms_comp.toml"),
+    ),
+    (
+        "delay_100ms_comp",
+        include_str!("../../scenarios/delay_100ms_comp.toml"),
     ),
 ];
 

@@ -373,6 +373,27 @@ pub struct ControllerSettings {
     /// Network 2 (fast subsystem), 16 inputs.
     #[serde(default)]
     pub nn2: NetworkSettings,
+    /// Prediction over the transport delay (beyond the seed's law).
+    #[serde(default)]
+    pub delay_compensation: DelayCompensation,
+}
+
+/// Delay-compensated variant of the law: the state is predicted over the transport delay
+/// with the nominal model, network 1's correction and the commands already in flight, and
+/// the law runs on the prediction against the reference advanced by the same delay.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct DelayCompensation {
+    /// On or off (off: the seed's law, bit for bit).
+    #[serde(default)]
+    pub enabled: bool,
+    /// The delay to predict over [s], a whole number of controller periods.
+    #[serde(default)]
+    pub delay_s: f64,
+    /// Also pass the commands in flight through the controller's model of the actuators
+    /// (`[actuator]` dynamics), so the prediction sees the surfaces' lag.
+    #[serde(default)]
+    pub include_actuator: bool,
 }
 
 fn default_k1() -> [f64; 3] {
@@ -396,6 +417,7 @@ impl Default for ControllerSettings {
             filter: Filters::default(),
             nn1: NetworkSettings::default(),
             nn2: NetworkSettings::default(),
+            delay_compensation: DelayCompensation::default(),
         }
     }
 }

@@ -250,6 +250,19 @@ impl Scenario {
             num(&format!("{p}.zeta"), f.zeta, left_open(0.0, 5.0))?;
             num(&format!("{p}.wa_rad_s"), f.wa_rad_s, left_open(0.0, 1000.0))?;
         }
+        let dc = &c.delay_compensation;
+        num(
+            "controller.delay_compensation.delay_s",
+            dc.delay_s,
+            closed(0.0, 1.0),
+        )?;
+        whole_multiple(
+            "controller.delay_compensation.delay_s",
+            dc.delay_s,
+            self.rates.controller_period_s,
+            "controller periods",
+            0,
+        )?;
         network("controller.nn1", &c.nn1, 10)?;
         network("controller.nn2", &c.nn2, 16)?;
 
