@@ -648,58 +648,31 @@ fn supervise(
 
     // 3. Watch.
     let mut asm = Assembler::new(frame_budget_ns(scenario));
-    let mut finals = [false; 4];
-    let mut counts = [0u64; 4];
+    let mut seen: [TopicSeen; 4] = Default::default();
     let mut last_progress = Instant::now();
-    let mut latest = [None::<u64>; 4];
     let watchdog = Duration::from_secs_f64(scenario.pipeline.watchdog_s);
     let mut status = StatusLine::new(scenario.base_period_s(), scenario.duration_s);
     loop {
-        let mut got_any = false;
-        while let Some(s) = mon.state.try_recv().ok().flatten() {
-            got_any = true;
-            counts[0] += 1;
-            latest[0] = Some(s.header.frame);
+        let mut got_any = drain(&mon.state, &mut seen[0], true, |s| {
             latency.plant(&s);
             // The plant's running counts: right even if it never sends its FINAL state.
             result.misses = u64::from(s.misses);
             result.late_discarded = u64::from(s.late_discarded);
-            finals[0] |= s.flags & flags::FINAL != 0;
+            // The FINAL state closes the last frame: the assembler gets it too.
             asm.push_state(s);
-        }
-        while let Some(m) = mon.measurement.try_recv().ok().flatten() {
-            got_any = true;
-            counts[1] += 1;
-            latest[1] = Some(m.header.frame);
-            if m.flags & flags::FINAL != 0 {
-                finals[1] = true;
-            } else {
-                latency.sensor(&m);
-                asm.push_measurement(m);
-            }
-        }
-        while let Some(c) = mon.command.try_recv().ok().flatten() {
-            got_any = true;
-            counts[2] += 1;
-            latest[2] = Some(c.header.frame);
-            if c.flags & flags::FINAL != 0 {
-                finals[2] = true;
-            } else {
-                latency.controller(&c);
-                asm.push_command(c);
-            }
-        }
-        while let Some(s) = mon.surfaces.try_recv().ok().flatten() {
-            got_any = true;
-            counts[3] += 1;
-            latest[3] = Some(s.header.frame);
-            if s.flags & flags::FINAL != 0 {
-                finals[3] = true;
-            } else {
-                latency.actuator(&s);
-                asm.push_surfaces(s);
-            }
-        }
+        });
+        got_any |= drain(&mon.measurement, &mut seen[1], false, |m| {
+            latency.sensor(&m);
+            asm.push_measurement(m);
+        });
+        got_any |= drain(&mon.command, &mut seen[2], false, |c| {
+            latency.controller(&c);
+            asm.push_command(c);
+        });
+        got_any |= drain(&mon.surfaces, &mut seen[3], false, |x| {
+            latency.actuator(&x);
+            asm.push_surfaces(x);
+        });
         while let Some(st) = mon.stats.try_recv().ok().flatten() {
             status.update(&st);
         }
@@ -728,7 +701,7 @@ fn supervise(
             last_progress = Instant::now();
             result.wall_time_s = start.elapsed().as_secs_f64();
         }
-        if finals.iter().all(|f| *f) {
+        if seen.iter().all(|t| t.fin) {
             break;
         }
         if let Some((name, e)) = check_children(kids) {
@@ -770,7 +743,7 @@ fn supervise(
             // Topic i is published by process i; the first topic that lags is the output
             // of the stage that stopped.
             let stuck = (0..4)
-                .min_by_key(|&i| latest[i].map_or(0, |f| f + 1))
+                .min_by_key(|&i| seen[i].latest.map_or(0, |f| f + 1))
                 .map_or("plant", |i| PROCESSES[i]);
             abort(
                 kids,
@@ -797,8 +770,8 @@ fn supervise(
             .push(format!("{}: {e}", csv_path.display()));
     }
     let names = ["state", "measurement", "command", "surfaces"];
-    for (n, c) in names.iter().zip(counts) {
-        result.samples_per_topic.insert(n, c);
+    for (n, t) in names.iter().zip(&seen) {
+        result.samples_per_topic.insert(n, t.count);
     }
     result.frames_dropped = asm.dropped();
     result.latency = latency.summary();
@@ -810,6 +783,36 @@ fn supervise(
     }
     result.flight = metrics.finish();
     Ok(result)
+}
+
+/// What the monitor saw of one topic.
+#[derive(Debug, Default, Clone, Copy)]
+struct TopicSeen {
+    count: u64,
+    latest: Option<u64>,
+    fin: bool,
+}
+
+/// Take every queued sample of `sub`, noting it in `seen`; `each` gets the samples (the
+/// FINAL marker too when `with_final`). Returns whether anything came.
+fn drain<T: ipc::Sample>(
+    sub: &Sub<T>,
+    seen: &mut TopicSeen,
+    with_final: bool,
+    mut each: impl FnMut(T),
+) -> bool {
+    let mut got = false;
+    while let Some(x) = sub.try_recv().ok().flatten() {
+        got = true;
+        seen.count += 1;
+        seen.latest = Some(x.header().frame);
+        let fin = x.flags() & flags::FINAL != 0;
+        seen.fin |= fin;
+        if !fin || with_final {
+            each(x);
+        }
+    }
+    got
 }
 
 impl RunResult {

@@ -159,3 +159,86 @@ pub fn check_recording(run_dir: &str, flags: &[&str]) -> serde_json::Value {
     );
     serde_json::from_str(text.trim()).expect("check_recording.py prints JSON")
 }
+
+/// The trajectory digest `hil sim` gives for a built-in scenario (no recording).
+pub fn sim_digest(s: &Scratch, scenario: &str) -> String {
+    let out = s.join(&format!("sim-{scenario}"));
+    let o = run_hil(&["sim", "--scenario", scenario, "--no-record", "--out", &out]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    summary(&out)["trajectory_digest"]
+        .as_str()
+        .unwrap()
+        .to_string()
+}
+
+/// A run left nothing behind: no leftover files reported, nothing in /dev/shm.
+pub fn assert_clean(run: &serde_json::Value) {
+    let id = run["run_id"].as_str().unwrap();
+    assert!(
+        run["leftover_files"].as_array().unwrap().is_empty(),
+        "{:?}",
+        run["leftover_files"]
+    );
+    assert!(shm_files(id).is_empty(), "{:?}", shm_files(id));
+}
+
+/// Start `hil` with `args` in the background (stdout discarded).
+pub fn spawn_hil(args: &[&str]) -> std::process::Child {
+    hil()
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("start hil")
+}
+
+/// Wait until `hil` (`run`) has started the process `binary` of the run writing to `out`;
+/// its pid. Panics if `hil` ends first.
+pub fn wait_for_process(run: &mut std::process::Child, binary: &str, out: &str) -> i32 {
+    loop {
+        if let Some(p) = find_process(binary, out) {
+            return p;
+        }
+        assert!(
+            run.try_wait().expect("poll hil").is_none(),
+            "hil ended before {binary} started"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+/// Wait for `hil` to end, at most `limit`; its status and how long it took.
+pub fn wait_exit(
+    h: &mut std::process::Child,
+    limit: std::time::Duration,
+) -> (std::process::ExitStatus, std::time::Duration) {
+    let t = std::time::Instant::now();
+    loop {
+        if let Some(st) = h.try_wait().expect("poll hil") {
+            return (st, t.elapsed());
+        }
+        assert!(t.elapsed() < limit, "hil still running after {limit:?}");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+/// A short run after a failure starts and completes cleanly.
+pub fn next_run_is_clean(s: &Scratch, tag: &str) {
+    let out = s.join(tag);
+    let o = run_hil(&[
+        "run",
+        "--scenario",
+        "case3",
+        "--duration",
+        "1",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(
+        o.status.success(),
+        "{tag}: the next run did not start cleanly: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert_clean(&summary(&out));
+}

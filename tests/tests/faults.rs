@@ -5,7 +5,7 @@
 use hil_tests::*;
 use std::path::Path;
 use std::process::Stdio;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const BASE: &str = r#"name = "broken"
 duration_s = 1.0
@@ -227,17 +227,6 @@ fn bad_command_lines_are_usage_errors() {
     }
 }
 
-fn wait_exit(h: &mut std::process::Child, limit: Duration) -> (std::process::ExitStatus, Duration) {
-    let t = Instant::now();
-    loop {
-        if let Some(st) = h.try_wait().unwrap() {
-            return (st, t.elapsed());
-        }
-        assert!(t.elapsed() < limit, "hil still running after {limit:?}");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
 /// SIGKILL and SIGTERM of every child, in lockstep and real time, early and late in the
 /// run: the launcher stops the rest within a second, names the child and the signal,
 /// writes an aborted summary, keeps readable latency logs (and recording), and leaves no
@@ -274,13 +263,7 @@ fn a_dying_peer_aborts_the_run_cleanly_and_names_itself() {
                     .spawn()
                     .unwrap();
                 let bin = format!("{child}-proc");
-                let pid = loop {
-                    if let Some(p) = find_process(&bin, &out) {
-                        break p;
-                    }
-                    assert!(h.try_wait().unwrap().is_none());
-                    std::thread::sleep(Duration::from_millis(5));
-                };
+                let pid = wait_for_process(&mut h, &bin, &out);
                 let wait = if late { 1500 } else { 250 };
                 std::thread::sleep(Duration::from_millis(wait));
                 // SAFETY: signalling a process of our own run by pid.
@@ -320,23 +303,7 @@ fn a_dying_peer_aborts_the_run_cleanly_and_names_itself() {
             }
         }
     }
-    let next = s.join("next");
-    let o = run_hil(&[
-        "run",
-        "--scenario",
-        "case3",
-        "--duration",
-        "1",
-        "--out",
-        &next,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(
-        o.status.success(),
-        "the next run starts cleanly: {}",
-        String::from_utf8_lossy(&o.stdout)
-    );
+    next_run_is_clean(&s, "next");
 }
 
 fn config_with(s: &Scratch, name: &str, scenario: &str, extra: &str) -> String {
@@ -375,12 +342,7 @@ fn a_hung_peer_is_caught_by_the_watchdog_in_lockstep() {
         .stdout(Stdio::null())
         .spawn()
         .unwrap();
-    let pid = loop {
-        if let Some(p) = find_process("controller-proc", &out) {
-            break p;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
+    let pid = wait_for_process(&mut h, "controller-proc", &out);
     std::thread::sleep(Duration::from_millis(500));
     // SAFETY: stopping a process of our own run.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
@@ -423,12 +385,7 @@ fn a_hung_peer_in_real_time_holds_the_last_positions_then_aborts() {
         .stdout(Stdio::null())
         .spawn()
         .unwrap();
-    let pid = loop {
-        if let Some(p) = find_process("actuator-proc", &out) {
-            break p;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    };
+    let pid = wait_for_process(&mut h, "actuator-proc", &out);
     std::thread::sleep(Duration::from_millis(1500));
     // SAFETY: stopping a process of our own run.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
@@ -494,11 +451,6 @@ fn a_diverging_plant_ends_the_run_as_diverged_with_its_time() {
     assert_clean(&v);
 }
 
-fn assert_clean(v: &serde_json::Value) {
-    assert!(v["leftover_files"].as_array().unwrap().is_empty());
-    assert!(shm_files(v["run_id"].as_str().unwrap()).is_empty());
-}
-
 #[test]
 fn a_full_disk_is_reported_and_does_not_disturb_the_run() {
     let _g = pipeline_lock();
@@ -540,18 +492,7 @@ fn a_full_disk_is_reported_and_does_not_disturb_the_run() {
     );
     assert!(!stderr.contains("panicked") && !stdout.contains("panicked"));
     // The chain ran every frame undisturbed: the printed digest is the reference.
-    let reference = {
-        let sim = s.join("sim");
-        assert!(
-            run_hil(&["sim", "--scenario", "case1", "--no-record", "--out", &sim])
-                .status
-                .success()
-        );
-        summary(&sim)["trajectory_digest"]
-            .as_str()
-            .unwrap()
-            .to_string()
-    };
+    let reference = sim_digest(&s, "case1");
     assert!(
         stdout.contains(&format!("trajectory_digest {reference}")),
         "{stdout}"
@@ -646,18 +587,7 @@ impl Drop for Load {
 fn an_overloaded_machine_counts_misses_and_lockstep_keeps_its_digest() {
     let _g = pipeline_lock();
     let s = Scratch::new("load");
-    let reference = {
-        let sim = s.join("sim");
-        assert!(
-            run_hil(&["sim", "--scenario", "case1", "--no-record", "--out", &sim])
-                .status
-                .success()
-        );
-        summary(&sim)["trajectory_digest"]
-            .as_str()
-            .unwrap()
-            .to_string()
-    };
+    let reference = sim_digest(&s, "case1");
     // One busy loop per core, at the default policy.
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
     let _load = Load(

@@ -5,26 +5,6 @@
 use hil_tests::*;
 use std::time::{Duration, Instant};
 
-fn sim_digest(s: &Scratch, scenario: &str) -> String {
-    let out = s.join(&format!("sim-{scenario}"));
-    let o = run_hil(&["sim", "--scenario", scenario, "--out", &out]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    summary(&out)["trajectory_digest"]
-        .as_str()
-        .unwrap()
-        .to_string()
-}
-
-fn assert_clean(run: &serde_json::Value) {
-    let id = run["run_id"].as_str().unwrap();
-    assert!(
-        run["leftover_files"].as_array().unwrap().is_empty(),
-        "{:?}",
-        run["leftover_files"]
-    );
-    assert!(shm_files(id).is_empty(), "{:?}", shm_files(id));
-}
-
 #[test]
 fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
     let _g = pipeline_lock();
@@ -151,31 +131,11 @@ fn killing_any_child_stops_the_run_within_a_second_and_leaves_nothing() {
             .spawn()
             .unwrap();
         let bin = format!("{child}-proc");
-        let pid = loop {
-            if let Some(p) = find_process(&bin, &out) {
-                break p;
-            }
-            assert!(
-                h.try_wait().unwrap().is_none(),
-                "hil ended before {bin} started"
-            );
-            std::thread::sleep(Duration::from_millis(10));
-        };
+        let pid = wait_for_process(&mut h, &bin, &out);
         std::thread::sleep(Duration::from_millis(800)); // mid-run
         // SAFETY: signalling a child of our hil process by pid.
         unsafe { libc::kill(pid, libc::SIGKILL) };
-        let killed = Instant::now();
-        let status = loop {
-            if let Some(st) = h.try_wait().unwrap() {
-                break st;
-            }
-            assert!(
-                killed.elapsed() < Duration::from_secs(3),
-                "hil still running after killing {bin}"
-            );
-            std::thread::sleep(Duration::from_millis(5));
-        };
-        let took = killed.elapsed();
+        let (status, took) = wait_exit(&mut h, Duration::from_secs(3));
         assert!(!status.success(), "{bin}");
         assert!(
             took < Duration::from_secs(1),
@@ -190,25 +150,7 @@ fn killing_any_child_stops_the_run_within_a_second_and_leaves_nothing() {
         );
         assert_eq!(v["processes"][child]["signal"], "SIGKILL");
         assert_clean(&v);
-        // The next run starts cleanly.
-        let next = s.join(&format!("after-{child}"));
-        let o = run_hil(&[
-            "run",
-            "--scenario",
-            "case3",
-            "--duration",
-            "1",
-            "--out",
-            &next,
-            "--ipc-base",
-            &s.ipc_base(),
-        ]);
-        assert!(
-            o.status.success(),
-            "after killing {bin}: {}",
-            String::from_utf8_lossy(&o.stdout)
-        );
-        assert_clean(&summary(&next));
+        next_run_is_clean(&s, &format!("after-{child}"));
     }
 }
 
