@@ -2,15 +2,18 @@
 """Read a run's rerun recording back with rerun's own code (rerun-sdk of the same version
 as the Rust crate) and check it against the run's own files.
 
-usage: check_recording.py RUN_DIR [--latency] [--partial]
+usage: check_recording.py RUN_DIR [--latency] [--partial] [--streamed FILE]
 
 Checks: `rerun rrd verify` accepts the file; every documented entity path exists; the
 sim_time, frame and wall_time timelines exist; alpha has one row per frame recorded
 (the frames in trajectory.csv); values equal trajectory.csv at several frames; a
 blueprint travels with the recording. --latency also requires the per-second latency
 entities; --partial (a run that ended early) requires at least one frame and compares the
-frames both files hold instead of requiring the same count. Prints one JSON line; exits 1
-on the first failure.
+frames both files hold instead of requiring the same count. --streamed FILE checks FILE,
+a stream a viewer received (`rerun --port P --save FILE`, fed by `--connect`), instead of
+RUN_DIR/run.rrd; such a file has no footer when the viewer is stopped by a signal, so
+`rrd verify` is skipped and the reader scans it whole. Prints one JSON line; exits 1 on the
+first failure.
 """
 import csv
 import json
@@ -18,6 +21,7 @@ import math
 import os
 import subprocess
 import sys
+import warnings
 
 from rerun.experimental import RrdReader
 
@@ -52,15 +56,20 @@ def main():
     args = sys.argv[2:]
     need_latency = "--latency" in args
     partial = "--partial" in args
-    rrd = os.path.join(run_dir, "run.rrd")
+    streamed = args[args.index("--streamed") + 1] if "--streamed" in args else None
+    rrd = streamed or os.path.join(run_dir, "run.rrd")
     if not os.path.isfile(rrd):
         fail(f"{rrd} does not exist")
-    rerun_cli = os.path.join(os.path.dirname(sys.executable), "rerun")
-    v = subprocess.run([rerun_cli, "rrd", "verify", rrd], capture_output=True, text=True)
-    if v.returncode != 0:
-        fail(f"rerun rrd verify rejected {rrd}: {v.stderr.strip()[-500:]}")
+    if not streamed:
+        rerun_cli = os.path.join(os.path.dirname(sys.executable), "rerun")
+        v = subprocess.run([rerun_cli, "rrd", "verify", rrd], capture_output=True, text=True)
+        if v.returncode != 0:
+            fail(f"rerun rrd verify rejected {rrd}: {v.stderr.strip()[-500:]}")
 
-    reader = RrdReader(rrd)
+    with warnings.catch_warnings():
+        # A streamed file has no footer; the reader says so and scans it whole.
+        warnings.simplefilter("ignore")
+        reader = RrdReader(rrd)
     stores = reader.recordings()
     rows, values, timelines = {}, {}, set()
     for chunk in reader.stream():

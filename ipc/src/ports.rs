@@ -27,7 +27,7 @@ pub enum Topic {
     Surfaces,
     /// launcher -> everyone: [`crate::RunControl`].
     Control,
-    /// every process -> launcher and recorder, once per second: [`crate::ProcessStats`].
+    /// every process -> launcher and recorder, once per simulated second: [`crate::ProcessStats`].
     Stats,
     /// Transport benchmark, ping direction.
     BenchPing,

@@ -296,7 +296,7 @@ pub struct StatLine {
     pub total_max: u64,
 }
 
-/// Each process, once per second: its running percentiles and counters.
+/// Each process, once per simulated second: its running percentiles and counters.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("hil::ProcessStatsV1")]
 #[repr(C)]
@@ -309,7 +309,7 @@ pub struct ProcessStats {
     pub flags: u32,
     /// Frames handled so far.
     pub frames: u64,
-    /// Length of the interval [ns].
+    /// Wall-clock length of the interval since the previous publication [ns].
     pub interval_ns: u64,
     /// Deadline misses so far (plant).
     pub misses: u64,

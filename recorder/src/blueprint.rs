@@ -1,8 +1,10 @@
 //! The layout the viewer opens on: the seed's figures (tracking with references, surfaces
 //! with limits), network norms, rates and latency, without arranging panels by hand.
 
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, Horizontal, Tabs, TextDocumentView, TextLogView, TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Tabs, TextDocumentView, TextLogView,
+    TimePanel, TimeSeriesView, Vertical,
 };
 
 fn series(name: &str, origin: &str) -> TimeSeriesView {
@@ -32,13 +34,28 @@ pub fn layout() -> Blueprint {
     let lower = Horizontal::new([
         series("NN weight norms", "nn/norm").into(),
         series("body rates and virtual control [deg/s]", "rates").into(),
-        TimeSeriesView::new("latency p99 [us]")
+        // Entity filters only take `/**` at the end, so the p99 series are listed one by one.
+        TimeSeriesView::new("latency p99 per second [us]")
             .with_origin("latency")
-            .with_contents(["+ latency/**/p99_us"])
+            .with_contents(
+                ipc::MEASUREMENTS
+                    .iter()
+                    .filter(|(name, _)| !name.starts_with("compute_"))
+                    .map(|(name, _)| format!("+ /latency/{name}/p99_us")),
+            )
             .into(),
     ]);
+    // One view per quantity: altitude (10^4 ft) and throttle (0..1) share no scale.
+    let flight = Horizontal::new([
+        series("Vt [ft/s]", "flight/vt_ft_s").into(),
+        series("altitude [ft]", "flight/altitude_ft").into(),
+        series("theta [deg]", "flight/theta_deg").into(),
+        series("throttle [0..1]", "flight/throttle").into(),
+        series("power [%]", "flight/power_pct").into(),
+    ])
+    .with_name("flight: Vt, altitude, theta, throttle, power");
     let other = Tabs::new([
-        series("flight: Vt, altitude, theta, throttle, power", "flight").into(),
+        flight.into(),
         series("AME [%]", "ame").into(),
         series("prediction errors", "nn").into(),
         series("latency, all percentiles [us]", "latency").into(),
@@ -53,4 +70,14 @@ pub fn layout() -> Blueprint {
         lower.into(),
         other.into(),
     ]))
+    // The plots need the width; the panels are one click away. Following the newest data
+    // shows a live run as it flies and a finished recording at its end.
+    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+    .with_time_panel(
+        TimePanel::new()
+            .with_state(PanelState::Collapsed)
+            .with_timeline("sim_time")
+            .with_play_state(PlayState::Following),
+    )
 }

@@ -1,5 +1,8 @@
-//! Running latency figures a process publishes once per second on the stats topic, for the
-//! launcher's status line and the recorder. Histograms are allocated at start-up;
+//! Running latency figures a process publishes once per simulated second on the stats topic,
+//! for the launcher's status line and the recorder. Simulated, not wall, seconds: in real
+//! time they are the same, and in lockstep (many simulated seconds per wall second) the
+//! recording's latency plots then get one point per second of its `sim_time` timeline, like
+//! the interval logs. Histograms are allocated at start-up;
 //! recording into them allocates nothing, and the percentiles come from one pass over the
 //! recorded buckets.
 
@@ -20,6 +23,7 @@ pub struct LiveStats {
     lines: Vec<Line>,
     out: Pub<ProcessStats>,
     last_ns: u64,
+    next_sim_s: f64,
     /// Frames handled so far.
     pub frames: u64,
     /// Deadline misses so far.
@@ -78,6 +82,7 @@ impl LiveStats {
                 .collect(),
             out: endpoint.publisher(Topic::Stats)?,
             last_ns: clock::monotonic_ns(),
+            next_sim_s: 1.0,
             frames: 0,
             misses: 0,
             late_discarded: 0,
@@ -94,12 +99,16 @@ impl LiveStats {
         }
     }
 
-    /// Publish if a second has passed since the last publication (or `force`).
+    /// Publish if the simulation has reached the next whole second (or `force`).
     pub fn tick(&mut self, frame: u64, sim_time_s: f64, force: bool) -> Result<(), ipc::IpcError> {
-        let now = clock::monotonic_ns();
-        if !force && now - self.last_ns < 1_000_000_000 {
+        // Frame times are k * dt in floating point; the tolerance keeps 0.999999... on the
+        // second it means.
+        const TOL_S: f64 = 1e-9;
+        if !force && sim_time_s + TOL_S < self.next_sim_s {
             return Ok(());
         }
+        self.next_sim_s = (sim_time_s + TOL_S).floor() + 1.0;
+        let now = clock::monotonic_ns();
         let mut s = ProcessStats {
             process: self.process,
             flags: if force { ipc::flags::FINAL } else { 0 },

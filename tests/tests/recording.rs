@@ -107,3 +107,74 @@ fn an_interrupted_run_leaves_a_valid_recording_up_to_that_point() {
     let frames = c["frames"].as_u64().unwrap();
     assert!(frames > 1000 && frames < 10_000, "{frames} frames recorded");
 }
+
+/// A viewer (rerun's own CLI, saving what it receives) listening on `port`; killed on drop.
+struct Viewer(std::process::Child);
+
+impl Drop for Viewer {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn connect_streams_the_run_to_a_running_viewer() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rec-connect");
+    let out = s.join("run");
+    let saved = s.join("viewer.rrd");
+    // A free port: bind to 0 and let it go (the viewer binds it right after).
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let rerun = std::path::Path::new(&python()).with_file_name("rerun");
+    let _viewer = Viewer(
+        std::process::Command::new(&rerun)
+            .args(["--port", &port.to_string(), "--save", &saved])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("start rerun --save"),
+    );
+    let t = std::time::Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "the viewer never listened on {port}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+    let o = run_hil(&[
+        "run",
+        "--scenario",
+        "case3",
+        "--duration",
+        "3",
+        "--connect",
+        &url,
+        "--no-record",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(!std::path::Path::new(&out).join("run.rrd").exists());
+    // The viewer writes as it receives; wait until the file stops growing.
+    let size = || std::fs::metadata(&saved).map(|m| m.len()).unwrap_or(0);
+    let (mut last, t) = (u64::MAX, std::time::Instant::now());
+    while size() != last || size() == 0 {
+        last = size();
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "the viewer received nothing"
+        );
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    let c = check_recording(&out, &["--latency", "--streamed", &saved]);
+    assert_eq!(c["frames"], 3000, "{c}");
+}
