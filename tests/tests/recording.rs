@@ -3,6 +3,7 @@
 //! trajectory.csv, a valid file even when the run ends early, nothing dropped in lockstep.
 
 use hil_tests::*;
+use std::os::unix::process::CommandExt;
 use std::time::Duration;
 
 #[test]
@@ -108,12 +109,14 @@ fn an_interrupted_run_leaves_a_valid_recording_up_to_that_point() {
     assert!(frames > 1000 && frames < 10_000, "{frames} frames recorded");
 }
 
-/// A viewer (rerun's own CLI, saving what it receives) listening on `port`; killed on drop.
+/// A viewer (rerun's own CLI, saving what it receives); its process group is killed on
+/// drop (the venv's `rerun` is a Python wrapper around the real binary).
 struct Viewer(std::process::Child);
 
 impl Drop for Viewer {
     fn drop(&mut self) {
-        let _ = self.0.kill();
+        // SAFETY: signalling the process group of our own child.
+        unsafe { libc::kill(-(self.0.id() as i32), libc::SIGKILL) };
         let _ = self.0.wait();
     }
 }
@@ -134,6 +137,7 @@ fn connect_streams_the_run_to_a_running_viewer() {
     let _viewer = Viewer(
         std::process::Command::new(&rerun)
             .args(["--port", &port.to_string(), "--save", &saved])
+            .process_group(0)
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
             .spawn()
