@@ -35,7 +35,7 @@ pub fn layout() -> Blueprint {
         series("NN weight norms", "nn/norm").into(),
         series("body rates and virtual control [deg/s]", "rates").into(),
         // Entity filters only take `/**` at the end, so the p99 series are listed one by one.
-        TimeSeriesView::new("latency p99 per second [us]")
+        TimeSeriesView::new("latency p99 per second [us] (hil run; empty for hil sim)")
             .with_origin("latency")
             .with_contents(
                 ipc::MEASUREMENTS

@@ -182,3 +182,69 @@ fn connect_streams_the_run_to_a_running_viewer() {
     let c = check_recording(&out, &["--latency", "--streamed", &saved]);
     assert_eq!(c["frames"], 3000, "{c}");
 }
+
+#[test]
+fn spawn_starts_the_viewer_on_path_and_streams_to_it() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rec-spawn");
+    let out = s.join("run");
+    let saved = s.join("spawned.rrd");
+    // rerun's spawn uses the viewer's default port; with another viewer on it the run would
+    // stream there instead.
+    assert!(
+        std::net::TcpListener::bind("127.0.0.1:9876").is_ok(),
+        "port 9876 is taken (a rerun viewer running?): this test needs it free"
+    );
+    // A `rerun` on PATH that is rerun's own CLI saving what it receives instead of opening
+    // a window (no display on CI machines).
+    let shim_dir = s.join("bin");
+    std::fs::create_dir_all(&shim_dir).unwrap();
+    let real = std::path::Path::new(&python()).with_file_name("rerun");
+    let shim = std::path::Path::new(&shim_dir).join("rerun");
+    std::fs::write(
+        &shim,
+        format!(
+            "#!/bin/sh\nexec '{}' --save '{saved}' \"$@\"\n",
+            real.display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&shim, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let path = format!("{shim_dir}:{}", std::env::var("PATH").unwrap_or_default());
+    let o = hil()
+        .env("PATH", path)
+        .args([
+            "run",
+            "--scenario",
+            "case3",
+            "--duration",
+            "3",
+            "--spawn",
+            "--no-record",
+            "--out",
+            &out,
+            "--ipc-base",
+            &s.ipc_base(),
+        ])
+        .output()
+        .unwrap();
+    let size = || std::fs::metadata(&saved).map(|m| m.len()).unwrap_or(0);
+    let (mut last, t) = (u64::MAX, std::time::Instant::now());
+    while o.status.success() && (size() != last || size() == 0) {
+        last = size();
+        if t.elapsed() > Duration::from_secs(20) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    // The spawned viewer outlives the run, as a user's would: stop it.
+    while let Some(pid) = find_process("rerun", &saved) {
+        // SAFETY: signalling the viewer this test started.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(size() > 0, "the spawned viewer received nothing");
+    let c = check_recording(&out, &["--streamed", &saved]);
+    assert_eq!(c["frames"], 3000, "{c}");
+}
