@@ -12,8 +12,9 @@ use std::collections::BTreeMap;
 pub struct Miss {
     /// The frame whose positions came late.
     pub frame: u64,
-    /// `plant_woke_late`, `no_positions`, or the measurement that took longest
-    /// (`hop_plant_sensor`, `compute_controller`, ...).
+    /// `plant_woke_late`, `no_positions`, `hop_actuator_plant` (the positions were
+    /// published before the deadline and still came late), or the measurement that took
+    /// longest (`hop_plant_sensor`, `compute_controller`, ...).
     pub cause: &'static str,
     /// One line for people: what happened, with the figure.
     pub explanation: String,
@@ -23,13 +24,19 @@ pub struct Miss {
     pub hops_ns: [Option<u64>; 3],
     /// `[sensor, controller, actuator]` compute [ns], where known.
     pub compute_ns: [Option<u64>; 3],
+    /// How long before the plant's deadline the actuator published the positions [ns]
+    /// (negative: after it), where they arrived at all. The deadline is estimated as the
+    /// plant's publish time of x(t_k) minus its wake-up lateness plus the frame budget.
+    pub published_before_deadline_ns: Option<i64>,
 }
 
 /// Frames after a miss to wait for its late positions before calling them lost.
 const LATE_WAIT_FRAMES: u64 = 50;
 
 /// Explain a miss of frame `k`: the plant's wake-up lateness against the frame's budget
-/// (`budget_ns`: publish to deadline), else the slowest stage of the chain.
+/// (`budget_ns`: publish to deadline); else, if the actuator published before the
+/// deadline, the actuator -> plant hop (the one hop of a late frame nobody measures); else
+/// the slowest stage of the chain.
 pub fn attribute(
     k: u64,
     state: &PlantState,
@@ -50,6 +57,8 @@ pub fn attribute(
         s.map(|s| s.compute_ns),
     ];
     let wake = state.wake_late_ns;
+    let deadline_ns = state.header.publish_ns.saturating_sub(wake) + budget_ns;
+    let ahead = s.map(|s| deadline_ns as i64 - s.header.publish_ns as i64);
     let names = [
         ("hop_plant_sensor", "the plant -> sensor hop"),
         ("compute_sensor", "the sensor's compute"),
@@ -64,14 +73,24 @@ pub fn attribute(
         .enumerate()
         .filter_map(|(i, v)| v.map(|v| (i, v)))
         .max_by_key(|(_, v)| *v);
+    let woke_late = (
+        "plant_woke_late",
+        format!(
+            "the plant woke {:.0} us late (its timer; the machine's scheduler)",
+            us(wake)
+        ),
+    );
     let (cause, explanation) = match slowest {
-        _ if wake >= budget_ns / 2 || slowest.is_none_or(|(_, v)| wake >= v) && s.is_some() => (
-            "plant_woke_late",
+        _ if wake >= budget_ns / 2 => woke_late,
+        _ if ahead.is_some_and(|a| a > 0) => (
+            "hop_actuator_plant",
             format!(
-                "the plant woke {:.0} us late (its timer; the machine's scheduler)",
-                us(wake)
+                "the actuator published the positions {:.0} us before the deadline; \
+                 the actuator -> plant hop took longer than that",
+                us(ahead.unwrap_or(0) as u64)
             ),
         ),
+        _ if slowest.is_none_or(|(_, v)| wake >= v) && s.is_some() => woke_late,
         _ if s.is_none() => (
             "no_positions",
             format!(
@@ -88,6 +107,7 @@ pub fn attribute(
         wake_late_ns: wake,
         hops_ns: hops,
         compute_ns: comp,
+        published_before_deadline_ns: ahead,
     }
 }
 
@@ -306,12 +326,28 @@ mod tests {
         a.push_state(s2);
         let mut p1 = Surfaces::default();
         p1.header.frame = 1;
+        p1.header.publish_ns = 1_250_000;
         a.push_surfaces(p1);
         let (r, miss) = a.pop().unwrap();
         assert_eq!(r.frame, 1);
         let miss = miss.unwrap();
         assert_eq!(miss.cause, "compute_controller", "{miss:?}");
         assert!(miss.explanation.contains("1200 us"), "{}", miss.explanation);
+        assert_eq!(miss.published_before_deadline_ns, Some(-350_000));
+
+        // Frame 2: every stage was quick and the actuator published 700 us before the
+        // deadline, yet the positions came late: the actuator -> plant hop.
+        a.push_command(command(2));
+        let mut s3 = state(3);
+        s3.flags = flags::PREV_MISSED;
+        a.push_state(s3);
+        let mut p2 = Surfaces::default();
+        p2.header.frame = 2;
+        p2.header.publish_ns = 200_000;
+        a.push_surfaces(p2);
+        let miss = a.pop().unwrap().1.unwrap();
+        assert_eq!(miss.cause, "hop_actuator_plant", "{miss:?}");
+        assert!(miss.explanation.contains("700 us"), "{}", miss.explanation);
     }
 
     #[test]
