@@ -1,5 +1,7 @@
-//! The actuators in the process set: for each frame's command, publish the frame's
-//! surface positions.
+//! The actuators in the process set: publish each frame's surface positions. In real time
+//! every frame waits for the controller's sample (the command in force); in lockstep only
+//! controller frames do, and the frames in between step with the command in force without
+//! waiting (their positions depend on nothing newer, so the result is the same).
 
 use crate::Actuator;
 use f16_model::Control;
@@ -22,35 +24,53 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         &[m::HOP_CONTROLLER_ACTUATOR, m::COMPUTE_ACTUATOR],
     )?;
     let dt = ctx.scenario.base_period_s();
+    let step = ctx.scenario.command_step();
+    let frames = ctx.scenario.frames();
     ctx.enter_realtime();
     ctx.wait_start()?;
     let watchdog = ctx.watchdog();
     let mut frame = 0u64;
+    let mut command = trim.control;
     loop {
-        let Some(r) = inbox.next(frame, None, watchdog)? else {
-            continue;
-        };
-        let k = r.sample.header.frame;
-        if r.is_final() {
-            let s = Surfaces {
-                flags: flags::FINAL,
-                ..Surfaces::default()
+        // Past the last frame only the FINAL marker is left to wait for.
+        let wait = frame.is_multiple_of(step) || frame >= frames;
+        let (k, hop_in_ns) = if wait {
+            let Some(r) = inbox.next(frame, None, watchdog)? else {
+                continue;
             };
-            out.send(s, k, k as f64 * dt)?;
-            break;
-        }
+            let k = r.sample.header.frame;
+            if r.is_final() {
+                let s = Surfaces {
+                    flags: flags::FINAL,
+                    ..Surfaces::default()
+                };
+                out.send(s, k, k as f64 * dt)?;
+                break;
+            }
+            command = Control::from_array(r.sample.command);
+            (k, Some(r.hop_ns()))
+        } else {
+            (frame, None)
+        };
         let t0 = clock::monotonic_ns();
-        let positions = actuator.step(&Control::from_array(r.sample.command));
+        let positions = actuator.step(&command);
         let s = Surfaces {
             positions: positions.as_array(),
-            hop_in_ns: r.hop_ns(),
+            hop_in_ns: hop_in_ns.unwrap_or(0),
             compute_ns: clock::monotonic_ns() - t0,
+            flags: if hop_in_ns.is_some() {
+                flags::COMMAND_RECEIVED
+            } else {
+                0
+            },
             rejected: inbox.counters.rejected() as u32,
             ..Surfaces::default()
         };
         out.send(s, k, k as f64 * dt)?;
         frame = k + 1;
-        stats.record(0, s.hop_in_ns);
+        if let Some(h) = hop_in_ns {
+            stats.record(0, h);
+        }
         stats.record(1, s.compute_ns);
         stats.frames = frame;
         stats.rejected = inbox.counters.rejected();

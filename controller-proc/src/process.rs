@@ -1,5 +1,9 @@
-//! The controller in the process set: on every measurement, publish the command in force;
-//! on controller frames (k mod decimation = 0) step the law first.
+//! The controller in the process set: on controller frames (k mod decimation = 0) step the
+//! law and publish the fresh command. In real time it also publishes the command in force
+//! on every other frame, so each frame's chain runs through all four stages and every hop
+//! is measured every frame; in lockstep it publishes only fresh commands, and the actuator
+//! steps the frames in between on its own (the pipeline's data dependency allows it: those
+//! positions depend on nothing newer), which takes three hops off most frames' path.
 
 use crate::Controller;
 use ipc::{Command, Measurement, Topic, clock, flags, measurement as m};
@@ -21,6 +25,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         &[m::HOP_SENSOR_CONTROLLER, m::COMPUTE_CONTROLLER],
     )?;
     let decimation = ctx.scenario.decimation();
+    let every_frame = ctx.scenario.command_step() == 1;
     let dt = ctx.scenario.base_period_s();
     ctx.enter_realtime();
     ctx.wait_start()?;
@@ -73,7 +78,9 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         c.hop_in_ns = r.hop_ns();
         c.rejected = inbox.counters.rejected() as u32;
         c.compute_ns = clock::monotonic_ns() - t0;
-        out.send(c, k, k as f64 * dt)?;
+        if every_frame || k.is_multiple_of(decimation) {
+            out.send(c, k, k as f64 * dt)?;
+        }
         last = c;
         frame = k + 1;
         stats.record(0, c.hop_in_ns);

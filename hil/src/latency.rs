@@ -223,10 +223,13 @@ impl Latency {
         }
     }
 
-    /// Surface positions (not the FINAL marker).
+    /// Surface positions (not the FINAL marker). Only positions made on receipt of a
+    /// command carry a controller -> actuator hop (in lockstep: controller frames).
     pub fn actuator(&mut self, s: &Surfaces) {
         let k = s.header.frame;
-        self.rec(m::HOP_CONTROLLER_ACTUATOR, s.hop_in_ns, k);
+        if s.flags & flags::COMMAND_RECEIVED != 0 {
+            self.rec(m::HOP_CONTROLLER_ACTUATOR, s.hop_in_ns, k);
+        }
         self.rec(m::COMPUTE_ACTUATOR, s.compute_ns, k);
     }
 

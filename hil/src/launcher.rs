@@ -647,7 +647,8 @@ fn supervise(
     let start = Instant::now();
 
     // 3. Watch.
-    let mut asm = Assembler::new(frame_budget_ns(scenario));
+    let mut asm =
+        Assembler::new(frame_budget_ns(scenario)).with_command_step(scenario.command_step());
     let mut seen: [TopicSeen; 4] = Default::default();
     let mut last_progress = Instant::now();
     let watchdog = Duration::from_secs_f64(scenario.pipeline.watchdog_s);
@@ -678,7 +679,7 @@ fn supervise(
         }
         status.draw(asm.next_frame(), result.misses_so_far(&asm));
         while let Some((r, miss)) = asm.pop() {
-            if let Some(m) = miss {
+            for m in miss.into_iter().chain(asm.take_unrecorded_misses()) {
                 *result.miss_causes.entry(m.cause).or_insert(0) += 1;
                 if result.miss_list.len() < MAX_MISSES_LISTED {
                     result.miss_list.push(m);

@@ -27,6 +27,8 @@ pub struct SimRecorder {
     kid: Kid,
     prev_surfaces: [f64; 4],
     dt_s: f64,
+    /// Frames between published commands ([`scenario::Scenario::command_step`]).
+    command_step: u64,
 }
 
 fn err(e: impl std::fmt::Display) -> String {
@@ -106,6 +108,7 @@ impl SimRecorder {
             kid,
             prev_surfaces: trim.control.as_array(),
             dt_s: scenario.base_period_s(),
+            command_step: scenario.command_step(),
         })
     }
 
@@ -140,7 +143,10 @@ impl SimRecorder {
             c.condition = o.condition;
             c.flags = flags::FRESH | if o.held { flags::HELD } else { 0 };
         }
-        self.command.send(c, k, t).map_err(io)?;
+        // The command topic as the process set fills it (see `Scenario::command_step`).
+        if k.is_multiple_of(self.command_step) {
+            self.command.send(c, k, t).map_err(io)?;
+        }
         let p = Surfaces {
             positions: r.surfaces.as_array(),
             ..Surfaces::default()

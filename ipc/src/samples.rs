@@ -37,6 +37,11 @@ pub mod flags {
     pub const FRESH: u32 = 8;
     /// On a command: the controller held its last command (ill-conditioned G1/G2).
     pub const HELD: u32 = 16;
+    /// On surface positions: made on receipt of a command for this very frame, so the
+    /// sample's `hop_in_ns` is a measured controller -> actuator hop. In lockstep the
+    /// controller publishes only on controller frames and the actuator steps the frames in
+    /// between without waiting; those samples carry no hop.
+    pub const COMMAND_RECEIVED: u32 = 32;
 }
 
 /// plant -> sensor (and the launcher, the recorder): the true state x(t_k).
@@ -141,11 +146,11 @@ pub struct Surfaces {
     pub header: Header,
     /// `[throttle, elevator_deg, aileron_deg, rudder_deg]` applied over frame k.
     pub positions: [f64; 4],
-    /// controller -> actuator hop [ns].
+    /// controller -> actuator hop [ns]; 0 unless `flags` has COMMAND_RECEIVED.
     pub hop_in_ns: u64,
     /// Actuator compute time [ns].
     pub compute_ns: u64,
-    /// Bits of [`flags`] (FINAL forwarded).
+    /// Bits of [`flags`] (FINAL forwarded, COMMAND_RECEIVED).
     pub flags: u32,
     /// Samples rejected so far.
     pub rejected: u32,

@@ -324,7 +324,8 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     }
 
     let budget_ns = ((dt * 1e9) - s.pipeline.plant_budget_us * 1e3).max(0.0) as u64;
-    let mut asm = Assembler::new(budget_ns);
+    let command_step = s.command_step();
+    let mut asm = Assembler::new(budget_ns).with_command_step(command_step);
     let mut cols = Columns::new();
     let mut measured: BTreeMap<u64, [f64; 3]> = BTreeMap::new();
     let mut reference = [
@@ -354,7 +355,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         while let Some(x) = state.try_recv()? {
             got = true;
             counts[0] += 1;
-            gap(0, x.header.frame, &mut last_frame, &mut gaps);
+            gap(0, x.header.frame, 1, &mut last_frame, &mut gaps);
             if x.flags & flags::FINAL != 0 {
                 finals[0] = true;
             }
@@ -367,7 +368,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         while let Some(m) = measurement.try_recv()? {
             got = true;
             counts[1] += 1;
-            gap(1, m.header.frame, &mut last_frame, &mut gaps);
+            gap(1, m.header.frame, 1, &mut last_frame, &mut gaps);
             if m.flags & flags::FINAL != 0 {
                 finals[1] = true;
             } else {
@@ -382,7 +383,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         while let Some(c) = command.try_recv()? {
             got = true;
             counts[2] += 1;
-            gap(2, c.header.frame, &mut last_frame, &mut gaps);
+            gap(2, c.header.frame, command_step, &mut last_frame, &mut gaps);
             if c.flags & flags::FINAL != 0 {
                 finals[2] = true;
             } else {
@@ -392,7 +393,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         while let Some(x) = surfaces.try_recv()? {
             got = true;
             counts[3] += 1;
-            gap(3, x.header.frame, &mut last_frame, &mut gaps);
+            gap(3, x.header.frame, 1, &mut last_frame, &mut gaps);
             if x.flags & flags::FINAL != 0 {
                 finals[3] = true;
             } else {
@@ -405,7 +406,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
             log_stats(&rec, &st)?;
         }
         while let Some((r, miss)) = asm.pop() {
-            if let Some(m) = miss {
+            for m in miss.into_iter().chain(asm.take_unrecorded_misses()) {
                 misses_logged += 1;
                 rec.set_duration_secs("sim_time", m.frame as f64 * dt);
                 rec.set_time_sequence("frame", m.frame as i64);
@@ -538,12 +539,13 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     })
 }
 
-/// Count frames skipped on topic `i` (its samples arrive in frame order).
-fn gap(i: usize, frame: u64, last: &mut [Option<u64>; 5], gaps: &mut [u64; 5]) {
+/// Count samples skipped on topic `i` (its samples arrive in frame order, one every
+/// `step` frames).
+fn gap(i: usize, frame: u64, step: u64, last: &mut [Option<u64>; 5], gaps: &mut [u64; 5]) {
     if let Some(l) = last[i]
-        && frame > l + 1
+        && frame > l + step
     {
-        gaps[i] += frame - l - 1;
+        gaps[i] += (frame - l - 1) / step;
     }
     last[i] = Some(frame);
 }

@@ -113,8 +113,10 @@ pub fn attribute(
 
 /// Frames rebuilt from the state and command topics, in order.
 ///
-/// Frame k needs state k, command k and state k+1 (whose `applied_prev` are the positions
-/// the plant applied over frame k). Each topic arrives in order, so a piece is lost for
+/// Frame k needs state k, the command in force (command k when the controller publishes
+/// every frame; in lockstep, where it publishes on controller frames only, the one of the
+/// frame's controller period) and state k+1 (whose `applied_prev` are the positions the
+/// plant applied over frame k). Each topic arrives in order, so a piece is lost for
 /// good once a newer sample of its topic is here; that frame is then counted as dropped.
 #[derive(Debug, Default)]
 pub struct Assembler {
@@ -125,6 +127,11 @@ pub struct Assembler {
     next: u64,
     dropped: u64,
     budget_ns: u64,
+    /// Frames between commands: 1, or the decimation when only fresh ones are published.
+    command_step: u64,
+    /// Misses of frames that could not be rebuilt (a sample lost upstream), explained from
+    /// what did arrive.
+    unrecorded_misses: Vec<Miss>,
 }
 
 impl Assembler {
@@ -133,7 +140,28 @@ impl Assembler {
     pub fn new(budget_ns: u64) -> Self {
         Self {
             budget_ns,
+            command_step: 1,
             ..Self::default()
+        }
+    }
+
+    /// Expect a command every `step` frames (the decimation in lockstep) instead of every
+    /// frame.
+    pub fn with_command_step(mut self, step: u64) -> Self {
+        self.command_step = step.max(1);
+        self
+    }
+
+    /// The frame of the command in force during frame `k`.
+    fn command_frame(&self, k: u64) -> u64 {
+        k - k % self.command_step.max(1)
+    }
+
+    /// Forget the command of frame `k` once no later frame needs it.
+    fn release_command(&mut self, k: u64) {
+        let ck = self.command_frame(k);
+        if self.command_frame(k + 1) != ck {
+            self.commands.remove(&ck);
         }
     }
 
@@ -171,6 +199,11 @@ impl Assembler {
         self.dropped
     }
 
+    /// The misses of frames that could not be rebuilt since the last call (in frame order).
+    pub fn take_unrecorded_misses(&mut self) -> std::vec::Drain<'_, Miss> {
+        self.unrecorded_misses.drain(..)
+    }
+
     /// The newest plant state received.
     pub fn latest_state(&self) -> Option<&PlantState> {
         self.states.values().next_back()
@@ -182,11 +215,18 @@ impl Assembler {
     pub fn pop(&mut self) -> Option<(FrameRecord, Option<Miss>)> {
         loop {
             let k = self.next;
+            let ck = self.command_frame(k);
             if let (Some(s), Some(c), Some(n)) = (
                 self.states.get(&k),
-                self.commands.get(&k),
+                self.commands.get(&ck),
                 self.states.get(&(k + 1)),
             ) {
+                // Between controller frames the command is in force, not fresh.
+                let in_force = Command {
+                    flags: c.flags & !(flags::FRESH | flags::HELD),
+                    ..*c
+                };
+                let c = if ck == k { c } else { &in_force };
                 let missed = n.flags & flags::PREV_MISSED != 0;
                 let late = self.surfaces.get(&k);
                 let gave_up = self.states.range(k + LATE_WAIT_FRAMES..).next().is_some()
@@ -207,7 +247,7 @@ impl Assembler {
                     )
                 });
                 self.states.remove(&k);
-                self.commands.remove(&k);
+                self.release_command(k);
                 self.measurements.retain(|f, _| *f > k);
                 self.surfaces.retain(|f, _| *f > k);
                 self.next += 1;
@@ -218,12 +258,38 @@ impl Assembler {
             let next_lost =
                 !self.states.contains_key(&(k + 1)) && self.states.range(k + 2..).next().is_some();
             let command_lost =
-                !self.commands.contains_key(&k) && self.commands.range(k + 1..).next().is_some();
+                !self.commands.contains_key(&ck) && self.commands.range(ck + 1..).next().is_some();
             if !(state_lost || next_lost || command_lost) {
                 return None;
             }
+            // A frame that cannot be rebuilt can still have missed its deadline (state k+1
+            // says so): count and explain it like the others.
+            if let Some(n) = self.states.get(&(k + 1))
+                && n.flags & flags::PREV_MISSED != 0
+            {
+                let miss = match self.states.get(&k) {
+                    Some(s) => attribute(
+                        k,
+                        s,
+                        self.measurements.get(&k),
+                        self.commands.get(&ck),
+                        self.surfaces.get(&k),
+                        self.budget_ns,
+                    ),
+                    None => Miss {
+                        frame: k,
+                        cause: "samples_lost",
+                        explanation: "the frame's plant state was lost; no timing known".into(),
+                        wake_late_ns: 0,
+                        hops_ns: [None; 3],
+                        compute_ns: [None; 3],
+                        published_before_deadline_ns: None,
+                    },
+                };
+                self.unrecorded_misses.push(miss);
+            }
             self.states.remove(&k);
-            self.commands.remove(&k);
+            self.release_command(k);
             self.dropped += 1;
             self.next += 1;
         }
@@ -351,6 +417,36 @@ mod tests {
     }
 
     #[test]
+    fn with_commands_on_controller_frames_only_the_command_stays_in_force() {
+        let mut a = Assembler::new(0).with_command_step(10);
+        for k in 0..=25 {
+            a.push_state(state(k));
+        }
+        let mut c0 = command(0);
+        c0.command = [0.1, 1.0, 0.0, 0.0];
+        a.push_command(c0);
+        let out: Vec<_> = std::iter::from_fn(|| a.pop()).collect();
+        // Frames 0..9 use command 0; frame 10 needs command 10, not here yet.
+        assert_eq!(out.len(), 10);
+        assert!(out[0].0.controller.is_some());
+        assert!(out[1..].iter().all(|(r, _)| r.controller.is_none()));
+        assert!(out.iter().all(|(r, _)| r.command.elevator_deg == 1.0));
+        let mut c10 = command(10);
+        c10.command = [0.1, 2.0, 0.0, 0.0];
+        a.push_command(c10);
+        a.push_command(command(20));
+        let out: Vec<_> = std::iter::from_fn(|| a.pop()).map(|(r, _)| r).collect();
+        assert_eq!(out.len(), 15, "frames 10..24 (25 needs state 26)");
+        assert_eq!(out[0].command.elevator_deg, 2.0);
+        assert_eq!(out[9].command.elevator_deg, 2.0);
+        assert!(
+            out[10].controller.is_some(),
+            "frame 20 is a controller frame"
+        );
+        assert_eq!(a.dropped(), 0);
+    }
+
+    #[test]
     fn a_lost_sample_drops_its_frame_and_the_rest_goes_on() {
         let mut a = Assembler::default();
         for k in 0..6 {
@@ -364,6 +460,26 @@ mod tests {
             .collect();
         // State 2 is missing: frames 1 (needs state 2) and 2 (needs state 2) cannot be built.
         assert_eq!(frames, vec![0, 3, 4]);
+        assert_eq!(a.take_unrecorded_misses().count(), 0, "no frame missed");
         assert_eq!(a.dropped(), 2);
+    }
+
+    #[test]
+    fn a_missed_frame_that_cannot_be_rebuilt_is_still_explained() {
+        let mut a = Assembler::new(900_000);
+        let mut s0 = state(0);
+        s0.wake_late_ns = 3_000_000;
+        a.push_state(s0);
+        let mut s1 = state(1);
+        s1.flags = flags::PREV_MISSED;
+        a.push_state(s1);
+        a.push_state(state(2));
+        // Command 0 never came (the controller skipped the frame); command 1 did.
+        a.push_command(command(1));
+        assert_eq!(a.pop().map(|(r, _)| r.frame), Some(1));
+        let misses: Vec<Miss> = a.take_unrecorded_misses().collect();
+        assert_eq!(misses.len(), 1);
+        assert_eq!((misses[0].frame, misses[0].cause), (0, "plant_woke_late"));
+        assert_eq!(a.dropped(), 1);
     }
 }

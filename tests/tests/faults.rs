@@ -243,7 +243,8 @@ fn a_dying_peer_aborts_the_run_cleanly_and_names_itself() {
                 n += 1;
                 let late = n % 2 == 0;
                 let out = s.join(&format!("{mode}-{signame}-{child}"));
-                let duration = if mode == "lockstep" { "30" } else { "4" };
+                // Lockstep runs ~50x real time: long enough that the late kill (1.5 s) lands mid-run.
+                let duration = if mode == "lockstep" { "120" } else { "4" };
                 let mut h = hil()
                     .args([
                         "run",
@@ -332,8 +333,9 @@ fn a_hung_peer_is_caught_by_the_watchdog_in_lockstep() {
             "run",
             "--config",
             &cfg,
+            // Long enough at lockstep speed (~50x) that the stop lands mid-run.
             "--duration",
-            "30",
+            "120",
             "--out",
             &out,
             "--ipc-base",

@@ -186,11 +186,34 @@ fn two_runs_at_once_do_not_see_each_others_samples() {
     assert_eq!(va["trajectory_digest"].as_str().unwrap(), ref1);
     assert_eq!(vb["trajectory_digest"].as_str().unwrap(), ref2);
     for v in [&va, &vb] {
+        // Counts add up in lockstep: the frame-rate measurements every frame, the hops
+        // into and out of the controller every controller frame.
+        let lat = &v["latency_ns"];
+        for m in [
+            "hop_plant_sensor",
+            "hop_actuator_plant",
+            "turnaround",
+            "compute_plant",
+        ] {
+            assert_eq!(lat[m]["count"], 15000, "{m}: {lat}");
+        }
+        for m in [
+            "hop_sensor_controller",
+            "hop_controller_actuator",
+            "compute_controller",
+        ] {
+            assert_eq!(lat[m]["count"], 1500, "{m}: {lat}");
+        }
         for p in ["plant", "sensor", "controller", "actuator"] {
             let inbox = &v["processes"][p]["report"]["inbox"];
             assert_eq!(inbox["wrong_run"], 0);
-            // Every frame, plus the FINAL marker downstream of the plant.
-            let expected = if p == "plant" { 15000 } else { 15001 };
+            // Every frame, plus the FINAL marker downstream of the plant; the actuator gets
+            // fresh commands only (lockstep), one per controller frame.
+            let expected = match p {
+                "plant" => 15000,
+                "actuator" => 1501,
+                _ => 15001,
+            };
             assert_eq!(
                 inbox["accepted"].as_u64().unwrap(),
                 expected,

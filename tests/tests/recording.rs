@@ -28,9 +28,11 @@ fn a_lockstep_run_records_every_frame_and_reads_back() {
     assert_eq!(rec["dropped"], 0, "{rec}");
     assert_eq!(rec["rows"], 6000);
     assert_eq!(rec["complete"], true);
-    for t in ["state", "measurement", "command", "surfaces"] {
+    for t in ["state", "measurement", "surfaces"] {
         assert_eq!(rec["samples_per_topic"][t], 6001, "{t}: {rec}");
     }
+    // Lockstep: fresh commands only, one per controller frame, and the FINAL marker.
+    assert_eq!(rec["samples_per_topic"]["command"], 601, "{rec}");
     assert!(rec["file"].as_str().unwrap().ends_with("run.rrd"));
     let c = check_recording(&out, &["--latency"]);
     assert_eq!(c["frames"], 6000);
