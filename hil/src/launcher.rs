@@ -742,9 +742,10 @@ fn supervise(
         }
         if last_progress.elapsed() > watchdog {
             // Topic i is published by process i; the first topic that lags is the output
-            // of the stage that stopped.
+            // of the stage that stopped. A command covers the frames up to the next one.
+            let covers = |i: usize| if i == 2 { scenario.command_step() } else { 1 };
             let stuck = (0..4)
-                .min_by_key(|&i| seen[i].latest.map_or(0, |f| f + 1))
+                .min_by_key(|&i| seen[i].latest.map_or(0, |f| f + covers(i)))
                 .map_or("plant", |i| PROCESSES[i]);
             abort(
                 kids,

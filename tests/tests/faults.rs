@@ -327,38 +327,47 @@ fn a_hung_peer_is_caught_by_the_watchdog_in_lockstep() {
     let _g = pipeline_lock();
     let s = Scratch::new("hang-ls");
     let cfg = config_with(&s, "wd", "case1", "\n[pipeline]\nwatchdog_s = 1.0\n");
-    let out = s.join("ls");
-    let mut h = hil()
-        .args([
-            "run",
-            "--config",
-            &cfg,
-            // Long enough at lockstep speed (~50x) that the stop lands mid-run.
-            "--duration",
-            "120",
-            "--out",
-            &out,
-            "--ipc-base",
-            &s.ipc_base(),
-        ])
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
-    let pid = wait_for_process(&mut h, "controller-proc", &out);
-    std::thread::sleep(Duration::from_millis(500));
-    // SAFETY: stopping a process of our own run.
-    unsafe { libc::kill(pid, libc::SIGSTOP) };
-    let (st, took) = wait_exit(&mut h, Duration::from_secs(6));
-    assert!(!st.success());
-    assert!(took < Duration::from_secs(3), "watchdog 1 s, took {took:?}");
-    let v = summary(&out);
-    assert_eq!(v["status"], "aborted");
-    let reason = v["reason"].as_str().unwrap();
-    assert!(
-        reason.contains("watchdog") && reason.contains("controller-proc"),
-        "{reason}"
-    );
-    assert!(shm_files(v["run_id"].as_str().unwrap()).is_empty());
+    for child in ["plant", "sensor", "controller", "actuator"] {
+        let out = s.join(&format!("ls-{child}"));
+        let mut h = hil()
+            .args([
+                "run",
+                "--config",
+                &cfg,
+                // Long enough at lockstep speed (~50x) that the stop lands mid-run.
+                "--duration",
+                "120",
+                "--no-record",
+                "--out",
+                &out,
+                "--ipc-base",
+                &s.ipc_base(),
+            ])
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        let bin = format!("{child}-proc");
+        let pid = wait_for_process(&mut h, &bin, &out);
+        std::thread::sleep(Duration::from_millis(500));
+        // SAFETY: stopping a process of our own run.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        let (st, took) = wait_exit(&mut h, Duration::from_secs(6));
+        // SAFETY: as above; the launcher has killed it already, this only tidies up.
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+        assert!(!st.success(), "{bin}");
+        assert!(
+            took < Duration::from_secs(3),
+            "{bin}: watchdog 1 s, took {took:?}"
+        );
+        let v = summary(&out);
+        assert_eq!(v["status"], "aborted", "{bin}");
+        let reason = v["reason"].as_str().unwrap();
+        assert!(
+            reason.contains("watchdog") && reason.contains(&format!("{bin} is not answering")),
+            "{bin}: {reason}"
+        );
+        assert!(shm_files(v["run_id"].as_str().unwrap()).is_empty());
+    }
 }
 
 #[test]
