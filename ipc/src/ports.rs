@@ -70,7 +70,8 @@ pub mod qos {
     /// Largest subscriber queue: the launcher's and the recorder's, sized so a lockstep
     /// run never waits on them for long and a real-time run rides out a 1 s stall.
     pub const MAX_BUFFER: usize = 2048;
-    /// Queue of a process in the frame chain (it consumes every frame at once).
+    /// Queue of a process in the frame chain (it consumes every frame at once). Holds a
+    /// controller period of positions, which the lockstep actuator publishes ahead.
     pub const CHAIN_BUFFER: usize = 16;
     /// Subscribers per topic: the next stage, the launcher, the recorder, and spares.
     pub const MAX_SUBSCRIBERS: usize = 6;

@@ -98,7 +98,8 @@ pub struct Measurement {
 }
 
 /// controller -> actuator: the command in force for frame k, and on controller frames the
-/// controller's telemetry.
+/// controller's telemetry. Published every frame in real time, on controller frames only in
+/// lockstep (`Scenario::command_step`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("hil::CommandV1")]
 #[repr(C)]

@@ -282,3 +282,41 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
     assert_eq!(causes, misses, "every miss explained");
     assert_eq!(v["latency_ns"]["compute_controller"]["count"], 300);
 }
+
+#[test]
+fn lockstep_with_a_controller_period_longer_than_the_chain_queue_matches_hil_sim() {
+    // T = 20 ms: the lockstep actuator runs 19 frames ahead of the plant, more than the
+    // chain's queue holds, so its publisher must wait instead of losing positions.
+    let _g = pipeline_lock();
+    let s = Scratch::new("t20");
+    let cfg = s.join("t20.toml");
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/case1.toml"),
+    )
+    .unwrap();
+    std::fs::write(
+        &cfg,
+        format!("{text}\n[rates]\ncontroller_period_s = 0.02\n"),
+    )
+    .unwrap();
+    let sim = s.join("sim");
+    let o = run_hil(&["sim", "--config", &cfg, "--no-record", "--out", &sim]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = s.join("run");
+    let o = run_hil(&[
+        "run",
+        "--config",
+        &cfg,
+        "--out",
+        &run,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let v = summary(&run);
+    assert_eq!(v["trajectory_digest"], summary(&sim)["trajectory_digest"]);
+    assert_eq!(v["recording"]["dropped"], 0);
+    assert_eq!(v["monitor"]["samples_per_topic"]["command"], 751);
+    assert_eq!(v["latency_ns"]["hop_controller_actuator"]["count"], 750);
+    assert_clean(&v);
+}
