@@ -7,7 +7,6 @@ use crate::Actuator;
 use f16_model::Control;
 use ipc::{Command, Surfaces, Topic, clock, flags, measurement as m};
 use runtime::{Ctx, Outcome, ProcessError};
-use std::time::Duration;
 
 /// Run until the controller's FINAL marker, then wait for the launcher's STOP.
 pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
@@ -72,15 +71,12 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
             stats.record(0, h);
         }
         stats.record(1, s.compute_ns);
-        stats.frames = frame;
-        stats.rejected = inbox.counters.rejected();
-        stats.tick(k, k as f64 * dt, false)?;
+        stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
     }
-    stats.tick(frame, frame as f64 * dt, true)?;
-    ctx.wait_stop(Duration::from_secs(10))?;
-    Ok(Outcome {
-        frames: frame,
-        inbox: inbox.counters,
-        extra: serde_json::json!({ "delay_frames": actuator.delay_frames() }),
-    })
+    ctx.finish(
+        &mut stats,
+        frame,
+        inbox.counters,
+        serde_json::json!({ "delay_frames": actuator.delay_frames() }),
+    )
 }

@@ -8,7 +8,6 @@
 use crate::Controller;
 use ipc::{Command, Measurement, Topic, clock, flags, measurement as m};
 use runtime::{Ctx, Outcome, ProcessError};
-use std::time::Duration;
 
 /// Run until the sensor's FINAL marker, then wait for the launcher's STOP.
 pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
@@ -87,15 +86,12 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         if c.flags & flags::FRESH != 0 {
             stats.record(1, c.compute_ns);
         }
-        stats.frames = frame;
-        stats.rejected = inbox.counters.rejected();
-        stats.tick(k, k as f64 * dt, false)?;
+        stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
     }
-    stats.tick(frame, frame as f64 * dt, true)?;
-    ctx.wait_stop(Duration::from_secs(10))?;
-    Ok(Outcome {
-        frames: frame,
-        inbox: inbox.counters,
-        extra: serde_json::json!({ "controller_steps": steps, "held_steps": held }),
-    })
+    ctx.finish(
+        &mut stats,
+        frame,
+        inbox.counters,
+        serde_json::json!({ "controller_steps": steps, "held_steps": held }),
+    )
 }

@@ -308,25 +308,24 @@ pub fn launch(
     let result = {
         let endpoint = Endpoint::open(&domain, "hil-launcher", delivery, runtime::wakeup(scenario))
             .map_err(|e| setup(e.to_string()))?;
+        let ipc_err = |e: ipc::IpcError| setup(e.to_string());
         let mon = Monitor {
             stats: endpoint
                 .polling_subscriber(Topic::Stats, 64)
-                .map_err(|e| setup(e.to_string()))?,
+                .map_err(ipc_err)?,
             state: endpoint
                 .polling_subscriber(Topic::State, qos::MAX_BUFFER)
-                .map_err(|e| setup(e.to_string()))?,
+                .map_err(ipc_err)?,
             measurement: endpoint
                 .polling_subscriber(Topic::Measurement, qos::MAX_BUFFER)
-                .map_err(|e| setup(e.to_string()))?,
+                .map_err(ipc_err)?,
             command: endpoint
                 .polling_subscriber(Topic::Command, qos::MAX_BUFFER)
-                .map_err(|e| setup(e.to_string()))?,
+                .map_err(ipc_err)?,
             surfaces: endpoint
                 .polling_subscriber(Topic::Surfaces, qos::MAX_BUFFER)
-                .map_err(|e| setup(e.to_string()))?,
-            control: endpoint
-                .publisher(Topic::Control)
-                .map_err(|e| setup(e.to_string()))?,
+                .map_err(ipc_err)?,
+            control: endpoint.publisher(Topic::Control).map_err(ipc_err)?,
         };
         let mut kids = Vec::new();
         let names: Vec<&'static str> = PROCESSES

@@ -161,6 +161,25 @@ impl Ctx {
         Ok(())
     }
 
+    /// The end of a stage downstream of the plant, after it forwarded the FINAL marker:
+    /// publish its last stats, keep the ports until the launcher's STOP, and report.
+    pub fn finish(
+        &self,
+        stats: &mut stats::LiveStats,
+        frames: u64,
+        inbox: InboxCounters,
+        extra: serde_json::Value,
+    ) -> Result<Outcome, ProcessError> {
+        let dt = self.scenario.base_period_s();
+        stats.tick(frames, frames as f64 * dt, true)?;
+        self.wait_stop(Duration::from_secs(10))?;
+        Ok(Outcome {
+            frames,
+            inbox,
+            extra,
+        })
+    }
+
     /// Apply the real-time settings of this process (real-time mode only); call after every
     /// port is open, so start-up allocation is done before memory is locked.
     pub fn enter_realtime(&mut self) {

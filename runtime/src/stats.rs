@@ -99,6 +99,19 @@ impl LiveStats {
         }
     }
 
+    /// Frame `k` (at `sim_time_s`) is done, with `rejected` samples rejected so far: count
+    /// it and publish if a simulated second has passed.
+    pub fn frame_done(
+        &mut self,
+        k: u64,
+        sim_time_s: f64,
+        rejected: u64,
+    ) -> Result<(), ipc::IpcError> {
+        self.frames = k + 1;
+        self.rejected = rejected;
+        self.tick(k, sim_time_s, false)
+    }
+
     /// Publish if the simulation has reached the next whole second (or `force`).
     pub fn tick(&mut self, frame: u64, sim_time_s: f64, force: bool) -> Result<(), ipc::IpcError> {
         // Frame times are k * dt in floating point; the tolerance keeps 0.999999... on the

@@ -3,7 +3,6 @@
 use crate::Sensor;
 use ipc::{Measurement, PlantState, Topic, clock, flags, measurement as m};
 use runtime::{Ctx, Outcome, ProcessError};
-use std::time::Duration;
 
 /// Run until the plant's FINAL marker, then wait for the launcher's STOP.
 pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
@@ -46,15 +45,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         frame = k + 1;
         stats.record(0, m.hop_in_ns);
         stats.record(1, m.compute_ns);
-        stats.frames = frame;
-        stats.rejected = inbox.counters.rejected();
-        stats.tick(k, k as f64 * dt, false)?;
+        stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
     }
-    stats.tick(frame, frame as f64 * dt, true)?;
-    ctx.wait_stop(Duration::from_secs(10))?;
-    Ok(Outcome {
-        frames: frame,
-        inbox: inbox.counters,
-        extra: serde_json::json!({}),
-    })
+    ctx.finish(&mut stats, frame, inbox.counters, serde_json::json!({}))
 }
