@@ -260,12 +260,14 @@ fn opt(v: Option<f64>, prec: usize) -> String {
 /// The flight table printed by `hil sim` (and reused by `hil run`).
 pub fn flight_table(f: &FlightFields, baseline: Option<&Baseline>) -> String {
     use std::fmt::Write as _;
+    // Wide enough for the longest label ("elevator rms command rate [deg/s]").
+    const W: usize = 34;
     let mut o = String::new();
     let hdr = if baseline.is_some() {
-        format!("{:<30} {:>12} {:>12}", "", "nn", "baseline")
+        format!("{:<W$} {:>12} {:>12}", "", "nn", "baseline")
     } else {
         format!(
-            "{:<30} {:>12}",
+            "{:<W$} {:>12}",
             "",
             if f.nn.enabled { "nn on" } else { "nn off" }
         )
@@ -273,8 +275,8 @@ pub fn flight_table(f: &FlightFields, baseline: Option<&Baseline>) -> String {
     let _ = writeln!(o, "{hdr}");
     let row = |o: &mut String, name: &str, a: String, b: Option<String>| {
         let _ = match b {
-            Some(b) => writeln!(o, "{name:<30} {a:>12} {b:>12}"),
-            None => writeln!(o, "{name:<30} {a:>12}"),
+            Some(b) => writeln!(o, "{name:<W$} {a:>12} {b:>12}"),
+            None => writeln!(o, "{name:<W$} {a:>12}"),
         };
     };
     let chans = |t: &TrackingSet| [t.alpha, t.beta, t.phi];
