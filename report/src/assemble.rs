@@ -222,11 +222,16 @@ impl Assembler {
                 self.states.get(&(k + 1)),
             ) {
                 // Between controller frames the command is in force, not fresh.
-                let in_force = Command {
-                    flags: c.flags & !(flags::FRESH | flags::HELD),
-                    ..*c
+                let in_force;
+                let c = if ck == k {
+                    c
+                } else {
+                    in_force = Command {
+                        flags: c.flags & !(flags::FRESH | flags::HELD),
+                        ..*c
+                    };
+                    &in_force
                 };
-                let c = if ck == k { c } else { &in_force };
                 let missed = n.flags & flags::PREV_MISSED != 0;
                 let late = self.surfaces.get(&k);
                 let gave_up = self.states.range(k + LATE_WAIT_FRAMES..).next().is_some()
