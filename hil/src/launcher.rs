@@ -652,6 +652,9 @@ fn supervise(
     let mut last_progress = Instant::now();
     let watchdog = Duration::from_secs_f64(scenario.pipeline.watchdog_s);
     let mut status = StatusLine::new(scenario.base_period_s(), scenario.duration_s);
+    // Once the run is over (or aborted), one more pass takes what is still queued and
+    // rebuilds every frame that can be, without waiting for samples that will not come.
+    let mut closing = false;
     loop {
         let mut got_any = drain(&mon.state, &mut seen[0], true, |s| {
             latency.plant(&s);
@@ -677,6 +680,9 @@ fn supervise(
             status.update(&st);
         }
         status.draw(asm.next_frame(), result.misses_so_far(&asm));
+        if closing {
+            asm.close();
+        }
         while let Some((r, miss)) = asm.pop() {
             for m in miss.into_iter().chain(asm.take_unrecorded_misses()) {
                 *result.miss_causes.entry(m.cause).or_insert(0) += 1;
@@ -701,8 +707,12 @@ fn supervise(
             last_progress = Instant::now();
             result.wall_time_s = start.elapsed().as_secs_f64();
         }
-        if seen.iter().all(|t| t.fin) {
+        if closing {
             break;
+        }
+        if seen.iter().all(|t| t.fin) {
+            closing = true;
+            continue;
         }
         if let Some((name, e)) = check_children(kids) {
             let detail = last_log_line(kids, name)
@@ -725,7 +735,8 @@ fn supervise(
                 domain.remove_dead_nodes();
             } else {
                 abort(kids, &mut result, what);
-                break;
+                closing = true;
+                continue;
             }
         }
         if runtime::signals::stop_requested() {
@@ -737,7 +748,8 @@ fn supervise(
                     runtime::signals::name(runtime::signals::stop_signal())
                 ),
             );
-            break;
+            closing = true;
+            continue;
         }
         if last_progress.elapsed() > watchdog {
             // Topic i is published by process i; the first topic that lags is the output
@@ -755,7 +767,8 @@ fn supervise(
                     asm.next_frame()
                 ),
             );
-            break;
+            closing = true;
+            continue;
         }
         if !got_any {
             // Polling: the chain does not wake the monitor; 1 ms batches ~1000 lockstep frames.

@@ -333,15 +333,45 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sub<T> {
     /// A signal (SIGTERM, a debugger, job control) interrupting the sleep is not an error:
     /// the wait returns early and the caller checks its stop flag.
     /// A polling subscriber just sleeps for `timeout`.
+    ///
+    /// The sleep is `ppoll` on the listener's socket, not iceoryx2's `timed_wait`: that one
+    /// sets `SO_RCVTIMEO`, which the kernel counts in scheduler ticks (4 ms at 250 Hz, so
+    /// an 0.8 ms wait took 4-8 ms) and which treats a timeout under 1 us as "forever"; a
+    /// `ppoll` timeout is a high-resolution timer, exact to the timer slack.
     pub fn wait(&self, timeout: Duration) -> Result<(), IpcError> {
         let Some(listener) = &self.listener else {
             std::thread::sleep(timeout);
             return Ok(());
         };
-        match listener.timed_wait(|_| {}, timeout) {
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
-            Err(e) => Err(IpcError::new(format!("wait on {}", self.topic.event()), e)),
+        // SAFETY: the descriptor belongs to the listener, which outlives this call; it is
+        // only polled, never closed or read here.
+        let fd = unsafe { listener.file_descriptor().native_handle() };
+        let mut pfd = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ts = libc::timespec {
+            tv_sec: libc::time_t::try_from(timeout.as_secs()).unwrap_or(libc::time_t::MAX),
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+        let r = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+        if r < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() == std::io::ErrorKind::Interrupted {
+                return Ok(());
+            }
+            return Err(IpcError::new(format!("wait on {}", self.topic.event()), e));
         }
+        if r > 0 {
+            // Consume the wake-up so the next wait sleeps again.
+            match listener.try_wait(|_| {}) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                Err(e) => return Err(IpcError::new(format!("wait on {}", self.topic.event()), e)),
+            }
+        }
+        Ok(())
     }
 
     /// Publishers and subscribers connected to the topic right now.

@@ -131,3 +131,63 @@ fn a_dead_runs_files_are_found_and_removed() {
     live.remove_all();
     let _ = std::fs::remove_dir_all(&b);
 }
+
+/// A wait shorter than a microsecond returns at once. iceoryx2 0.10 passes the timeout to
+/// `SO_RCVTIMEO` truncated to whole microseconds, and a zero timeval there means "never time
+/// out": a real-time plant whose deadline was 0.5 us away would otherwise sleep until the
+/// next notification, which never comes when the stage feeding it has stopped.
+#[test]
+fn a_sub_microsecond_wait_does_not_block_forever() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    ipc::quiet_logging();
+    let d = domain(0x5555, "short");
+    let _lock = d.lock().unwrap();
+    {
+        let e = Endpoint::open(&d, "e", Delivery::DropOldest, ipc::Wakeup::Event).unwrap();
+        let sub = e.subscriber::<Measurement>(Topic::Measurement, 4).unwrap();
+        let _own = e.publisher::<Measurement>(Topic::Measurement).unwrap();
+        // A rescuer notifies when a wait has lasted 3 s, so a wait that blocks is reported
+        // instead of hanging the test. State: 0 idle, 1 armed, 2 rescued, 3 quit.
+        let state = Arc::new(AtomicU64::new(0));
+        let rescuer = {
+            let (d, state) = (d.clone(), state.clone());
+            std::thread::spawn(move || {
+                let e = Endpoint::open(&d, "rescuer", Delivery::DropOldest, ipc::Wakeup::Event)
+                    .unwrap();
+                let p = e.publisher::<Measurement>(Topic::Measurement).unwrap();
+                let mut armed_at = None;
+                loop {
+                    match state.load(Ordering::SeqCst) {
+                        1 => {
+                            let t = *armed_at.get_or_insert_with(std::time::Instant::now);
+                            if t.elapsed() > Duration::from_secs(3) {
+                                state.store(2, Ordering::SeqCst);
+                                p.send(Measurement::default(), 0, 0.0).unwrap();
+                            }
+                        }
+                        3 => return,
+                        _ => armed_at = None,
+                    }
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+            })
+        };
+        for ns in [0u64, 1, 500, 999, 1_000, 1_500] {
+            state.store(1, Ordering::SeqCst);
+            let t = std::time::Instant::now();
+            sub.wait(Duration::from_nanos(ns)).unwrap();
+            let took = t.elapsed();
+            let rescued = state.swap(0, Ordering::SeqCst) == 2;
+            while sub.try_recv().unwrap().is_some() {}
+            assert!(
+                !rescued && took < Duration::from_secs(1),
+                "wait({ns} ns) blocked until someone notified ({took:?})"
+            );
+        }
+        state.store(3, Ordering::SeqCst);
+        rescuer.join().unwrap();
+    }
+    d.remove_all();
+    let _ = std::fs::remove_dir_all(base("short"));
+}

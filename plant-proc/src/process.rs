@@ -36,6 +36,10 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let budget_ns = (s.pipeline.plant_budget_us * 1e3).round() as u64;
     let spin_ns = (s.pipeline.realtime.spin_us * 1e3).round() as u64;
     let abort_after = s.pipeline.abort_after_consecutive_misses;
+    // A frame the plant itself started too late (the machine did not run it) says nothing
+    // about its peers: it neither counts towards nor resets the stopped-peer rule. The
+    // threshold is the miss attribution's `plant_woke_late` (half the frame's budget).
+    let woke_late_ns = (dt_ns.saturating_sub(budget_ns)) / 2;
     let mut applied: Control = plant.trim().control;
     let mut stats = runtime::stats::LiveStats::new(
         &ctx.endpoint,
@@ -89,7 +93,9 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
             _ => {
                 // Deadline passed: hold the last positions (lockstep never gets here).
                 misses += 1;
-                consecutive += 1;
+                if wake_late_ns < woke_late_ns {
+                    consecutive += 1;
+                }
                 if consecutive >= abort_after {
                     // This frame still gets the held positions; the run ends after it.
                     stalled = Some(format!(

@@ -405,6 +405,10 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
             counts[4] += 1;
             log_stats(&rec, &st)?;
         }
+        if stopping || finals.iter().all(|f| *f) {
+            // Nothing more will come: rebuild what can be without waiting.
+            asm.close();
+        }
         while let Some((r, miss)) = asm.pop() {
             for m in miss.into_iter().chain(asm.take_unrecorded_misses()) {
                 misses_logged += 1;

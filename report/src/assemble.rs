@@ -132,6 +132,11 @@ pub struct Assembler {
     /// Misses of frames that could not be rebuilt (a sample lost upstream), explained from
     /// what did arrive.
     unrecorded_misses: Vec<Miss>,
+    /// The command of the last frame rebuilt: what the actuator holds when a missed frame's
+    /// command never comes (a stage upstream of it stopped).
+    last_command: Option<Command>,
+    /// The run is over: nothing more will arrive, so nothing is waited for.
+    closed: bool,
 }
 
 impl Assembler {
@@ -204,6 +209,12 @@ impl Assembler {
         self.unrecorded_misses.drain(..)
     }
 
+    /// Nothing more will arrive (the run ended, or was aborted): frames still waiting for
+    /// late positions or a command are rebuilt from what is here.
+    pub fn close(&mut self) {
+        self.closed = true;
+    }
+
     /// The newest plant state received.
     pub fn latest_state(&self) -> Option<&PlantState> {
         self.states.values().next_back()
@@ -211,94 +222,119 @@ impl Assembler {
 
     /// The next complete frame, if it is here, with the explanation of its miss if it
     /// missed its deadline. A missed frame waits for its late positions (to tell a slow
-    /// stage from a late wake-up) for up to 50 frames.
+    /// stage from a late wake-up) for up to 50 frames; a missed frame whose command never
+    /// came (a stage upstream of the actuator stopped) is rebuilt with the command the
+    /// actuator held, the last one.
     pub fn pop(&mut self) -> Option<(FrameRecord, Option<Miss>)> {
         loop {
             let k = self.next;
-            let ck = self.command_frame(k);
-            if let (Some(s), Some(c), Some(n)) = (
-                self.states.get(&k),
-                self.commands.get(&ck),
-                self.states.get(&(k + 1)),
-            ) {
-                // Between controller frames the command is in force, not fresh.
-                let in_force;
-                let c = if ck == k {
-                    c
-                } else {
-                    in_force = Command {
-                        flags: c.flags & !(flags::FRESH | flags::HELD),
-                        ..*c
-                    };
-                    &in_force
-                };
-                let missed = n.flags & flags::PREV_MISSED != 0;
-                let late = self.surfaces.get(&k);
-                let gave_up = self.states.range(k + LATE_WAIT_FRAMES..).next().is_some()
-                    || self.surfaces.range(k + 1..).next().is_some()
-                    || n.flags & flags::FINAL != 0;
-                if missed && late.is_none() && !gave_up {
-                    return None;
-                }
-                let r = record(k, s, c, n.applied_prev);
-                let miss = missed.then(|| {
-                    attribute(
-                        k,
-                        s,
-                        self.measurements.get(&k),
-                        Some(c),
-                        late,
-                        self.budget_ns,
-                    )
-                });
-                self.states.remove(&k);
-                self.release_command(k);
-                self.measurements.retain(|f, _| *f > k);
-                self.surfaces.retain(|f, _| *f > k);
-                self.next += 1;
-                return Some((r, miss));
+            match self.try_frame(k) {
+                Next::Frame(r, miss) => return Some((r, miss)),
+                Next::Wait => return None,
+                Next::Drop => self.drop_frame(k),
             }
-            let state_lost =
-                !self.states.contains_key(&k) && self.states.range(k + 1..).next().is_some();
-            let next_lost =
-                !self.states.contains_key(&(k + 1)) && self.states.range(k + 2..).next().is_some();
-            let command_lost =
-                !self.commands.contains_key(&ck) && self.commands.range(ck + 1..).next().is_some();
-            if !(state_lost || next_lost || command_lost) {
-                return None;
-            }
-            // A frame that cannot be rebuilt can still have missed its deadline (state k+1
-            // says so): count and explain it like the others.
-            if let Some(n) = self.states.get(&(k + 1))
-                && n.flags & flags::PREV_MISSED != 0
-            {
-                let miss = match self.states.get(&k) {
-                    Some(s) => attribute(
-                        k,
-                        s,
-                        self.measurements.get(&k),
-                        self.commands.get(&ck),
-                        self.surfaces.get(&k),
-                        self.budget_ns,
-                    ),
-                    None => Miss {
-                        frame: k,
-                        cause: "samples_lost",
-                        explanation: "the frame's plant state was lost; no timing known".into(),
-                        wake_late_ns: 0,
-                        hops_ns: [None; 3],
-                        compute_ns: [None; 3],
-                        published_before_deadline_ns: None,
-                    },
-                };
-                self.unrecorded_misses.push(miss);
-            }
-            self.states.remove(&k);
-            self.release_command(k);
-            self.dropped += 1;
-            self.next += 1;
         }
     }
+
+    fn try_frame(&mut self, k: u64) -> Next {
+        let ck = self.command_frame(k);
+        let newer_state = |a: &Self, f: u64| a.states.range(f..).next().is_some();
+        let (s, n) = match (self.states.get(&k), self.states.get(&(k + 1))) {
+            (Some(s), Some(n)) => (*s, *n),
+            (None, _) if newer_state(self, k + 1) => return Next::Drop,
+            (Some(_), None) if newer_state(self, k + 2) => return Next::Drop,
+            _ => return Next::Wait,
+        };
+        let missed = n.flags & flags::PREV_MISSED != 0;
+        let late = self.surfaces.get(&k).copied();
+        let gave_up = self.closed
+            || newer_state(self, k + LATE_WAIT_FRAMES)
+            || self.surfaces.range(k + 1..).next().is_some()
+            || n.flags & flags::FINAL != 0;
+        let received = self.commands.get(&ck).copied();
+        if received.is_none() && self.commands.range(ck + 1..).next().is_some() {
+            return Next::Drop;
+        }
+        if missed && late.is_none() && !gave_up {
+            return Next::Wait;
+        }
+        // Between controller frames the command is in force, not fresh.
+        let in_force = |c: &Command| Command {
+            flags: c.flags & !(flags::FRESH | flags::HELD),
+            ..*c
+        };
+        let c = match received {
+            Some(c) if ck == k => c,
+            Some(c) => in_force(&c),
+            None if missed && gave_up => match &self.last_command {
+                Some(c) => in_force(c),
+                None => return Next::Drop,
+            },
+            None if self.closed => return Next::Drop,
+            None => return Next::Wait,
+        };
+        let r = record(k, &s, &c, n.applied_prev);
+        let miss = missed.then(|| {
+            attribute(
+                k,
+                &s,
+                self.measurements.get(&k),
+                received.as_ref(),
+                late.as_ref(),
+                self.budget_ns,
+            )
+        });
+        self.last_command = Some(c);
+        self.states.remove(&k);
+        self.release_command(k);
+        self.measurements.retain(|f, _| *f > k);
+        self.surfaces.retain(|f, _| *f > k);
+        self.next += 1;
+        Next::Frame(r, miss)
+    }
+
+    /// Frame `k` cannot be rebuilt (a sample was lost). It can still have missed its
+    /// deadline (state k+1 says so): count and explain it like the others.
+    fn drop_frame(&mut self, k: u64) {
+        let ck = self.command_frame(k);
+        if let Some(n) = self.states.get(&(k + 1))
+            && n.flags & flags::PREV_MISSED != 0
+        {
+            let miss = match self.states.get(&k) {
+                Some(s) => attribute(
+                    k,
+                    s,
+                    self.measurements.get(&k),
+                    self.commands.get(&ck),
+                    self.surfaces.get(&k),
+                    self.budget_ns,
+                ),
+                None => Miss {
+                    frame: k,
+                    cause: "samples_lost",
+                    explanation: "the frame's plant state was lost; no timing known".into(),
+                    wake_late_ns: 0,
+                    hops_ns: [None; 3],
+                    compute_ns: [None; 3],
+                    published_before_deadline_ns: None,
+                },
+            };
+            self.unrecorded_misses.push(miss);
+        }
+        self.states.remove(&k);
+        self.release_command(k);
+        self.dropped += 1;
+        self.next += 1;
+    }
+}
+
+/// What [`Assembler::pop`] can do with the next frame.
+// Returned by value and matched at once: boxing the frame would allocate per frame.
+#[allow(clippy::large_enum_variant)]
+enum Next {
+    Frame(FrameRecord, Option<Miss>),
+    Wait,
+    Drop,
 }
 
 /// The frame record of state `s` and command `c` of frame `k`, with the positions the plant
@@ -486,5 +522,38 @@ mod tests {
         assert_eq!(misses.len(), 1);
         assert_eq!((misses[0].frame, misses[0].cause), (0, "plant_woke_late"));
         assert_eq!(a.dropped(), 1);
+    }
+
+    #[test]
+    fn missed_frames_without_a_command_hold_the_last_one() {
+        // The sensor stopped after frame 1: no commands from frame 2 on, the plant misses.
+        let mut a = Assembler::new(900_000);
+        let mut c0 = command(0);
+        c0.command = [0.1, 3.0, 0.0, 0.0];
+        a.push_command(c0);
+        a.push_command(command(1));
+        for k in 0..=70 {
+            let mut s = state(k);
+            if k >= 3 {
+                s.flags = flags::PREV_MISSED;
+            }
+            a.push_state(s);
+        }
+        let out: Vec<_> = std::iter::from_fn(|| a.pop()).collect();
+        // Frames 0..=1 as sent; 2.. are missed and held once 50 newer frames are here.
+        assert_eq!(out.len(), 70 - LATE_WAIT_FRAMES as usize + 1);
+        let missed: Vec<_> = out.iter().filter_map(|(_, m)| m.as_ref()).collect();
+        assert_eq!(missed.len(), out.len() - 2);
+        assert!(
+            missed.iter().all(|m| m.cause == "no_positions"),
+            "{missed:?}"
+        );
+        assert!(out[2..].iter().all(|(r, _)| r.controller.is_none()));
+        // The rest comes out once the run is closed; the last state has no successor.
+        a.close();
+        let rest: Vec<_> = std::iter::from_fn(|| a.pop()).collect();
+        assert_eq!(out.len() + rest.len(), 70);
+        assert_eq!(a.dropped(), 0);
+        assert!(a.pop().is_none());
     }
 }

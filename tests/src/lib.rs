@@ -242,3 +242,66 @@ pub fn next_run_is_clean(s: &Scratch, tag: &str) {
     );
     assert_clean(&summary(&out));
 }
+
+/// Every deadline miss of a real-time run is counted once and explained by a cause. Tests
+/// that need a real-time run to finish give it an explicit miss budget and assert this
+/// accounting, never that the machine was quiet enough for zero misses.
+pub fn assert_misses_explained(run: &serde_json::Value) {
+    let misses = run["deadline"]["misses"].as_u64().expect("deadline.misses");
+    let causes: u64 = run["deadline"]["causes"]
+        .as_object()
+        .expect("deadline.causes")
+        .values()
+        .map(|c| c.as_u64().expect("a count"))
+        .sum();
+    assert_eq!(
+        causes, misses,
+        "every miss explained: {}",
+        run["deadline"]["causes"]
+    );
+}
+
+/// Busy loops at the default policy, one per core, for as long as the value lives.
+pub struct Load(Vec<std::process::Child>);
+
+impl Load {
+    /// One busy loop on every core.
+    pub fn every_core() -> Self {
+        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+        Load(
+            (0..cores)
+                .map(|_| {
+                    Command::new("sh")
+                        .args(["-c", "while :; do :; done"])
+                        .spawn()
+                        .expect("start a busy loop")
+                })
+                .collect(),
+        )
+    }
+}
+
+impl Drop for Load {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Wait until the run writing to `out` is flying: the launcher has rebuilt its first frames
+/// and `trajectory.csv` has data (it is written as frames arrive). Panics if `hil` ends first.
+pub fn wait_until_flying(run: &mut std::process::Child, out: &str) {
+    let csv = Path::new(out).join("trajectory.csv");
+    loop {
+        if std::fs::metadata(&csv).is_ok_and(|m| m.len() > 0) {
+            return;
+        }
+        assert!(
+            run.try_wait().expect("poll hil").is_none(),
+            "hil ended before its first frames"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}

@@ -437,6 +437,79 @@ fn a_hung_peer_in_real_time_holds_the_last_positions_then_aborts() {
     assert!(shm_files(v["run_id"].as_str().unwrap()).is_empty());
 }
 
+/// The plant is the timing master: whatever a downstream stage does, it keeps its frames.
+/// Each of the three stops by SIGSTOP ten times, at different points of the run, while both
+/// cores are busy; every time the plant goes on missing frames (held positions,
+/// `no_positions`) and ends the run by its own consecutive-miss rule, never the launcher's
+/// watchdog (which is set long enough that it cannot fire first).
+#[test]
+fn a_stopped_stage_never_stalls_the_real_time_plant() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("stop-loop");
+    let cfg = config_with(
+        &s,
+        "rt",
+        "case1",
+        "\n[pipeline]\nmode = \"realtime\"\nabort_after_consecutive_misses = 100\nmax_misses = 100000\nwatchdog_s = 30.0\n",
+    );
+    let _load = Load::every_core();
+    for stage in ["sensor", "controller", "actuator"] {
+        for i in 0..10u64 {
+            let case = format!("{stage} stop {i}");
+            let out = s.join(&format!("{stage}-{i}"));
+            let mut h = hil()
+                .args([
+                    "run",
+                    "--config",
+                    &cfg,
+                    "--duration",
+                    "60",
+                    "--no-record",
+                    "--out",
+                    &out,
+                    "--ipc-base",
+                    &s.ipc_base(),
+                ])
+                .stdout(Stdio::null())
+                .spawn()
+                .unwrap();
+            let bin = format!("{stage}-proc");
+            let pid = wait_for_process(&mut h, &bin, &out);
+            wait_until_flying(&mut h, &out);
+            // At a different point of the run and of the frame each time.
+            std::thread::sleep(Duration::from_millis(100 + 37 * i));
+            // SAFETY: stopping a process of our own run.
+            unsafe { libc::kill(pid, libc::SIGSTOP) };
+            let (st, _) = wait_exit(&mut h, Duration::from_secs(40));
+            // SAFETY: as above; the launcher has killed it already, this only tidies up.
+            unsafe { libc::kill(pid, libc::SIGCONT) };
+            assert!(!st.success(), "{case}");
+            let v = summary(&out);
+            assert_eq!(v["status"], "aborted", "{case}");
+            let reason = v["reason"].as_str().unwrap();
+            assert!(
+                reason.contains("plant-proc")
+                    && reason.contains("consecutive deadline misses")
+                    && !reason.contains("watchdog"),
+                "{case}: {reason}"
+            );
+            assert!(
+                v["deadline"]["causes"]["no_positions"]
+                    .as_u64()
+                    .unwrap_or(0)
+                    > 0,
+                "{case}: {}",
+                v["deadline"]["causes"]
+            );
+            assert_misses_explained(&v);
+            assert!(
+                shm_files(v["run_id"].as_str().unwrap()).is_empty(),
+                "{case}"
+            );
+        }
+    }
+}
+
 #[test]
 fn a_diverging_plant_ends_the_run_as_diverged_with_its_time() {
     let _g = pipeline_lock();
@@ -525,6 +598,9 @@ fn runs_are_private_to_their_user() {
             "realtime",
             "--duration",
             "3",
+            // The test is about permissions, not the machine's timer: any number of misses.
+            "--max-misses",
+            "3000",
             "--no-record",
             "--out",
             &out,
@@ -536,20 +612,22 @@ fn runs_are_private_to_their_user() {
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     use std::os::unix::fs::PermissionsExt;
-    let mut seen = 0;
-    for e in std::fs::read_dir("/dev/shm").unwrap().flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if name.starts_with("hil") {
-            let mode = e.metadata().unwrap().permissions().mode() & 0o777;
-            assert_eq!(mode & 0o077, 0, "{name} is {mode:o}: others could open it");
-            seen += 1;
-        }
-    }
+    // This run's files only (its id names its iceoryx2 directory and its shm prefix).
     let root = std::fs::read_dir(s.ipc_base())
         .unwrap()
         .flatten()
         .find(|e| e.path().is_dir())
         .expect("run dir");
+    let prefix = format!("hil{}_", root.file_name().to_string_lossy());
+    let mut seen = 0;
+    for e in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with(&prefix) {
+            let mode = e.metadata().unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode & 0o077, 0, "{name} is {mode:o}: others could open it");
+            seen += 1;
+        }
+    }
     let mut sockets = 0;
     for e in walk(&root.path()) {
         let mode = std::fs::symlink_metadata(&e).unwrap().permissions().mode() & 0o777;
@@ -563,6 +641,9 @@ fn runs_are_private_to_their_user() {
         }
     }
     let (st, _) = wait_exit(&mut h, Duration::from_secs(10));
+    let v = summary(&out);
+    assert_eq!(v["status"], "completed", "{:?}", v["reason"]);
+    assert_misses_explained(&v);
     assert!(st.success());
     assert!(seen > 0 && sockets > 0, "shm {seen}, sockets {sockets}");
 }
@@ -583,34 +664,13 @@ fn walk(p: &Path) -> Vec<std::path::PathBuf> {
     out
 }
 
-struct Load(Vec<std::process::Child>);
-
-impl Drop for Load {
-    fn drop(&mut self) {
-        for c in &mut self.0 {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
 #[test]
 fn an_overloaded_machine_counts_misses_and_lockstep_keeps_its_digest() {
     let _g = pipeline_lock();
     let s = Scratch::new("load");
     let reference = sim_digest(&s, "case1");
     // One busy loop per core, at the default policy.
-    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
-    let _load = Load(
-        (0..cores)
-            .map(|_| {
-                std::process::Command::new("sh")
-                    .args(["-c", "while :; do :; done"])
-                    .spawn()
-                    .unwrap()
-            })
-            .collect(),
-    );
+    let _load = Load::every_core();
     let rt = s.join("rt");
     let o = run_hil(&[
         "run",
@@ -636,14 +696,7 @@ fn an_overloaded_machine_counts_misses_and_lockstep_keeps_its_digest() {
         String::from_utf8_lossy(&o.stdout)
     );
     assert_eq!(v["frames"], 3000);
-    let misses = v["deadline"]["misses"].as_u64().unwrap();
-    let causes: u64 = v["deadline"]["causes"]
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|c| c.as_u64().unwrap())
-        .sum();
-    assert_eq!(causes, misses, "every miss counted and explained");
+    assert_misses_explained(&v);
     let ls = s.join("ls");
     let o = run_hil(&[
         "run",
