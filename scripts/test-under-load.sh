@@ -27,7 +27,8 @@ echo "load: ${#LOAD[@]} busy loops (default policy), one per core" >&2
 
 for i in $(seq "$N"); do
   start=$(date +%s)
-  if scripts/test.sh "$@" >"$LOGS/run-$i.log" 2>&1; then rc=0; else rc=$?; fi
+  # --no-fail-fast: a failing test binary must not hide the tests of the others.
+  if scripts/test.sh --no-fail-fast "$@" >"$LOGS/run-$i.log" 2>&1; then rc=0; else rc=$?; fi
   echo "run $i/$N: exit $rc in $(( $(date +%s) - start )) s ($LOGS/run-$i.log)" >&2
 done
 stop_load
@@ -40,9 +41,11 @@ runs = collections.defaultdict(lambda: [0, 0])
 binary = "?"
 for i in range(1, n + 1):
     for line in open(f"{logs}/run-{i}.log", errors="replace"):
-        m = re.match(r"\s*Running (\S+)", line)
+        # "Running unittests src/lib.rs (target/release/deps/report-0123abcd)"
+        m = re.match(r"\s*Running (.*)", line)
         if m:
-            binary = m.group(1)
+            d = re.search(r"deps/([A-Za-z0-9_]+?)-[0-9a-f]+\)", m.group(1))
+            binary = d.group(1) if d else m.group(1)
             continue
         m = re.match(r"test (\S+) \.\.\. (ok|FAILED)", line)
         if m:

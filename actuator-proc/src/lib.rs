@@ -9,6 +9,7 @@
 //! command; a pass-through surface does.
 #![warn(missing_docs)]
 
+#[cfg(feature = "process")]
 pub mod process;
 
 use f16_model::{CONTROL_LIMITS, Control};
@@ -63,48 +64,20 @@ impl Surface {
 }
 
 /// Exact ZOH discretisation of `x'' = wn^2 (u - x) - 2 zeta wn x'` over `dt`: the
-/// exponential of the augmented matrix `[[A, B], [0, 0]] dt`, by scaling and squaring.
+/// exponential of the augmented matrix `[[A, B], [0, 0]] dt` (nalgebra's Pade
+/// scaling-and-squaring, the same as the command filters').
 pub fn discretise(wn: f64, zeta: f64, dt: f64) -> ([[f64; 2]; 2], [f64; 2]) {
-    let m = [
-        [0.0, dt, 0.0],
-        [-wn * wn * dt, -2.0 * zeta * wn * dt, wn * wn * dt],
-        [0.0, 0.0, 0.0],
-    ];
-    let norm: f64 = m
-        .iter()
-        .map(|r| r.iter().map(|v| v.abs()).sum::<f64>())
-        .fold(0.0, f64::max);
-    let squarings = (norm / 0.25).log2().ceil().max(0.0) as u32;
-    let scale = 0.5f64.powi(squarings as i32);
-    let a = m.map(|r| r.map(|v| v * scale));
-    let mut e = identity3();
-    let mut term = identity3();
-    for k in 1..=20 {
-        term = mul3(&term, &a).map(|r| r.map(|v| v / k as f64));
-        for i in 0..3 {
-            for j in 0..3 {
-                e[i][j] += term[i][j];
-            }
-        }
-    }
-    for _ in 0..squarings {
-        e = mul3(&e, &e);
-    }
-    ([[e[0][0], e[0][1]], [e[1][0], e[1][1]]], [e[0][2], e[1][2]])
-}
-
-fn identity3() -> [[f64; 3]; 3] {
-    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-}
-
-fn mul3(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let mut c = [[0.0; 3]; 3];
-    for (i, row) in c.iter_mut().enumerate() {
-        for (j, v) in row.iter_mut().enumerate() {
-            *v = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    c
+    #[rustfmt::skip]
+    let m = nalgebra::Matrix3::new(
+        0.0, 1.0, 0.0,
+        -wn * wn, -2.0 * zeta * wn, wn * wn,
+        0.0, 0.0, 0.0,
+    ) * dt;
+    let e = m.exp();
+    (
+        [[e[(0, 0)], e[(0, 1)]], [e[(1, 0)], e[(1, 1)]]],
+        [e[(0, 2)], e[(1, 2)]],
+    )
 }
 
 /// The actuators of one run.
@@ -173,6 +146,16 @@ impl Actuator {
                 out
             }
         }
+    }
+}
+
+/// Step 4 of the frame: the positions for frame k from the command in force.
+impl frame::Stage for Actuator {
+    type Input = Control;
+    type Output = Control;
+    type Error = std::convert::Infallible;
+    fn step(&mut self, _frame: u64, command: &Control) -> Result<Control, Self::Error> {
+        Ok(Actuator::step(self, command))
     }
 }
 

@@ -48,15 +48,27 @@ pub fn time<T>(samples: usize, mut f: impl FnMut() -> T) -> Timing {
             t.elapsed().as_nanos() as f64 / iters as f64
         })
         .collect();
-    per.sort_by(f64::total_cmp);
-    let at = |q: f64| per[((per.len() - 1) as f64 * q).round() as usize];
     Timing {
-        median_ns: at(0.5),
-        p10_ns: at(0.1),
-        p90_ns: at(0.9),
+        median_ns: quantile(&mut per, 0.5),
+        p10_ns: quantile(&mut per, 0.1),
+        p90_ns: quantile(&mut per, 0.9),
         samples: per.len(),
         iters,
     }
+}
+
+/// The `q` quantile of `v` (nearest rank; sorts `v`); NaN when empty.
+pub fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize]
+}
+
+/// The median of `v` (sorts `v`); NaN when empty.
+pub fn median(v: &mut [f64]) -> f64 {
+    quantile(v, 0.5)
 }
 
 /// Print a table header for [`row`].

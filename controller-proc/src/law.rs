@@ -8,33 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 use scenario::seeding::{Rng, Stream};
 use scenario::{Channel, NnMode, Scenario};
 
-/// What one controller step produced, for the surfaces and for the record.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ControlOutput {
-    /// Commanded throttle (held at trim), elevator, aileron and rudder [deg], saturated.
-    pub command: Control,
-    /// Filtered references x1d(k) `[alpha, beta, phi]` [rad].
-    pub reference_rad: [f64; 3],
-    /// Virtual control x2d(k) `[p, q, r]` [rad/s].
-    pub virtual_rates_rad_s: [f64; 3],
-    /// Network outputs `W1^T h1`, the slow-subsystem correction [rad].
-    pub nn1_output: [f64; 3],
-    /// Network outputs `W2^T h2`, the fast-subsystem correction [rad/s].
-    pub nn2_output: [f64; 3],
-    /// Prediction errors eps1(k) [rad] used in this step's update (0 when none).
-    pub eps1: [f64; 3],
-    /// Prediction errors eps2(k) [rad/s] used in this step's update (0 when none).
-    pub eps2: [f64; 3],
-    /// Frobenius norms `[W1, V1, W2, V2]` after this step's updates.
-    pub nn_norms: [f64; 4],
-    /// Condition numbers of G1 and G2.
-    pub condition: [f64; 2],
-    /// G1 or G2 was too ill-conditioned (or the law gave a non-finite command): the last
-    /// command was held.
-    pub held: bool,
-    /// Which of `[elevator, aileron, rudder]` the saturation clipped.
-    pub saturated: [bool; 3],
-}
+pub use frame::ControlOutput;
 
 /// Stored from step k-1 for the updates at step k.
 #[derive(Debug, Clone, Copy)]
@@ -409,6 +383,16 @@ impl Controller {
             self.nn2.w_norm(),
             self.nn2.v_norm(),
         ]
+    }
+}
+
+/// Step 3 of the frame, on controller frames: the command u(k) from the measurement y(k).
+impl frame::Stage for Controller {
+    type Input = StateVector;
+    type Output = ControlOutput;
+    type Error = std::convert::Infallible;
+    fn step(&mut self, _frame: u64, y: &StateVector) -> Result<ControlOutput, Self::Error> {
+        Ok(Controller::step(self, y))
     }
 }
 

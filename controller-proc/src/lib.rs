@@ -9,6 +9,7 @@
 //! so a step allocates nothing.
 #![warn(missing_docs)]
 
+#[cfg(feature = "process")]
 pub mod process;
 
 pub mod filter;

@@ -1,13 +1,58 @@
 //! The controller in the process set: on controller frames (k mod decimation = 0) step the
-//! law and publish the fresh command. In real time it also publishes the command in force
-//! on every other frame, so each frame's chain runs through all four stages and every hop
-//! is measured every frame; in lockstep it publishes only fresh commands, and the actuator
-//! steps the frames in between on its own (the pipeline's data dependency allows it: those
-//! positions depend on nothing newer), which takes three hops off most frames' path.
+//! law and publish the fresh command; between them the command in force, where the
+//! [`frame::Schedule`] says the topic carries it (every frame in real time, so each frame's
+//! chain runs through all four stages and every hop is measured every frame).
 
-use crate::Controller;
-use ipc::{Command, Measurement, Topic, clock, flags, measurement as m};
-use runtime::{Ctx, Outcome, ProcessError};
+use crate::{ControlOutput, Controller};
+use f16_model::StateVector;
+use ipc::{Command, Measurement, flags};
+use latency::id;
+use runtime::drive::{Shell, drive};
+use runtime::report::ControllerReport;
+use runtime::{Ctx, Outcome, Process, ProcessError, StageReport};
+
+struct ControllerShell {
+    law: Controller,
+    counts: ControllerReport,
+}
+
+impl Shell for ControllerShell {
+    type Model = Controller;
+    type In = Measurement;
+    type Out = Command;
+    const PROCESS: Process = Process::Controller;
+    const INPUT: &'static str = "measurement";
+    const MEASUREMENTS: [u32; 2] = [id::HOP_SENSOR_CONTROLLER, id::COMPUTE_CONTROLLER];
+
+    fn model(&mut self) -> &mut Controller {
+        &mut self.law
+    }
+    fn decode(&self, m: &Measurement) -> StateVector {
+        m.measured
+    }
+    fn encode(&mut self, o: &ControlOutput) -> Command {
+        self.counts.controller_steps += 1;
+        self.counts.held_steps += u64::from(o.held);
+        Command::from(o)
+    }
+    fn in_force(&self, last: &Command) -> Command {
+        last.in_force()
+    }
+    fn final_marker(&self, _received: &Measurement, last: &Command) -> Command {
+        Command {
+            flags: flags::FINAL,
+            ..*last
+        }
+    }
+    fn set_timing(c: &mut Command, hop_ns: Option<u64>, compute_ns: u64, rejected: u32) {
+        c.hop_in_ns = hop_ns.unwrap_or(0);
+        c.compute_ns = compute_ns;
+        c.rejected = rejected;
+    }
+    fn report(&self) -> StageReport {
+        StageReport::Controller(self.counts)
+    }
+}
 
 /// Run until the sensor's FINAL marker, then wait for the launcher's STOP.
 pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
@@ -15,83 +60,14 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         .scenario
         .trim()
         .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
-    let mut inbox = ctx.input::<Measurement>(Topic::Measurement, "measurement")?;
-    let out = ctx.endpoint.publisher::<Command>(Topic::Command)?;
-    let mut controller = Controller::with_trim(&ctx.scenario, &trim);
-    let mut stats = runtime::stats::LiveStats::new(
-        &ctx.endpoint,
-        2,
-        &[m::HOP_SENSOR_CONTROLLER, m::COMPUTE_CONTROLLER],
-    )?;
-    let decimation = ctx.scenario.decimation();
-    let every_frame = ctx.scenario.command_step() == 1;
-    let dt = ctx.scenario.base_period_s();
-    ctx.enter_realtime();
-    ctx.wait_start()?;
-    let watchdog = ctx.watchdog();
-    let mut frame = 0u64;
-    let mut last = Command {
+    let law = Controller::with_trim(&ctx.scenario, &trim);
+    let last = Command {
         command: trim.control.as_array(),
         ..Command::default()
     };
-    let (mut steps, mut held) = (0u64, 0u64);
-    loop {
-        let Some(r) = inbox.next(frame, None, watchdog)? else {
-            continue;
-        };
-        let k = r.sample.header.frame;
-        if r.is_final() {
-            let c = Command {
-                flags: flags::FINAL,
-                ..last
-            };
-            out.send(c, k, k as f64 * dt)?;
-            break;
-        }
-        let t0 = clock::monotonic_ns();
-        let mut c = Command { flags: 0, ..last };
-        if k % decimation == 0 {
-            let o = controller.step(&r.sample.measured);
-            steps += 1;
-            held += u64::from(o.held);
-            c = Command {
-                command: o.command.as_array(),
-                reference_rad: o.reference_rad,
-                virtual_rates_rad_s: o.virtual_rates_rad_s,
-                nn1_output: o.nn1_output,
-                nn2_output: o.nn2_output,
-                eps1: o.eps1,
-                eps2: o.eps2,
-                nn_norms: o.nn_norms,
-                condition: o.condition,
-                flags: flags::FRESH | if o.held { flags::HELD } else { 0 },
-                saturated: o
-                    .saturated
-                    .iter()
-                    .enumerate()
-                    .map(|(i, s)| u32::from(*s) << i)
-                    .sum(),
-                ..Command::default()
-            };
-        }
-        c.hop_in_ns = r.hop_ns();
-        c.rejected = inbox.counters.rejected() as u32;
-        c.compute_ns = clock::monotonic_ns() - t0;
-        if every_frame || k.is_multiple_of(decimation) {
-            out.send(c, k, k as f64 * dt)?;
-        }
-        last = c;
-        frame = k + 1;
-        stats.record(0, c.hop_in_ns);
-        if c.flags & flags::FRESH != 0 {
-            stats.record(1, c.compute_ns);
-        }
-        stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
-    }
-    ctx.finish(
-        &mut stats,
-        frame,
-        inbox.counters,
-        serde_json::json!({ "controller_steps": steps, "held_steps": held }),
-    )
+    let shell = ControllerShell {
+        law,
+        counts: ControllerReport::default(),
+    };
+    drive(ctx, shell, [0.0; f16_model::N_STATES], last)
 }

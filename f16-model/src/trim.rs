@@ -36,6 +36,18 @@ pub struct Trim {
     pub iterations: usize,
 }
 
+impl Trim {
+    /// The slow state `[alpha, beta, phi]` of the trim [rad]: where the tracked channels
+    /// start, and the references before the controller's first step.
+    pub fn slow_state(&self) -> [f64; 3] {
+        [
+            self.state[idx::ALPHA_RAD],
+            self.state[idx::BETA_RAD],
+            self.state[idx::PHI_RAD],
+        ]
+    }
+}
+
 /// The trim accelerations minimised, in residual order.
 pub const RESIDUAL_NAMES: [&str; 6] = [
     "vt_dot_ft_s2",

@@ -1,12 +1,8 @@
 //! `hil sim` cost: the frame loop alone, and with `trajectory.csv` written, for case1.
 //! Prints medians over repeated runs and the real-time factor.
 
+use benchkit::median;
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
 
 fn main() {
     let s = scenario::builtin("case1").expect("case1");
@@ -21,7 +17,7 @@ fn main() {
         hil::sim::simulate_to_csv(&s, std::io::sink()).expect("sim");
         csv.push(t.elapsed().as_secs_f64());
     }
-    let (b, c) = (median(bare), median(csv));
+    let (b, c) = (median(&mut bare), median(&mut csv));
     println!(
         "hil sim case1 ({} s simulated), median of {runs} runs:",
         s.duration_s

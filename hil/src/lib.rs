@@ -1,21 +1,28 @@
-//! The `hil` launcher as a library: argument types, model tools and (later) the simulation
-//! and run commands, so integration tests and benchmarks can call them without a shell.
+//! The `hil` launcher as a library, so integration tests and benchmarks can call it
+//! without a shell.
+//!
+//! - [`args`]: the command line (types only); [`dispatch`] runs it; [`cmd`]: one module per
+//!   command; [`error`]: how a command fails.
+//! - [`rundir`]: scenario resolution and the run directory; [`summary`]: `summary.json`;
+//!   [`table`]: what is printed.
+//! - [`sim`]: the in-process chain (`hil sim`); [`sim_feed`]: feeding it to the recorder.
+//! - [`launcher`]: the process set (`hil run`), with [`children`] (starting and stopping
+//!   them), the watch loop, [`status_line`] and [`recording`].
 #![warn(missing_docs)]
 
-pub mod bench_cmd;
-pub mod cli;
-pub use report::metrics;
-pub mod latency;
+pub mod args;
+pub mod children;
+pub mod cmd;
+pub mod dispatch;
+pub mod error;
 pub mod launcher;
-pub mod model_cmd;
 pub mod numfmt;
-pub mod run_cmd;
+pub mod recording;
+pub mod run_result;
+pub mod rundir;
 pub mod sim;
-pub mod sim_cmd;
-pub mod sim_record;
-pub mod transport_bench;
-
-/// Pin the calling thread to `core`; false if the core is not available to it.
-pub fn pin_to_core(core: usize) -> bool {
-    runtime::sched::pin(core)
-}
+pub mod sim_feed;
+pub mod status_line;
+pub mod summary;
+pub mod table;
+mod watch;

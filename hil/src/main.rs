@@ -3,5 +3,5 @@
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
-    hil::cli::run(hil::cli::Cli::parse())
+    hil::dispatch::run(hil::args::Cli::parse())
 }

@@ -1,11 +1,12 @@
-//! The in-process reference simulation: the frame chain of `pipeline.md` with the same
-//! library code the processes run, and no IPC. The process set must reproduce its
-//! trajectory bit for bit in lockstep.
+//! The in-process reference simulation: the frame chain of `pipeline.md` ([`frame::Chain`])
+//! with the same model code the processes run, and no IPC. The process set must reproduce
+//! its trajectory bit for bit in lockstep.
 
 use actuator_proc::Actuator;
 use controller_proc::Controller;
+use frame::{Chain, FrameRecord, Schedule};
 use plant_proc::{Plant, PlantError};
-use report::metrics::{FlightMetrics, FlightSummary, FrameRecord, TrajectoryWriter};
+use report::metrics::{FlightMetrics, FlightSummary, TrajectoryWriter};
 use scenario::Scenario;
 use sensor_proc::Sensor;
 use std::time::Instant;
@@ -37,6 +38,20 @@ pub enum SimError {
     Plant(PlantError),
 }
 
+/// The scenario's four models in a chain at frame 0.
+pub fn chain(scenario: &Scenario) -> Result<Chain<Plant, Sensor, Controller, Actuator>, SimError> {
+    let trim = scenario.trim()?;
+    Ok(Chain::new(
+        Plant::new(scenario).map_err(SimError::Plant)?,
+        Sensor::new(scenario),
+        Controller::with_trim(scenario, &trim),
+        Actuator::new(scenario, &trim.control),
+        Schedule::of(scenario),
+        trim.state,
+        trim.control,
+    ))
+}
+
 /// Run a scenario to its end (or to divergence). Each frame also goes to `on_frame`, e.g. a
 /// trajectory writer.
 pub fn simulate(
@@ -44,38 +59,15 @@ pub fn simulate(
     mut on_frame: impl FnMut(&FrameRecord) -> std::io::Result<()>,
 ) -> Result<SimOutcome, SimError> {
     let trim = scenario.trim()?;
-    let mut plant = Plant::new(scenario).map_err(SimError::Plant)?;
-    let mut sensor = Sensor::new(scenario);
-    let mut controller = Controller::with_trim(scenario, &trim);
-    let mut actuator = Actuator::new(scenario, &trim.control);
+    let mut chain = chain(scenario)?;
     let mut metrics = FlightMetrics::new(scenario, trim.control.throttle);
-    let decimation = scenario.decimation();
-    let mut command = trim.control;
     let mut diverged = None;
     let start = Instant::now();
-    for k in 0..scenario.frames() {
-        // 1. plant publishes x(t_k); 2. sensor measures it.
-        let x = *plant.state();
-        let y = sensor.measure(&x);
-        // 3. controller on its frames.
-        let out = (k % decimation == 0).then(|| controller.step(&y));
-        if let Some(o) = &out {
-            command = o.command;
-        }
-        // 4. actuator advances one frame with the latest command.
-        let surfaces = actuator.step(&command);
-        let record = FrameRecord {
-            frame: k,
-            state: x,
-            command,
-            surfaces,
-            controller: out,
-            measured: Some(y),
-        };
+    while chain.frame() < scenario.frames() {
+        let (record, integrated) = chain.step();
         metrics.push(&record);
         on_frame(&record)?;
-        // 5. plant integrates to t_{k+1}.
-        match plant.step(&surfaces) {
+        match integrated {
             Ok(()) => {}
             Err(PlantError::Diverged { t_s, reason }) => {
                 diverged = Some((t_s, reason));
@@ -89,7 +81,7 @@ pub fn simulate(
         flight: metrics.finish(),
         wall_time_s,
         diverged,
-        final_state: *plant.state(),
+        final_state: *chain.plant.state(),
     })
 }
 
@@ -108,12 +100,7 @@ pub fn simulate_to_csv_and<W: std::io::Write>(
     mut also: impl FnMut(&FrameRecord) -> std::io::Result<()>,
 ) -> Result<(SimOutcome, W), SimError> {
     let trim = scenario.trim()?;
-    let r0 = [
-        trim.state[f16_model::idx::ALPHA_RAD],
-        trim.state[f16_model::idx::BETA_RAD],
-        trim.state[f16_model::idx::PHI_RAD],
-    ];
-    let mut writer = TrajectoryWriter::new(csv, scenario.base_period_s(), r0)?;
+    let mut writer = TrajectoryWriter::new(csv, scenario.base_period_s(), trim.slow_state())?;
     let outcome = simulate(scenario, |r| {
         writer.push(r)?;
         also(r)

@@ -2,8 +2,8 @@
 //! user of the seed's results relies on (`controller.md` section 8 and its targets).
 
 use f16_model::{CONTROL_LIMITS, Control};
-use hil::metrics::FlightSummary;
 use hil::sim::{SimOutcome, simulate};
+use report::metrics::FlightSummary;
 use scenario::{NnMode, Scenario};
 
 fn run(s: &Scenario) -> (SimOutcome, Vec<Control>) {

@@ -1,5 +1,6 @@
 //! `hil sim` as a user runs it: files written, schema names kept, errors on bad input.
 
+use hil::summary::{RunMode, SimSummary};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -40,39 +41,59 @@ fn sim_writes_summary_and_trajectory_with_the_documented_names() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(v["scenario"], "case3");
-    assert_eq!(v["mode"], "sim");
-    assert_eq!(v["frames"], 15000);
-    assert_eq!(v["diverged"], false);
-    assert!(v["diverged_at_s"].is_null());
-    assert_eq!(v["trajectory_digest"].as_str().unwrap().len(), 64);
-    assert!(v["realtime_factor"].as_f64().unwrap() > 1.0);
-    for ch in ["alpha", "beta", "phi"] {
-        for k in ["rms_pre_deg", "rms_post_deg", "max_deg"] {
-            assert!(v["tracking"][ch][k].is_f64(), "tracking.{ch}.{k}");
+    // Read back as the documented type: every field present under its documented name.
+    let v: SimSummary = hil::summary::read(&out.join("summary.json")).unwrap();
+    assert_eq!(v.scenario, "case3");
+    assert_eq!(v.mode, RunMode::Sim);
+    assert_eq!(v.frames, 15000);
+    assert!(!v.diverged);
+    assert!(v.diverged_at_s.is_none());
+    assert_eq!(v.trajectory_digest.len(), 64);
+    assert!(v.realtime_factor > 1.0);
+    let base = v.baseline.as_ref().expect("baseline");
+    let imp = v.improvement.as_ref().expect("improvement");
+    let tr_set = &v.flight.tracking;
+    for (ch, (nn, bl)) in [
+        ("alpha", (tr_set.alpha, base.tracking.alpha)),
+        ("beta", (tr_set.beta, base.tracking.beta)),
+        ("phi", (tr_set.phi, base.tracking.phi)),
+    ] {
+        for tr in [nn, bl] {
             assert!(
-                v["baseline"]["tracking"][ch][k].is_f64(),
-                "baseline.tracking.{ch}.{k}"
+                tr.rms_pre_deg.is_some() && tr.rms_post_deg.is_some(),
+                "{ch}"
             );
-        }
-        assert!(v["improvement"][ch].as_f64().unwrap() > 0.0);
-    }
-    for s in ["elevator", "aileron", "rudder"] {
-        for k in ["max_abs_deg", "rms_deg", "saturated_fraction"] {
-            assert!(v["surfaces"][s][k].is_f64(), "surfaces.{s}.{k}");
+            assert!(tr.max_deg.is_finite(), "{ch}");
         }
     }
-    for k in ["CX", "CY", "CZ"] {
-        assert!(v["ame"]["slow"][k].is_f64());
+    for i in [imp.alpha, imp.beta, imp.phi] {
+        assert!(i.unwrap() > 0.0);
     }
-    for k in ["Cl", "Cm", "Cn"] {
-        assert!(v["ame"]["fast"][k].is_f64());
+    let f = &v.flight;
+    for s in [f.surfaces.elevator, f.surfaces.aileron, f.surfaces.rudder] {
+        assert!(s.max_abs_deg.is_finite() && s.rms_deg.is_finite());
+        assert!((0.0..=1.0).contains(&s.saturated_fraction));
     }
-    for k in ["w1_norm_max", "v1_norm_max", "w2_norm_max", "v2_norm_max"] {
-        assert!(v["nn"][k].as_f64().unwrap() > 0.0);
-    }
+    let a = f.ame;
+    assert!(
+        [
+            a.slow.CX, a.slow.CY, a.slow.CZ, a.fast.Cl, a.fast.Cm, a.fast.Cn
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    );
+    let n = f.nn;
+    assert!(
+        [n.w1_norm_max, n.v1_norm_max, n.w2_norm_max, n.v2_norm_max]
+            .iter()
+            .all(|v| *v > 0.0)
+    );
+    // The documented JSON names, for readers that are not Rust.
+    let raw: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(raw["tracking"]["alpha"]["rms_post_deg"].is_f64());
+    assert!(raw["baseline"]["surfaces"]["rudder"]["rms_rate_deg_s"].is_f64());
+    assert!(raw["ame"]["fast"]["Cm"].is_f64() && raw["nn"]["v2_norm_max"].is_f64());
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
     let header = lines.next().unwrap();
@@ -94,10 +115,8 @@ fn sim_writes_summary_and_trajectory_with_the_documented_names() {
         again.to_str().unwrap(),
     ]);
     assert!(o.status.success());
-    let w: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(again.join("summary.json")).unwrap())
-            .unwrap();
-    assert_eq!(w["trajectory_digest"], v["trajectory_digest"]);
+    let w: SimSummary = hil::summary::read(&again.join("summary.json")).unwrap();
+    assert_eq!(w.trajectory_digest, v.trajectory_digest);
 }
 
 #[test]

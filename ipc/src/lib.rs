@@ -18,32 +18,87 @@ pub use ports::{Delivery, Endpoint, Pub, Sub, Topic, Wakeup, qos};
 pub use run::{RunDomain, RunLock, StaleReport, remove_stale_runs};
 pub use samples::*;
 
-/// A transport failure, with what was being done.
+/// A transport failure: which operation, on what, and iceoryx2's own error (its `Debug`
+/// form: iceoryx2's errors are many types, one per operation, and a peer can only act on
+/// the operation and the name).
 #[derive(Debug, thiserror::Error)]
-#[error("iceoryx2: {what}: {detail}")]
-pub struct IpcError {
-    /// What was being done.
-    pub what: String,
-    /// The underlying error.
-    pub detail: String,
+pub enum IpcError {
+    /// A node, service or path name iceoryx2 does not accept.
+    #[error("iceoryx2: invalid {what} {name:?}: {detail}")]
+    Name {
+        /// Which kind of name.
+        what: &'static str,
+        /// The name.
+        name: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// The process's node could not be created.
+    #[error("iceoryx2: creating node {name}: {detail}")]
+    Node {
+        /// The node name.
+        name: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// A service (a topic or its event) could not be opened or created.
+    #[error("iceoryx2: opening service {service}: {detail}")]
+    Service {
+        /// The service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// A port (publisher, subscriber, notifier, listener) could not be created.
+    #[error("iceoryx2: {port} on {service}: {detail}")]
+    Port {
+        /// Which kind of port.
+        port: &'static str,
+        /// The service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// Loaning, sending or notifying failed.
+    #[error("iceoryx2: {op} on {service}: {detail}")]
+    Send {
+        /// `loan`, `send` or `notify`.
+        op: &'static str,
+        /// The service name.
+        service: &'static str,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// Receiving or waiting failed.
+    #[error("iceoryx2: {op} on {service}: {detail}")]
+    Receive {
+        /// `receive` or `wait`.
+        op: &'static str,
+        /// The service name.
+        service: &'static str,
+        /// iceoryx2's (or the system's) error.
+        detail: String,
+    },
+    /// A file or directory of the run's domain could not be created, opened or locked.
+    #[error("{what} {}: {source}", path.display())]
+    Domain {
+        /// `creating`, `opening`, `locking`.
+        what: &'static str,
+        /// The file.
+        path: std::path::PathBuf,
+        /// The system's error.
+        source: std::io::Error,
+    },
+    /// The run's liveness lock is held by another launcher.
+    #[error("run {run_id:016x} is already locked by another launcher")]
+    Locked {
+        /// The run.
+        run_id: u64,
+    },
 }
 
-impl IpcError {
-    /// Wrap an underlying error.
-    pub fn new(what: impl Into<String>, e: impl std::fmt::Debug) -> Self {
-        Self {
-            what: what.into(),
-            detail: format!("{e:?}"),
-        }
-    }
-
-    /// An error without an underlying cause.
-    pub fn msg(what: impl Into<String>) -> Self {
-        Self {
-            what: what.into(),
-            detail: String::new(),
-        }
-    }
+pub(crate) fn detail(e: impl std::fmt::Debug) -> String {
+    format!("{e:?}")
 }
 
 /// Quiet iceoryx2's own console logging (errors only); call first in `main`.

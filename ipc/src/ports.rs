@@ -5,7 +5,7 @@
 
 use crate::run::RunDomain;
 use crate::samples::{Header, Sample};
-use crate::{IpcError, clock};
+use crate::{IpcError, clock, detail};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -13,6 +13,30 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use std::time::Duration;
+
+fn port_err(port: &'static str, service: &'static str, e: impl std::fmt::Debug) -> IpcError {
+    IpcError::Port {
+        port,
+        service,
+        detail: detail(e),
+    }
+}
+
+fn send_err(op: &'static str, service: &'static str, e: impl std::fmt::Debug) -> IpcError {
+    IpcError::Send {
+        op,
+        service,
+        detail: detail(e),
+    }
+}
+
+fn recv_err(op: &'static str, service: &'static str, e: impl std::fmt::Debug) -> IpcError {
+    IpcError::Receive {
+        op,
+        service,
+        detail: detail(e),
+    }
+}
 
 /// The topics of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -115,13 +139,20 @@ impl Endpoint {
         delivery: Delivery,
         wakeup: Wakeup,
     ) -> Result<Self, IpcError> {
-        let node_name = NodeName::new(name).map_err(|e| IpcError::new("node name", e))?;
+        let node_name = NodeName::new(name).map_err(|e| IpcError::Name {
+            what: "node name",
+            name: name.to_string(),
+            detail: detail(e),
+        })?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(domain.config())
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| IpcError::new(format!("creating node {name}"), e))?;
+            .map_err(|e| IpcError::Node {
+                name: name.to_string(),
+                detail: detail(e),
+            })?;
         Ok(Self {
             node,
             domain: domain.clone(),
@@ -142,8 +173,11 @@ impl Endpoint {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
         IpcError,
     > {
-        let name =
-            ServiceName::new(topic.service()).map_err(|e| IpcError::new("service name", e))?;
+        let name = ServiceName::new(topic.service()).map_err(|e| IpcError::Name {
+            what: "service name",
+            name: topic.service().to_string(),
+            detail: detail(e),
+        })?;
         self.node
             .service_builder(&name)
             .publish_subscribe::<T>()
@@ -155,14 +189,21 @@ impl Endpoint {
             .history_size(0)
             .enable_safe_overflow(self.delivery == Delivery::DropOldest)
             .open_or_create()
-            .map_err(|e| IpcError::new(format!("opening service {}", topic.service()), e))
+            .map_err(|e| IpcError::Service {
+                service: topic.service(),
+                detail: detail(e),
+            })
     }
 
     fn event(
         &self,
         topic: Topic,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, IpcError> {
-        let name = ServiceName::new(topic.event()).map_err(|e| IpcError::new("event name", e))?;
+        let name = ServiceName::new(topic.event()).map_err(|e| IpcError::Name {
+            what: "event name",
+            name: topic.event().to_string(),
+            detail: detail(e),
+        })?;
         self.node
             .service_builder(&name)
             .event()
@@ -170,7 +211,10 @@ impl Endpoint {
             .max_listeners(qos::MAX_SUBSCRIBERS)
             .max_notifiers(qos::MAX_PUBLISHERS)
             .open_or_create()
-            .map_err(|e| IpcError::new(format!("opening event {}", topic.event()), e))
+            .map_err(|e| IpcError::Service {
+                service: topic.event(),
+                detail: detail(e),
+            })
     }
 
     /// A publisher of `T` on `topic`, with its notifier.
@@ -187,12 +231,12 @@ impl Endpoint {
             .publisher_builder()
             .backpressure_strategy(strategy)
             .create()
-            .map_err(|e| IpcError::new(format!("publisher on {}", topic.service()), e))?;
+            .map_err(|e| port_err("publisher", topic.service(), e))?;
         let notifier = self
             .event(topic)?
             .notifier_builder()
             .create()
-            .map_err(|e| IpcError::new(format!("notifier on {}", topic.event()), e))?;
+            .map_err(|e| port_err("notifier", topic.event(), e))?;
         Ok(Pub {
             publisher,
             notifier: (self.wakeup == Wakeup::Event).then_some(notifier),
@@ -235,13 +279,13 @@ impl Endpoint {
             .subscriber_builder()
             .buffer_size(buffer.min(qos::MAX_BUFFER))
             .create()
-            .map_err(|e| IpcError::new(format!("subscriber on {}", topic.service()), e))?;
+            .map_err(|e| port_err("subscriber", topic.service(), e))?;
         let listener = if wakeups {
             Some(
                 self.event(topic)?
                     .listener_builder()
                     .create()
-                    .map_err(|e| IpcError::new(format!("listener on {}", topic.event()), e))?,
+                    .map_err(|e| port_err("listener", topic.event(), e))?,
             )
         } else {
             None
@@ -273,14 +317,14 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Pub<T> {
         let sample = self
             .publisher
             .loan_uninit()
-            .map_err(|e| IpcError::new(format!("loan on {}", self.topic.service()), e))?;
+            .map_err(|e| send_err("loan", self.topic.service(), e))?;
         sample
             .write_payload(value)
             .send()
-            .map_err(|e| IpcError::new(format!("send on {}", self.topic.service()), e))?;
+            .map_err(|e| send_err("send", self.topic.service(), e))?;
         if let Some(n) = &self.notifier {
             n.notify()
-                .map_err(|e| IpcError::new(format!("notify on {}", self.topic.event()), e))?;
+                .map_err(|e| send_err("notify", self.topic.event(), e))?;
         }
         Ok(())
     }
@@ -321,10 +365,7 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sub<T> {
         match self.subscriber.receive() {
             Ok(Some(s)) => Ok(Some(*s)),
             Ok(None) => Ok(None),
-            Err(e) => Err(IpcError::new(
-                format!("receive on {}", self.topic.service()),
-                e,
-            )),
+            Err(e) => Err(recv_err("receive", self.topic.service(), e)),
         }
     }
 
@@ -362,13 +403,13 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sub<T> {
             if e.kind() == std::io::ErrorKind::Interrupted {
                 return Ok(());
             }
-            return Err(IpcError::new(format!("wait on {}", self.topic.event()), e));
+            return Err(recv_err("wait", self.topic.event(), e));
         }
         if r > 0 {
             // Consume the wake-up so the next wait sleeps again.
             match listener.try_wait(|_| {}) {
                 Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-                Err(e) => return Err(IpcError::new(format!("wait on {}", self.topic.event()), e)),
+                Err(e) => return Err(recv_err("wait", self.topic.event(), e)),
             }
         }
         Ok(())

@@ -8,11 +8,10 @@
 //! and [`remove_stale_runs`] deletes what it left. A held `flock` is released by the
 //! kernel when its holder dies, even by SIGKILL, so this needs no pid bookkeeping.
 
-use crate::IpcError;
+use crate::{IpcError, detail};
 use iceoryx2::config::Config;
 use iceoryx2::prelude::*;
 use std::fs::File;
-use std::os::fd::AsRawFd;
 use std::path::{Path as StdPath, PathBuf};
 
 /// Default base directory of the runs' iceoryx2 files.
@@ -50,14 +49,22 @@ impl RunDomain {
     pub fn new(run_id: u64, base: &StdPath) -> Result<Self, IpcError> {
         let mut config = Config::default();
         let prefix = shm_prefix(run_id);
-        config.global.prefix =
-            FileName::new(prefix.as_bytes()).map_err(|e| IpcError::new("prefix", e))?;
+        config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Name {
+            what: "file prefix",
+            name: prefix.clone(),
+            detail: detail(e),
+        })?;
         let root = base.join(format!("{run_id:016x}"));
-        let root_str = root
-            .to_str()
-            .ok_or_else(|| IpcError::msg("base path is not UTF-8"))?;
-        let path = Path::new(root_str.as_bytes())
-            .map_err(|e| IpcError::new(format!("root path {root_str}"), e))?;
+        let root_str = root.to_str().ok_or_else(|| IpcError::Name {
+            what: "root path (not UTF-8)",
+            name: root.display().to_string(),
+            detail: String::new(),
+        })?;
+        let path = Path::new(root_str.as_bytes()).map_err(|e| IpcError::Name {
+            what: "root path",
+            name: root_str.to_string(),
+            detail: detail(e),
+        })?;
         config.global.set_root_path(&path);
         Ok(Self {
             run_id,
@@ -163,17 +170,22 @@ impl RunDomain {
     /// under the base directory's clean-up lock, so a concurrent [`remove_stale_runs`]
     /// never sees a lock file that exists but is not held yet.
     pub fn lock(&self) -> Result<RunLock, IpcError> {
-        std::fs::create_dir_all(&self.base)
-            .map_err(|e| IpcError::new(format!("creating {}", self.base.display()), e))?;
+        std::fs::create_dir_all(&self.base).map_err(|source| IpcError::Domain {
+            what: "creating",
+            path: self.base.clone(),
+            source,
+        })?;
         let _gc = gc_lock(&self.base)?;
         let path = self.lock_path();
-        let file = File::create(&path)
-            .map_err(|e| IpcError::new(format!("creating {}", path.display()), e))?;
-        if !try_flock(&file) {
-            return Err(IpcError::msg(format!(
-                "run {:016x} is already locked",
-                self.run_id
-            )));
+        let file = File::create(&path).map_err(|source| IpcError::Domain {
+            what: "creating",
+            path: path.clone(),
+            source,
+        })?;
+        if !try_lock(&file) {
+            return Err(IpcError::Locked {
+                run_id: self.run_id,
+            });
         }
         Ok(RunLock { _file: file })
     }
@@ -200,20 +212,23 @@ fn gc_lock(base: &StdPath) -> Result<File, IpcError> {
         .truncate(false)
         .write(true)
         .open(&path)
-        .map_err(|e| IpcError::new(format!("opening {}", path.display()), e))?;
-    // SAFETY: flock on a valid, owned descriptor; released when `f` is closed.
-    if unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX) } != 0 {
-        return Err(IpcError::new(
-            format!("locking {}", path.display()),
-            std::io::Error::last_os_error(),
-        ));
-    }
+        .map_err(|source| IpcError::Domain {
+            what: "opening",
+            path: path.clone(),
+            source,
+        })?;
+    // Released when `f` is closed (std's lock is `flock` on Linux).
+    f.lock().map_err(|source| IpcError::Domain {
+        what: "locking",
+        path,
+        source,
+    })?;
     Ok(f)
 }
 
-fn try_flock(f: &File) -> bool {
-    // SAFETY: flock on a valid, owned descriptor.
-    unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
+/// Take an exclusive lock without waiting; false if another holds it.
+fn try_lock(f: &File) -> bool {
+    f.try_lock().is_ok()
 }
 
 /// Held by the launcher for the run's lifetime: proves the run is alive.
@@ -256,8 +271,8 @@ pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
             continue;
         };
         let alive = match File::options().write(true).open(domain.lock_path()) {
-            Ok(f) => !try_flock(&f), // taken: the launcher is alive
-            Err(_) => false,         // no lock at all: nobody owns the files
+            Ok(f) => !try_lock(&f), // taken: the launcher is alive
+            Err(_) => false,        // no lock at all: nobody owns the files
         };
         if !alive {
             report.files += domain.remove_all();

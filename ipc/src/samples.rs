@@ -138,6 +138,60 @@ pub struct Command {
     pub reserved: u32,
 }
 
+impl From<&frame::ControlOutput> for Command {
+    /// The fresh command of a controller frame, with the law's telemetry (header and
+    /// timing fields left for the sender).
+    fn from(o: &frame::ControlOutput) -> Self {
+        Command {
+            command: o.command.as_array(),
+            reference_rad: o.reference_rad,
+            virtual_rates_rad_s: o.virtual_rates_rad_s,
+            nn1_output: o.nn1_output,
+            nn2_output: o.nn2_output,
+            eps1: o.eps1,
+            eps2: o.eps2,
+            nn_norms: o.nn_norms,
+            condition: o.condition,
+            flags: flags::FRESH | if o.held { flags::HELD } else { 0 },
+            saturated: o
+                .saturated
+                .iter()
+                .enumerate()
+                .map(|(i, s)| u32::from(*s) << i)
+                .sum(),
+            ..Command::default()
+        }
+    }
+}
+
+impl Command {
+    /// The controller's output this sample carries (the inverse of the `From` above).
+    pub fn output(&self) -> frame::ControlOutput {
+        frame::ControlOutput {
+            command: f16_model::Control::from_array(self.command),
+            reference_rad: self.reference_rad,
+            virtual_rates_rad_s: self.virtual_rates_rad_s,
+            nn1_output: self.nn1_output,
+            nn2_output: self.nn2_output,
+            eps1: self.eps1,
+            eps2: self.eps2,
+            nn_norms: self.nn_norms,
+            condition: self.condition,
+            held: self.flags & flags::HELD != 0,
+            saturated: [0, 1, 2].map(|i| self.saturated & (1 << i) != 0),
+        }
+    }
+
+    /// The command in force on a frame between controller frames: the same values, not
+    /// fresh.
+    pub fn in_force(&self) -> Self {
+        Command {
+            flags: self.flags & !(flags::FRESH | flags::HELD),
+            ..*self
+        }
+    }
+}
+
 /// actuator -> plant: the surface positions for frame k.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("hil::SurfacesV1")]
@@ -224,63 +278,12 @@ sample!(Measurement, crate::Topic::Measurement, measured);
 sample!(Command, crate::Topic::Command, command, reference_rad);
 sample!(Surfaces, crate::Topic::Surfaces, positions);
 
-/// The latency measurements of a run, `(name, what)`; their index is the measurement's id
-/// in [`StatLine::measurement`].
-pub const MEASUREMENTS: [(&str, &str); 10] = [
-    (
-        "hop_plant_sensor",
-        "plant -> sensor: receive minus publish time",
-    ),
-    ("hop_sensor_controller", "sensor -> controller"),
-    ("hop_controller_actuator", "controller -> actuator"),
-    ("hop_actuator_plant", "actuator -> plant"),
-    (
-        "turnaround",
-        "plant publishes x(t_k) -> plant receives frame k's positions",
-    ),
-    ("compute_plant", "plant: RK4 step and envelope check"),
-    ("compute_sensor", "sensor: one measurement"),
-    (
-        "compute_controller",
-        "controller: one control-law step (controller frames)",
-    ),
-    ("compute_actuator", "actuator: one frame"),
-    (
-        "wake_late_plant",
-        "plant: wake-up lateness against t0 + k dt (real-time mode)",
-    ),
-];
-
-/// Ids of [`MEASUREMENTS`].
-pub mod measurement {
-    /// plant -> sensor hop.
-    pub const HOP_PLANT_SENSOR: u32 = 0;
-    /// sensor -> controller hop.
-    pub const HOP_SENSOR_CONTROLLER: u32 = 1;
-    /// controller -> actuator hop.
-    pub const HOP_CONTROLLER_ACTUATOR: u32 = 2;
-    /// actuator -> plant hop.
-    pub const HOP_ACTUATOR_PLANT: u32 = 3;
-    /// Frame turnaround.
-    pub const TURNAROUND: u32 = 4;
-    /// Plant compute.
-    pub const COMPUTE_PLANT: u32 = 5;
-    /// Sensor compute.
-    pub const COMPUTE_SENSOR: u32 = 6;
-    /// Controller compute.
-    pub const COMPUTE_CONTROLLER: u32 = 7;
-    /// Actuator compute.
-    pub const COMPUTE_ACTUATOR: u32 = 8;
-    /// Plant wake-up lateness.
-    pub const WAKE_LATE_PLANT: u32 = 9;
-}
-
 /// One measurement's figures in a [`ProcessStats`] sample [ns].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
 #[repr(C)]
 pub struct StatLine {
-    /// Index into the launcher's measurement list (`hil::latency::MEASUREMENTS`); `u32::MAX`
-    /// marks an unused line.
+    /// The measurement's id (`latency::MEASUREMENTS` order); `u32::MAX` marks an unused
+    /// line.
     pub measurement: u32,
     /// Padding.
     pub reserved: u32,

@@ -148,14 +148,27 @@ fn a_sub_microsecond_wait_does_not_block_forever() {
         let sub = e.subscriber::<Measurement>(Topic::Measurement, 4).unwrap();
         let _own = e.publisher::<Measurement>(Topic::Measurement).unwrap();
         // A rescuer notifies when a wait has lasted 3 s, so a wait that blocks is reported
-        // instead of hanging the test. State: 0 idle, 1 armed, 2 rescued, 3 quit.
-        let state = Arc::new(AtomicU64::new(0));
+        // instead of hanging the test. State: 4 starting, 0 idle, 1 armed, 2 rescued, 3 quit.
+        let state = Arc::new(AtomicU64::new(4));
         let rescuer = {
             let (d, state) = (d.clone(), state.clone());
             std::thread::spawn(move || {
                 let e = Endpoint::open(&d, "rescuer", Delivery::DropOldest, ipc::Wakeup::Event)
                     .unwrap();
-                let p = e.publisher::<Measurement>(Topic::Measurement).unwrap();
+                // Opening a service another thread just created can report it as still in
+                // creation on a loaded machine: retry for a while.
+                let t = std::time::Instant::now();
+                let p = loop {
+                    match e.publisher::<Measurement>(Topic::Measurement) {
+                        Ok(p) => break p,
+                        Err(err) if t.elapsed() < Duration::from_secs(20) => {
+                            let _ = err;
+                            std::thread::sleep(Duration::from_millis(20));
+                        }
+                        Err(err) => panic!("{err}"),
+                    }
+                };
+                state.store(0, Ordering::SeqCst);
                 let mut armed_at = None;
                 loop {
                     match state.load(Ordering::SeqCst) {
@@ -173,6 +186,10 @@ fn a_sub_microsecond_wait_does_not_block_forever() {
                 }
             })
         };
+        while state.load(Ordering::SeqCst) == 4 {
+            assert!(!rescuer.is_finished(), "the rescuer could not start");
+            std::thread::sleep(Duration::from_millis(5));
+        }
         for ns in [0u64, 1, 500, 999, 1_000, 1_500] {
             state.store(1, Ordering::SeqCst);
             let t = std::time::Instant::now();

@@ -1,8 +1,11 @@
 //! The plant: the F-16 integrated with RK4 at the base rate, with the scenario's damage
-//! schedule and envelope. Plain library, no IPC: the process binary, the in-process
-//! reference simulation and the tests all step the same [`Plant`].
+//! schedule and envelope. The model is a plain library, no IPC: the process binary, the
+//! in-process reference simulation and the tests all step the same [`Plant`]. The process
+//! loop (the timing master of the chain) is the `process` feature, on by default; with
+//! `default-features = false` this crate builds without iceoryx2.
 #![warn(missing_docs)]
 
+#[cfg(feature = "process")]
 pub mod process;
 
 use f16_model::{AeroAdjust, Control, F16, RAD_TO_DEG, StateVector, idx};
@@ -141,6 +144,18 @@ impl Plant {
             return fail(format!("altitude = {h:.0} ft below {}", e.altitude_min_ft));
         }
         Ok(())
+    }
+}
+
+/// Step 5 of the frame: integrate frame k with the positions held; the output is
+/// x(t_{k+1}).
+impl frame::Stage for Plant {
+    type Input = Control;
+    type Output = StateVector;
+    type Error = PlantError;
+    fn step(&mut self, _frame: u64, positions: &Control) -> Result<StateVector, PlantError> {
+        Plant::step(self, positions)?;
+        Ok(self.x)
     }
 }
 

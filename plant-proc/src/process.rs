@@ -8,10 +8,12 @@
 
 use crate::{Plant, PlantError};
 use f16_model::{Control, N_STATES};
-use ipc::{PlantState, Surfaces, Topic, clock, flags, measurement as m};
-use runtime::{Ctx, Inbox, Outcome, ProcessError};
+use frame::{Schedule, TrajectoryDigest};
+use ipc::{PlantState, Surfaces, Topic, clock, flags};
+use latency::id as m;
+use runtime::report::PlantReport;
+use runtime::{Ctx, Inbox, Outcome, ProcessError, StageReport};
 use scenario::Mode;
-use sha2::{Digest, Sha256};
 use std::time::Duration;
 
 /// Timing of the frame before the one being published.
@@ -30,16 +32,15 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let mut inbox = ctx.input::<Surfaces>(Topic::Surfaces, "actuator positions")?;
     let out = ctx.endpoint.publisher::<PlantState>(Topic::State)?;
     let s = &ctx.scenario;
-    let frames = s.frames();
-    let dt_s = s.base_period_s();
-    let dt_ns = (dt_s * 1e9).round() as u64;
-    let budget_ns = (s.pipeline.plant_budget_us * 1e3).round() as u64;
+    let schedule = Schedule::of(s);
+    let frames = schedule.frames;
+    let dt_ns = schedule.period_ns;
     let spin_ns = (s.pipeline.realtime.spin_us * 1e3).round() as u64;
     let abort_after = s.pipeline.abort_after_consecutive_misses;
     // A frame the plant itself started too late (the machine did not run it) says nothing
     // about its peers: it neither counts towards nor resets the stopped-peer rule. The
     // threshold is the miss attribution's `plant_woke_late` (half the frame's budget).
-    let woke_late_ns = (dt_ns.saturating_sub(budget_ns)) / 2;
+    let woke_late_ns = schedule.deadline_budget_ns / 2;
     let mut applied: Control = plant.trim().control;
     let mut stats = runtime::stats::LiveStats::new(
         &ctx.endpoint,
@@ -55,7 +56,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let t0 = ctx.wait_start()?;
     let watchdog = ctx.watchdog();
 
-    let mut digest = Sha256::new();
+    let mut digest = TrajectoryDigest::new();
     let mut prev = PrevFrame::default();
     let (mut misses, mut consecutive) = (0u64, 0u64);
     let mut max_wake_late = 0u64;
@@ -71,14 +72,12 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
             0
         };
         max_wake_late = max_wake_late.max(wake_late_ns);
-        let x = *plant.state();
-        for v in &x {
-            digest.update(v.to_le_bytes());
-        }
+        digest.push(plant.state());
         let sample = state_sample(&plant, &applied, &prev, wake_late_ns, misses, &inbox, 0);
         let published = out.send(sample, k, plant.time_s())?;
 
-        let deadline = (mode == Mode::Realtime).then(|| t0 + (k + 1) * dt_ns - budget_ns);
+        let deadline =
+            (mode == Mode::Realtime).then(|| t0 + k * dt_ns + schedule.deadline_budget_ns);
         let got = inbox.next(k, deadline, watchdog)?;
         prev = match got {
             Some(r) if r.sample.header.frame == k && !r.is_final() => {
@@ -153,21 +152,16 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         return Err(ProcessError::Model(why));
     }
     ctx.wait_stop(Duration::from_secs(10))?;
-    let hex: String = digest
-        .finalize()
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
     Ok(Outcome {
         frames: k,
         inbox: inbox.counters,
-        extra: serde_json::json!({
-            "trajectory_digest": hex,
-            "misses": misses,
-            "late_discarded": inbox.counters.late,
-            "max_wake_late_ns": max_wake_late,
-            "diverged_at_s": diverged.as_ref().map(|d| d.0),
-            "diverged_reason": diverged.as_ref().map(|d| d.1.clone()),
+        extra: StageReport::Plant(PlantReport {
+            trajectory_digest: digest.hex(),
+            misses,
+            late_discarded: inbox.counters.late,
+            max_wake_late_ns: max_wake_late,
+            diverged_at_s: diverged.as_ref().map(|d| d.0),
+            diverged_reason: diverged.map(|d| d.1),
         }),
     })
 }

@@ -38,7 +38,7 @@ pub fn layout() -> Blueprint {
         TimeSeriesView::new("latency p99 per second [us] (hil run; empty for hil sim)")
             .with_origin("latency")
             .with_contents(
-                ipc::MEASUREMENTS
+                latency::MEASUREMENTS
                     .iter()
                     .filter(|(name, _)| !name.starts_with("compute_"))
                     .map(|(name, _)| format!("+ /latency/{name}/p99_us")),

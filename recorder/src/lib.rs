@@ -1,8 +1,8 @@
 //! The recorder: a process outside the real-time chain that subscribes to every topic and
 //! writes the run through the rerun SDK, to a `.rrd` file and/or a live viewer.
 //!
-//! It polls its queues (nobody in the chain wakes it), rebuilds frames with the same
-//! [`report::assemble::Assembler`] as the launcher, and sends columns in batches
+//! It watches the run with the same [`monitor::Monitor`] as the launcher (polling, so
+//! nobody in the chain wakes it or waits for it), and sends columns in batches
 //! (`send_columns`), so one rerun call covers thousands of frames. Entity paths are listed
 //! in [`ENTITIES`] and in the README. The blueprint travels inside the recording, so the
 //! viewer opens on the seed's views.
@@ -11,11 +11,13 @@
 mod blueprint;
 
 use f16_model::{CONTROL_LIMITS, RAD_TO_DEG, idx};
-use ipc::{Command, Measurement, PlantState, ProcessStats, Surfaces, Topic, flags, qos};
-use report::assemble::Assembler;
-use report::metrics::FlightMetrics;
+use frame::Schedule;
+use ipc::ProcessStats;
+use monitor::{Miss, Monitor, Observer, Rebuilt, TOPICS};
+use report::metrics::AmeMeter;
 use rerun::{RecordingStream, Scalars, TextDocument, TextLog, TimeColumn};
-use runtime::{Ctx, InboxCounters, Outcome, ProcessError};
+use runtime::report::RecorderReport;
+use runtime::{Ctx, InboxCounters, Outcome, Process, ProcessError, StageReport};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -265,9 +267,6 @@ fn open_stream(ctx: &Ctx, sink: &SinkArgs) -> Result<RecordingStream, ProcessErr
     stream.map_err(rerr)
 }
 
-/// Topics the recorder counts, in report order.
-const TOPICS: [&str; 5] = ["state", "measurement", "command", "surfaces", "stats"];
-
 /// Record the run until every topic has delivered its FINAL marker and the launcher says
 /// STOP (or a signal arrives: what was received so far is flushed and the file closed).
 pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
@@ -275,19 +274,99 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     // rerun's start-up (threads, file) is over before frame 0.
     stay_off_the_chain(ctx);
     let rec = open_stream(ctx, sink)?;
-    let ep = &ctx.endpoint;
-    let state = ep.polling_subscriber::<PlantState>(Topic::State, qos::MAX_BUFFER)?;
-    let measurement = ep.polling_subscriber::<Measurement>(Topic::Measurement, qos::MAX_BUFFER)?;
-    let command = ep.polling_subscriber::<Command>(Topic::Command, qos::MAX_BUFFER)?;
-    let surfaces = ep.polling_subscriber::<Surfaces>(Topic::Surfaces, qos::MAX_BUFFER)?;
-    let stats = ep.polling_subscriber::<ProcessStats>(Topic::Stats, 256)?;
     let s = ctx.scenario.clone();
-    let dt = s.base_period_s();
+    let schedule = Schedule::of(&s);
+    let mut monitor = Monitor::open(&ctx.endpoint, &schedule)?;
     let trim = s
         .trim()
         .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
-    let mut metrics = FlightMetrics::new(&s, trim.control.throttle);
+    log_static(&rec, &s)?;
+    // Wall-clock time of a frame: its state's CLOCK_MONOTONIC publish time, moved to the
+    // Unix epoch with one offset taken now.
+    let epoch_now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    let mut w = Writer {
+        rec,
+        cols: Columns::new(),
+        ame: AmeMeter::new(&s, trim.control.throttle),
+        dt_s: s.base_period_s(),
+        reference: trim.slow_state().map(|v| v * RAD_TO_DEG),
+        wall_offset_s: epoch_now - ipc::clock::monotonic_ns() as f64 * 1e-9,
+        stats_samples: 0,
+        misses_logged: 0,
+        error: None,
+    };
+    let mut last_flush = Instant::now();
+    ctx.wait_start()?;
+    let mut stop_seen = false;
+    loop {
+        // After a STOP (or once everything arrived), one more full drain: samples sent
+        // before it are not lost, and frames still waiting are rebuilt.
+        let closing = stop_seen || monitor.all_final();
+        if closing {
+            monitor.close();
+        }
+        let got = monitor.poll(&mut w)?;
+        if let Some(e) = w.error.take() {
+            return Err(e);
+        }
+        if last_flush.elapsed() > Duration::from_millis(250) || w.cols.frame_t.len() >= 5000 {
+            w.cols.flush(&w.rec).map_err(rerr)?;
+            last_flush = Instant::now();
+        }
+        if closing || runtime::signals::stop_requested() {
+            break;
+        }
+        while let Some(c) = ctx.control.try_recv()? {
+            stop_seen |= c.command == ipc::RunControl::STOP;
+        }
+        if !got {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+    w.cols.flush(&w.rec).map_err(rerr)?;
+    w.rec.flush_blocking().map_err(rerr)?;
+    let rows = w.cols.rows;
+    let stats_samples = w.stats_samples;
+    let misses_logged = w.misses_logged;
+    drop(w);
+    let interrupted = runtime::signals::stop_requested();
+    if !stop_seen && !interrupted {
+        ctx.wait_stop(Duration::from_secs(10))?;
+    }
+    let seen = monitor.seen();
+    let mut samples_per_topic: BTreeMap<String, u64> = TOPICS
+        .iter()
+        .zip(seen)
+        .map(|(n, t)| (n.to_string(), t.count))
+        .collect();
+    samples_per_topic.insert("stats".into(), stats_samples);
+    let gaps: u64 = seen.iter().map(|t| t.gaps).sum();
+    Ok(Outcome {
+        frames: rows,
+        inbox: InboxCounters::default(),
+        extra: StageReport::Recorder(RecorderReport {
+            samples_per_topic,
+            dropped: monitor.frames_dropped() + gaps,
+            frames_dropped: monitor.frames_dropped(),
+            gaps_per_topic: TOPICS
+                .iter()
+                .zip(seen)
+                .map(|(n, t)| (n.to_string(), t.gaps))
+                .collect(),
+            rows,
+            deadline_misses_logged: misses_logged,
+            complete: monitor.all_final(),
+            file: sink.record.as_ref().map(|p| p.display().to_string()),
+        }),
+    })
+}
 
+/// What the recording holds once, before the frames: the configuration, the damage
+/// events and the surface limits.
+fn log_static(rec: &RecordingStream, s: &scenario::Scenario) -> Result<(), ProcessError> {
+    let dt = s.base_period_s();
     rec.log_static("config", &TextDocument::new(s.to_toml()))
         .map_err(rerr)?;
     for d in &s.damage {
@@ -322,236 +401,135 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
             .map_err(rerr)?;
         }
     }
+    Ok(())
+}
 
-    let budget_ns = ((dt * 1e9) - s.pipeline.plant_budget_us * 1e3).max(0.0) as u64;
-    let command_step = s.command_step();
-    let mut asm = Assembler::new(budget_ns).with_command_step(command_step);
-    let mut cols = Columns::new();
-    let mut measured: BTreeMap<u64, [f64; 3]> = BTreeMap::new();
-    let mut reference = [
-        trim.state[idx::ALPHA_RAD] * RAD_TO_DEG,
-        trim.state[idx::BETA_RAD] * RAD_TO_DEG,
-        trim.state[idx::PHI_RAD] * RAD_TO_DEG,
-    ];
-    // Wall-clock time of a frame: its state's CLOCK_MONOTONIC publish time, moved to the
-    // Unix epoch with one offset taken now.
-    let epoch_now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64());
-    let wall_offset_s = epoch_now - ipc::clock::monotonic_ns() as f64 * 1e-9;
-    let mut published: BTreeMap<u64, f64> = BTreeMap::new();
-    let mut counts = [0u64; 5];
-    let mut gaps = [0u64; 5];
-    let mut last_frame = [None::<u64>; 5];
-    let mut finals = [false; 4];
-    let mut last_flush = Instant::now();
-    let mut misses_logged = 0u64;
-    ctx.wait_start()?;
-    let mut stop_seen = false;
-    loop {
-        // After a STOP, one more full drain: samples sent before it are not lost.
-        let stopping = stop_seen;
-        let mut got = false;
-        while let Some(x) = state.try_recv()? {
-            got = true;
-            counts[0] += 1;
-            gap(0, x.header.frame, 1, &mut last_frame, &mut gaps);
-            if x.flags & flags::FINAL != 0 {
-                finals[0] = true;
-            }
-            published.insert(
-                x.header.frame,
-                x.header.publish_ns as f64 * 1e-9 + wall_offset_s,
-            );
-            asm.push_state(x);
+/// The recorder's side of the monitor: frames into column buffers, misses and stats
+/// logged as they come. The first rerun error is kept and ends the run.
+struct Writer {
+    rec: RecordingStream,
+    cols: Columns,
+    ame: AmeMeter,
+    dt_s: f64,
+    /// x1d [deg] in force (it changes on controller frames).
+    reference: [f64; 3],
+    wall_offset_s: f64,
+    stats_samples: u64,
+    misses_logged: u64,
+    error: Option<ProcessError>,
+}
+
+impl Writer {
+    fn keep(&mut self, r: Result<(), ProcessError>) {
+        if let Err(e) = r
+            && self.error.is_none()
+        {
+            self.error = Some(e);
         }
-        while let Some(m) = measurement.try_recv()? {
-            got = true;
-            counts[1] += 1;
-            gap(1, m.header.frame, 1, &mut last_frame, &mut gaps);
-            if m.flags & flags::FINAL != 0 {
-                finals[1] = true;
-            } else {
-                asm.push_measurement(m);
-                let y = &m.measured;
-                measured.insert(
-                    m.header.frame,
-                    [y[idx::ALPHA_RAD], y[idx::BETA_RAD], y[idx::PHI_RAD]].map(|v| v * RAD_TO_DEG),
-                );
-            }
-        }
-        while let Some(c) = command.try_recv()? {
-            got = true;
-            counts[2] += 1;
-            gap(2, c.header.frame, command_step, &mut last_frame, &mut gaps);
-            if c.flags & flags::FINAL != 0 {
-                finals[2] = true;
-            } else {
-                asm.push_command(c);
-            }
-        }
-        while let Some(x) = surfaces.try_recv()? {
-            got = true;
-            counts[3] += 1;
-            gap(3, x.header.frame, 1, &mut last_frame, &mut gaps);
-            if x.flags & flags::FINAL != 0 {
-                finals[3] = true;
-            } else {
-                asm.push_surfaces(x);
-            }
-        }
-        while let Some(st) = stats.try_recv()? {
-            got = true;
-            counts[4] += 1;
-            log_stats(&rec, &st)?;
-        }
-        if stopping || finals.iter().all(|f| *f) {
-            // Nothing more will come: rebuild what can be without waiting.
-            asm.close();
-        }
-        while let Some((r, miss)) = asm.pop() {
-            for m in miss.into_iter().chain(asm.take_unrecorded_misses()) {
-                misses_logged += 1;
-                rec.set_duration_secs("sim_time", m.frame as f64 * dt);
-                rec.set_time_sequence("frame", m.frame as i64);
-                rec.log(
-                    "events/deadline_miss",
-                    &TextLog::new(format!(
-                        "deadline miss at frame {} [{}]: {}",
-                        m.frame, m.cause, m.explanation
-                    ))
-                    .with_level(rerun::TextLogLevel::WARN),
-                )
-                .map_err(rerr)?;
-            }
-            metrics.push(&r);
-            let k = r.frame;
-            let t = k as f64 * dt;
-            let x = &r.state;
-            let wall = published.get(&k).copied().unwrap_or(epoch_now);
-            published.retain(|f, _| *f > k);
-            if let Some(c) = &r.controller {
-                reference = c.reference_rad.map(|v| v * RAD_TO_DEG);
-                let ame = metrics.running_ame();
-                let vals = [
-                    c.virtual_rates_rad_s[0] * RAD_TO_DEG,
-                    c.virtual_rates_rad_s[1] * RAD_TO_DEG,
-                    c.virtual_rates_rad_s[2] * RAD_TO_DEG,
-                    c.nn_norms[0],
-                    c.nn_norms[1],
-                    c.nn_norms[2],
-                    c.nn_norms[3],
-                    c.eps1[0],
-                    c.eps1[1],
-                    c.eps1[2],
-                    c.eps2[0],
-                    c.eps2[1],
-                    c.eps2[2],
-                    ame[0],
-                    ame[1],
-                    ame[2],
-                    ame[3],
-                    ame[4],
-                    ame[5],
-                ];
-                cols.ctrl_t.push(t);
-                cols.ctrl_k.push(k as i64);
-                cols.ctrl_wall.push(wall);
-                for (col, v) in cols.ctrl.iter_mut().zip(vals) {
-                    col.push(v);
-                }
-            }
-            let y = measured.remove(&k).unwrap_or([f64::NAN; 3]);
-            measured.retain(|f, _| *f > k);
+    }
+}
+
+impl Observer for Writer {
+    fn stats(&mut self, st: &ProcessStats) {
+        self.stats_samples += 1;
+        let r = log_stats(&self.rec, st);
+        self.keep(r);
+    }
+
+    fn miss(&mut self, m: &Miss) {
+        self.misses_logged += 1;
+        self.rec
+            .set_duration_secs("sim_time", m.frame as f64 * self.dt_s);
+        self.rec.set_time_sequence("frame", m.frame as i64);
+        let r = self
+            .rec
+            .log(
+                "events/deadline_miss",
+                &TextLog::new(format!(
+                    "deadline miss at frame {} [{}]: {}",
+                    m.frame, m.cause, m.explanation
+                ))
+                .with_level(rerun::TextLogLevel::WARN),
+            )
+            .map_err(rerr);
+        self.keep(r);
+    }
+
+    fn frame(&mut self, f: &Rebuilt) {
+        let r = &f.record;
+        let k = r.frame;
+        let t = k as f64 * self.dt_s;
+        let x = &r.state;
+        let wall = f.published_ns as f64 * 1e-9 + self.wall_offset_s;
+        let cols = &mut self.cols;
+        if let Some(c) = &r.controller {
+            self.reference = c.reference_rad.map(|v| v * RAD_TO_DEG);
+            self.ame.push(r);
+            let ame = self.ame.percent();
             let vals = [
-                x[idx::ALPHA_RAD] * RAD_TO_DEG,
-                x[idx::BETA_RAD] * RAD_TO_DEG,
-                x[idx::PHI_RAD] * RAD_TO_DEG,
-                reference[0],
-                reference[1],
-                reference[2],
-                y[0],
-                y[1],
-                y[2],
-                r.command.elevator_deg,
-                r.command.aileron_deg,
-                r.command.rudder_deg,
-                r.surfaces.elevator_deg,
-                r.surfaces.aileron_deg,
-                r.surfaces.rudder_deg,
-                x[idx::P_RAD_S] * RAD_TO_DEG,
-                x[idx::Q_RAD_S] * RAD_TO_DEG,
-                x[idx::R_RAD_S] * RAD_TO_DEG,
-                x[idx::VT_FT_S],
-                x[idx::ALTITUDE_FT],
-                x[idx::THETA_RAD] * RAD_TO_DEG,
-                r.command.throttle,
-                x[idx::POWER_PCT],
+                c.virtual_rates_rad_s[0] * RAD_TO_DEG,
+                c.virtual_rates_rad_s[1] * RAD_TO_DEG,
+                c.virtual_rates_rad_s[2] * RAD_TO_DEG,
+                c.nn_norms[0],
+                c.nn_norms[1],
+                c.nn_norms[2],
+                c.nn_norms[3],
+                c.eps1[0],
+                c.eps1[1],
+                c.eps1[2],
+                c.eps2[0],
+                c.eps2[1],
+                c.eps2[2],
+                ame[0],
+                ame[1],
+                ame[2],
+                ame[3],
+                ame[4],
+                ame[5],
             ];
-            cols.frame_t.push(t);
-            cols.frame_k.push(k as i64);
-            cols.frame_wall.push(wall);
-            for (col, v) in cols.frame.iter_mut().zip(vals) {
+            cols.ctrl_t.push(t);
+            cols.ctrl_k.push(k as i64);
+            cols.ctrl_wall.push(wall);
+            for (col, v) in cols.ctrl.iter_mut().zip(vals) {
                 col.push(v);
             }
         }
-        if last_flush.elapsed() > Duration::from_millis(250) || cols.frame_t.len() >= 5000 {
-            cols.flush(&rec).map_err(rerr)?;
-            last_flush = Instant::now();
-        }
-        if finals.iter().all(|f| *f) || runtime::signals::stop_requested() {
-            break;
-        }
-        if stopping {
-            break;
-        }
-        while let Some(c) = ctx.control.try_recv()? {
-            stop_seen |= c.command == ipc::RunControl::STOP;
-        }
-        if !got {
-            std::thread::sleep(Duration::from_millis(1));
+        let y = r.measured.map_or([f64::NAN; 3], |y| {
+            [y[idx::ALPHA_RAD], y[idx::BETA_RAD], y[idx::PHI_RAD]].map(|v| v * RAD_TO_DEG)
+        });
+        let reference = self.reference;
+        let vals = [
+            x[idx::ALPHA_RAD] * RAD_TO_DEG,
+            x[idx::BETA_RAD] * RAD_TO_DEG,
+            x[idx::PHI_RAD] * RAD_TO_DEG,
+            reference[0],
+            reference[1],
+            reference[2],
+            y[0],
+            y[1],
+            y[2],
+            r.command.elevator_deg,
+            r.command.aileron_deg,
+            r.command.rudder_deg,
+            r.surfaces.elevator_deg,
+            r.surfaces.aileron_deg,
+            r.surfaces.rudder_deg,
+            x[idx::P_RAD_S] * RAD_TO_DEG,
+            x[idx::Q_RAD_S] * RAD_TO_DEG,
+            x[idx::R_RAD_S] * RAD_TO_DEG,
+            x[idx::VT_FT_S],
+            x[idx::ALTITUDE_FT],
+            x[idx::THETA_RAD] * RAD_TO_DEG,
+            r.command.throttle,
+            x[idx::POWER_PCT],
+        ];
+        cols.frame_t.push(t);
+        cols.frame_k.push(k as i64);
+        cols.frame_wall.push(wall);
+        for (col, v) in cols.frame.iter_mut().zip(vals) {
+            col.push(v);
         }
     }
-    // Keep what was received, whatever ended the loop.
-    while let Some(st) = stats.try_recv()? {
-        counts[4] += 1;
-        log_stats(&rec, &st)?;
-    }
-    cols.flush(&rec).map_err(rerr)?;
-    rec.flush_blocking().map_err(rerr)?;
-    let rows = cols.rows;
-    drop(rec);
-    let interrupted = runtime::signals::stop_requested();
-    if !stop_seen && !interrupted {
-        ctx.wait_stop(Duration::from_secs(10))?;
-    }
-    let per_topic: BTreeMap<&str, u64> = TOPICS.iter().copied().zip(counts).collect();
-    let dropped = asm.dropped() + gaps[..4].iter().sum::<u64>();
-    Ok(Outcome {
-        frames: rows,
-        inbox: InboxCounters::default(),
-        extra: serde_json::json!({
-            "samples_per_topic": per_topic,
-            "dropped": dropped,
-            "frames_dropped": asm.dropped(),
-            "gaps_per_topic": TOPICS.iter().copied().zip(gaps).collect::<BTreeMap<_, _>>(),
-            "rows": rows,
-            "deadline_misses_logged": misses_logged,
-            "complete": finals.iter().all(|f| *f),
-            "file": sink.record.as_ref().map(|p| p.display().to_string()),
-        }),
-    })
-}
-
-/// Count samples skipped on topic `i` (its samples arrive in frame order, one every
-/// `step` frames).
-fn gap(i: usize, frame: u64, step: u64, last: &mut [Option<u64>; 5], gaps: &mut [u64; 5]) {
-    if let Some(l) = last[i]
-        && frame > l + step
-    {
-        gaps[i] += (frame - l - 1) / step;
-    }
-    last[i] = Some(frame);
 }
 
 /// In real-time mode, keep off the chain's cores: take the first allowed core none of the
@@ -561,10 +539,7 @@ fn stay_off_the_chain(ctx: &Ctx) {
         return;
     }
     let used = &ctx.scenario.pipeline.realtime.cores;
-    let taken: Vec<usize> = ["plant", "sensor", "controller", "actuator"]
-        .iter()
-        .filter_map(|p| used.get(p))
-        .collect();
+    let taken: Vec<usize> = Process::CHAIN.iter().filter_map(|p| used.get(*p)).collect();
     if let Some(c) = runtime::sched::free_core(&taken) {
         runtime::sched::pin(c);
     }
@@ -576,12 +551,12 @@ fn log_stats(rec: &RecordingStream, st: &ProcessStats) -> Result<(), ProcessErro
     for l in st
         .lines
         .iter()
-        .filter(|l| (l.measurement as usize) < ipc::MEASUREMENTS.len())
+        .filter(|l| (l.measurement as usize) < latency::MEASUREMENTS.len())
     {
         if l.count == 0 {
             continue;
         }
-        let name = ipc::MEASUREMENTS[l.measurement as usize].0;
+        let name = latency::MEASUREMENTS[l.measurement as usize].0;
         for (what, v) in [
             ("p50_us", l.p50),
             ("p99_us", l.p99),

@@ -1,31 +1,15 @@
 //! What a run reports about the flight, computed the same way for `hil sim` and for the
 //! process set: one [`FrameRecord`] per base frame goes in, a [`FlightSummary`] comes out.
 
-use controller_proc::{ControlOutput, NominalModel};
-use f16_model::{CONTROL_LIMITS, Control, F16, RAD_TO_DEG, StateVector, idx};
+use controller_proc::NominalModel;
+use f16_model::{CONTROL_LIMITS, F16, RAD_TO_DEG, idx};
+pub use frame::FrameRecord;
+use frame::TrajectoryDigest;
 use scenario::Scenario;
-use serde::Serialize;
-use sha2::{Digest, Sha256};
-
-/// Everything known about one base frame k.
-#[derive(Debug, Clone, Copy)]
-pub struct FrameRecord {
-    /// Frame index k.
-    pub frame: u64,
-    /// True state x(t_k).
-    pub state: StateVector,
-    /// Command in force during the frame (the latest controller output).
-    pub command: Control,
-    /// Surface positions applied over the frame.
-    pub surfaces: Control,
-    /// The controller's step, on controller frames.
-    pub controller: Option<ControlOutput>,
-    /// The sensor's measurement of x(t_k), where known (the in-process simulation).
-    pub measured: Option<StateVector>,
-}
+use serde::{Deserialize, Serialize};
 
 /// RMS and peak tracking error of one channel [deg].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Tracking {
     /// RMS error before the first damage (whole run if there is none).
     pub rms_pre_deg: Option<f64>,
@@ -36,7 +20,7 @@ pub struct Tracking {
 }
 
 /// Tracking of the three channels.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TrackingSet {
     /// Angle of attack.
     pub alpha: Tracking,
@@ -47,7 +31,7 @@ pub struct TrackingSet {
 }
 
 /// Use of one surface.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SurfaceUse {
     /// Largest |position| [deg].
     pub max_abs_deg: f64,
@@ -60,7 +44,7 @@ pub struct SurfaceUse {
 }
 
 /// Use of the three surfaces.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SurfaceSet {
     /// Elevator.
     pub elevator: SurfaceUse,
@@ -71,7 +55,7 @@ pub struct SurfaceSet {
 }
 
 /// Average aerodynamic modelling error of the slow subsystem [percent].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[allow(non_snake_case)]
 pub struct AmeSlow {
     /// X force.
@@ -83,7 +67,7 @@ pub struct AmeSlow {
 }
 
 /// Average aerodynamic modelling error of the fast subsystem [percent].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[allow(non_snake_case)]
 pub struct AmeFast {
     /// Rolling moment.
@@ -95,7 +79,7 @@ pub struct AmeFast {
 }
 
 /// AME tables (the seed's Tables II and III).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Ame {
     /// Slow subsystem.
     pub slow: AmeSlow,
@@ -104,7 +88,7 @@ pub struct Ame {
 }
 
 /// Network figures.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct NnFigures {
     /// Whether the networks were on.
     pub enabled: bool,
@@ -123,7 +107,7 @@ pub struct NnFigures {
 }
 
 /// The flight part of `summary.json`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FlightSummary {
     /// Base frames simulated.
     pub frames: u64,
@@ -157,16 +141,68 @@ impl Rms {
     }
 }
 
-/// Accumulates [`FrameRecord`]s into a [`FlightSummary`]. Allocation-free per frame.
-pub struct FlightMetrics {
+/// The running average aerodynamic modelling error (`controller.md` section 7): at each
+/// controller sample, the true coefficients (with damage) against the nominal model's, at
+/// the actual state and surfaces. Its own type so the recorder can plot it over the run
+/// without the rest of the figures.
+pub struct AmeMeter {
     scenario: Scenario,
     truth: F16,
     nominal: NominalModel,
+    dt_s: f64,
+    c_min: f64,
+    sum: [f64; 6],
+    n: u64,
+}
+
+impl AmeMeter {
+    /// The meter for a run of `scenario`; `throttle` is the trim throttle the controller
+    /// holds.
+    pub fn new(scenario: &Scenario, throttle: f64) -> Self {
+        Self {
+            scenario: scenario.clone(),
+            truth: F16::new(scenario.model_options()),
+            nominal: NominalModel::new(scenario, throttle),
+            dt_s: scenario.base_period_s(),
+            c_min: scenario.report.ame_c_min,
+            sum: [0.0; 6],
+            n: 0,
+        }
+    }
+
+    /// Add frame `r` (a controller frame).
+    pub fn push(&mut self, r: &FrameRecord) {
+        let t_s = r.frame as f64 * self.dt_s;
+        let adj = f16_model::AeroAdjust {
+            effectiveness: self.scenario.effectiveness_at(t_s),
+            ..f16_model::AeroAdjust::TRUE_AIRCRAFT
+        };
+        let ct = self
+            .truth
+            .coefficients(&r.state, &r.surfaces, &adj)
+            .as_array();
+        let cn = self.nominal.coefficients(&r.state, &r.surfaces);
+        for i in 0..6 {
+            self.sum[i] += (ct[i] - cn[i]).abs() / ct[i].abs().max(self.c_min);
+        }
+        self.n += 1;
+    }
+
+    /// AME so far `[CX, CY, CZ, Cl, Cm, Cn]` [percent].
+    pub fn percent(&self) -> [f64; 6] {
+        let n = self.n.max(1) as f64;
+        self.sum.map(|v| 100.0 * v / n)
+    }
+}
+
+/// Accumulates [`FrameRecord`]s into a [`FlightSummary`]. Allocation-free per frame.
+pub struct FlightMetrics {
+    ame: AmeMeter,
     damage_s: Option<f64>,
     dt_s: f64,
     period_s: f64,
     nn_enabled: bool,
-    digest: Sha256,
+    digest: TrajectoryDigest,
     frames: u64,
     pre: [Rms; 3],
     post: [Rms; 3],
@@ -176,9 +212,6 @@ pub struct FlightMetrics {
     saturated: [u64; 3],
     rate_rms: [Rms; 3],
     last_cmd: Option<[f64; 3]>,
-    ame_sum: [f64; 6],
-    ame_n: u64,
-    c_min: f64,
     norm_max: [f64; 4],
     norm_last: [f64; 4],
     held: u64,
@@ -188,14 +221,12 @@ impl FlightMetrics {
     /// Metrics for a run of `scenario`; `throttle` is the trim throttle the controller holds.
     pub fn new(scenario: &Scenario, throttle: f64) -> Self {
         Self {
-            scenario: scenario.clone(),
-            truth: F16::new(scenario.model_options()),
-            nominal: NominalModel::new(scenario, throttle),
+            ame: AmeMeter::new(scenario, throttle),
             damage_s: scenario.first_damage_s(),
             dt_s: scenario.base_period_s(),
             period_s: scenario.rates.controller_period_s,
             nn_enabled: scenario.controller.nn == scenario::NnMode::On,
-            digest: Sha256::new(),
+            digest: TrajectoryDigest::new(),
             frames: 0,
             pre: Default::default(),
             post: Default::default(),
@@ -205,9 +236,6 @@ impl FlightMetrics {
             saturated: [0; 3],
             rate_rms: Default::default(),
             last_cmd: None,
-            ame_sum: [0.0; 6],
-            ame_n: 0,
-            c_min: scenario.report.ame_c_min,
             norm_max: [0.0; 4],
             norm_last: [0.0; 4],
             held: 0,
@@ -216,9 +244,7 @@ impl FlightMetrics {
 
     /// Add frame k (frames must arrive in order, each once).
     pub fn push(&mut self, r: &FrameRecord) {
-        for v in r.state {
-            self.digest.update(v.to_le_bytes());
-        }
+        self.digest.push(&r.state);
         self.frames += 1;
         let t_s = r.frame as f64 * self.dt_s;
         let pos = [
@@ -262,31 +288,13 @@ impl FlightMetrics {
             }
         }
         self.last_cmd = Some(cmd);
-        // AME at the controller's sampling instants: truth (with damage) vs nominal model.
-        let adj = f16_model::AeroAdjust {
-            effectiveness: self.scenario.effectiveness_at(t_s),
-            ..f16_model::AeroAdjust::TRUE_AIRCRAFT
-        };
-        let ct = self
-            .truth
-            .coefficients(&r.state, &r.surfaces, &adj)
-            .as_array();
-        let cn = self.nominal.coefficients(&r.state, &r.surfaces);
-        for i in 0..6 {
-            self.ame_sum[i] += (ct[i] - cn[i]).abs() / ct[i].abs().max(self.c_min);
-        }
-        self.ame_n += 1;
+        // AME at the controller's sampling instants.
+        self.ame.push(r);
         for i in 0..4 {
             self.norm_max[i] = self.norm_max[i].max(c.nn_norms[i]);
         }
         self.norm_last = c.nn_norms;
         self.held += u64::from(c.held);
-    }
-
-    /// AME so far `[CX, CY, CZ, Cl, Cm, Cn]` [percent], for plotting it over the run.
-    pub fn running_ame(&self) -> [f64; 6] {
-        let n = self.ame_n.max(1) as f64;
-        self.ame_sum.map(|v| 100.0 * v / n)
     }
 
     /// The summary of everything pushed so far.
@@ -303,12 +311,12 @@ impl FlightMetrics {
             saturated_fraction: self.saturated[i] as f64 / n,
             rms_rate_deg_s: self.rate_rms[i].get().unwrap_or(0.0),
         };
-        let running = self.running_ame();
+        let running = self.ame.percent();
         let ame = |i: usize| running[i];
         FlightSummary {
             frames: self.frames,
             sim_time_s: self.frames as f64 * self.dt_s,
-            trajectory_digest: hex(&self.digest.finalize()),
+            trajectory_digest: self.digest.hex(),
             tracking: TrackingSet {
                 alpha: track(0),
                 beta: track(1),
@@ -342,10 +350,6 @@ impl FlightMetrics {
             },
         }
     }
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Column names of `trajectory.csv`.

@@ -3,7 +3,7 @@
 
 use crate::signals;
 use ipc::{Sample, Sub, clock, flags};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
 /// Why a wait ended without a sample.
@@ -40,7 +40,7 @@ pub enum WaitError {
 }
 
 /// Counters of rejected and discarded input.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct InboxCounters {
     /// Samples accepted.
     pub accepted: u64,

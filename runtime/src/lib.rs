@@ -2,10 +2,13 @@
 //! arguments, signal handling that ends the loop cleanly, real-time scheduling set-up,
 //! validated inputs ([`Inbox`]), and the report a process leaves for the launcher.
 //!
-//! A process binary is `runtime::main("sensor", |ctx| sensor_proc::process::run(ctx))`.
+//! A process binary is `runtime::main(Process::Sensor, sensor_proc::process::run)`; the
+//! stages downstream of the plant run in [`drive::drive`].
 #![warn(missing_docs)]
 
+pub mod drive;
 mod inbox;
+pub mod report;
 pub mod sched;
 pub mod signals;
 pub mod stats;
@@ -15,8 +18,9 @@ pub use inbox::{Inbox, InboxCounters, Received, WaitError};
 
 use clap::Parser;
 use ipc::{Delivery, Endpoint, RunControl, RunDomain, Sub, Topic};
+pub use report::{Report, ReportStatus, StageReport};
+pub use scenario::Process;
 use scenario::{Mode, Scenario};
-use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -72,8 +76,8 @@ impl ProcessError {
 
 /// Everything a process loop gets.
 pub struct Ctx {
-    /// Short name (`plant`, `sensor`, `controller`, `actuator`).
-    pub name: &'static str,
+    /// Which process this is.
+    pub name: Process,
     /// The run's scenario.
     pub scenario: Scenario,
     /// The run's iceoryx2 endpoint.
@@ -168,7 +172,7 @@ impl Ctx {
         stats: &mut stats::LiveStats,
         frames: u64,
         inbox: InboxCounters,
-        extra: serde_json::Value,
+        extra: StageReport,
     ) -> Result<Outcome, ProcessError> {
         let dt = self.scenario.base_period_s();
         stats.tick(frames, frames as f64 * dt, true)?;
@@ -194,29 +198,10 @@ impl Ctx {
             timer_slack_ns: rt.timer_slack_ns,
         });
         for line in &w {
-            complain!("warning: {}: {line}", binary_name(self.name));
+            complain!("warning: {}: {line}", self.name.binary());
         }
         self.warnings.extend(w);
     }
-}
-
-/// What a process leaves in `DIR/proc/<name>.json`.
-#[derive(Debug, Clone, Serialize, Default)]
-pub struct Report {
-    /// Process name.
-    pub process: String,
-    /// "completed", or "failed" with `error`.
-    pub status: String,
-    /// The error, when failed.
-    pub error: Option<String>,
-    /// Frames handled.
-    pub frames: u64,
-    /// Input counters.
-    pub inbox: InboxCounters,
-    /// Scheduling warnings.
-    pub warnings: Vec<String>,
-    /// Process-specific figures.
-    pub extra: serde_json::Value,
 }
 
 /// What a loop returns on success.
@@ -226,13 +211,13 @@ pub struct Outcome {
     /// Input counters.
     pub inbox: InboxCounters,
     /// Process-specific figures for the report.
-    pub extra: serde_json::Value,
+    pub extra: StageReport,
 }
 
 /// Run a process: parse arguments, install signal handlers, load the run's scenario, open
 /// the endpoint, run `body`, write the report, map the result to an exit code.
 pub fn main(
-    name: &'static str,
+    name: Process,
     body: impl FnOnce(&mut Ctx) -> Result<Outcome, ProcessError>,
 ) -> ExitCode {
     main_with::<NoExtra>(name, |ctx, _| body(ctx))
@@ -252,7 +237,7 @@ struct FullArgs<A: clap::Args> {
 
 /// [`main`] for a process with arguments of its own (`A`).
 pub fn main_with<A: clap::Args>(
-    name: &'static str,
+    name: Process,
     body: impl FnOnce(&mut Ctx, &A) -> Result<Outcome, ProcessError>,
 ) -> ExitCode {
     let full = FullArgs::<A>::parse();
@@ -263,13 +248,18 @@ pub fn main_with<A: clap::Args>(
     signals::die_with_parent();
     let report_path = args.out.join("proc").join(format!("{name}.json"));
     let mut report = Report {
-        process: name.to_string(),
-        ..Report::default()
+        process: name,
+        status: ReportStatus::Failed,
+        error: None,
+        frames: 0,
+        inbox: InboxCounters::default(),
+        warnings: Vec::new(),
+        extra: StageReport::None,
     };
     let code = match setup(name, &args) {
         Err(e) => {
-            complain!("error: {}: {e}", binary_name(name));
-            report.status = "failed".into();
+            complain!("error: {}: {e}", name.binary());
+            report.status = ReportStatus::Failed;
             report.error = Some(e.to_string());
             e.exit_code()
         }
@@ -278,15 +268,15 @@ pub fn main_with<A: clap::Args>(
             report.warnings = ctx.warnings.clone();
             match result {
                 Ok(o) => {
-                    report.status = "completed".into();
+                    report.status = ReportStatus::Completed;
                     report.frames = o.frames;
                     report.inbox = o.inbox;
                     report.extra = o.extra;
                     0
                 }
                 Err(e) => {
-                    complain!("error: {}: {e}", binary_name(name));
-                    report.status = "failed".into();
+                    complain!("error: {}: {e}", name.binary());
+                    report.status = ReportStatus::Failed;
                     report.error = Some(e.to_string());
                     e.exit_code()
                 }
@@ -302,7 +292,7 @@ pub fn main_with<A: clap::Args>(
         // The process did its job; the launcher notices the missing report and says so.
         complain!(
             "warning: {}: could not write {}: {e}",
-            binary_name(name),
+            name.binary(),
             report_path.display()
         );
     }
@@ -317,28 +307,14 @@ pub fn wakeup(s: &Scenario) -> ipc::Wakeup {
     }
 }
 
-/// The binary of a process: `plant` -> `plant-proc`; the recorder is `recorder`.
-pub fn binary_name(name: &str) -> String {
-    if name == "recorder" {
-        name.to_string()
-    } else {
-        format!("{name}-proc")
-    }
-}
-
-fn setup(name: &'static str, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
+fn setup(name: Process, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
     let scenario = scenario::load(&args.config).map_err(|e| ProcessError::Config(e.to_string()))?;
     let domain = RunDomain::new(args.run_id, &args.ipc_base)?;
     let delivery = match scenario.pipeline.mode {
         Mode::Lockstep => Delivery::Lossless,
         Mode::Realtime => Delivery::DropOldest,
     };
-    let endpoint = Endpoint::open(
-        &domain,
-        &format!("{name}-proc"),
-        delivery,
-        wakeup(&scenario),
-    )?;
+    let endpoint = Endpoint::open(&domain, name.binary(), delivery, wakeup(&scenario))?;
     let control = endpoint.subscriber::<RunControl>(Topic::Control, 8)?;
     Ok(Ctx {
         name,

@@ -79,3 +79,25 @@ pub fn pin(core: usize) -> bool {
         .find(|c| c.id == core)
         .is_some_and(core_affinity::set_for_current)
 }
+
+/// The cores the calling thread may run on now.
+pub fn allowed_cores() -> Vec<usize> {
+    core_affinity::get_core_ids()
+        .unwrap_or_default()
+        .iter()
+        .map(|c| c.id)
+        .collect()
+}
+
+/// Let the calling thread run on `cores` again (e.g. after [`pin`]).
+pub fn set_affinity(cores: &[usize]) {
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET and sched_setaffinity get a
+    // valid set of the size passed.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for c in cores {
+            libc::CPU_SET(*c, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+    }
+}

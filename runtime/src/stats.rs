@@ -8,8 +8,7 @@
 
 use hdrhistogram::Histogram;
 use ipc::{ProcessStats, Pub, StatLine, Topic, clock};
-
-const MAX_NS: u64 = 10_000_000_000;
+use latency::histogram as hist;
 
 struct Line {
     measurement: u32,
@@ -32,10 +31,6 @@ pub struct LiveStats {
     pub late_discarded: u64,
     /// Samples rejected so far.
     pub rejected: u64,
-}
-
-fn hist() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, MAX_NS, 3).expect("valid histogram bounds")
 }
 
 /// p50, p99, p99.9 of a histogram in one pass.
@@ -63,7 +58,7 @@ fn quantiles(h: &Histogram<u64>) -> (u64, u64, u64) {
 
 impl LiveStats {
     /// Stats of process number `process` (0 plant .. 3 actuator) for the given measurement
-    /// indices (`hil::latency::MEASUREMENTS` order).
+    /// ids (`latency::id`).
     pub fn new(
         endpoint: &ipc::Endpoint,
         process: u32,

@@ -6,10 +6,12 @@
 //! error that names the file, the field path and the allowed range, and never mid-run.
 #![warn(missing_docs)]
 
+mod pipeline;
 mod schema;
 pub mod seeding;
 mod validate;
 
+pub use pipeline::*;
 pub use schema::*;
 pub use validate::FieldError;
 

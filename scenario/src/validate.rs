@@ -1,5 +1,6 @@
 //! Range and consistency checks, run once at load.
 
+use crate::pipeline::*;
 use crate::schema::*;
 
 /// A field whose value is not allowed, with what is.
@@ -389,8 +390,9 @@ impl Scenario {
                 "allowed range [1, 2^64) ns (0 would restore the default slack)",
             ));
         }
-        for name in ["plant", "sensor", "controller", "actuator"] {
-            if let Some(prio) = rt.fifo_priority.get(name)
+        for process in Process::CHAIN {
+            let name = process.name();
+            if let Some(prio) = rt.fifo_priority.get(process)
                 && !(1..=99).contains(&prio)
             {
                 return Err(err(
@@ -399,7 +401,7 @@ impl Scenario {
                     "allowed range [1, 99]",
                 ));
             }
-            if let Some(core) = rt.cores.get(name)
+            if let Some(core) = rt.cores.get(process)
                 && core > 1023
             {
                 return Err(err(

@@ -6,6 +6,7 @@
 //! the model's units (rad, rad/s). Plain library, no IPC, no allocation per measurement.
 #![warn(missing_docs)]
 
+#[cfg(feature = "process")]
 pub mod process;
 
 use f16_model::{N_STATES, StateVector};
@@ -123,6 +124,16 @@ impl Sensor {
             }
         }
         y
+    }
+}
+
+/// Step 2 of the frame: the measurement of x(t_k).
+impl frame::Stage for Sensor {
+    type Input = StateVector;
+    type Output = StateVector;
+    type Error = std::convert::Infallible;
+    fn step(&mut self, _frame: u64, x: &StateVector) -> Result<StateVector, Self::Error> {
+        Ok(self.measure(x))
     }
 }
 

@@ -1,51 +1,60 @@
 //! The sensor in the process set: for each plant state, publish its measurement.
 
 use crate::Sensor;
-use ipc::{Measurement, PlantState, Topic, clock, flags, measurement as m};
-use runtime::{Ctx, Outcome, ProcessError};
+use f16_model::StateVector;
+use ipc::{Measurement, PlantState, flags};
+use latency::id;
+use runtime::drive::{Shell, drive};
+use runtime::{Ctx, Outcome, Process, ProcessError, StageReport};
+
+struct SensorShell(Sensor);
+
+impl Shell for SensorShell {
+    type Model = Sensor;
+    type In = PlantState;
+    type Out = Measurement;
+    const PROCESS: Process = Process::Sensor;
+    const INPUT: &'static str = "plant state";
+    const MEASUREMENTS: [u32; 2] = [id::HOP_PLANT_SENSOR, id::COMPUTE_SENSOR];
+
+    fn model(&mut self) -> &mut Sensor {
+        &mut self.0
+    }
+    fn decode(&self, s: &PlantState) -> StateVector {
+        s.state
+    }
+    fn encode(&mut self, y: &StateVector) -> Measurement {
+        Measurement {
+            measured: *y,
+            ..Measurement::default()
+        }
+    }
+    fn in_force(&self, last: &Measurement) -> Measurement {
+        *last
+    }
+    fn final_marker(&self, received: &PlantState, _last: &Measurement) -> Measurement {
+        Measurement {
+            flags: flags::FINAL | (received.flags & flags::DIVERGED),
+            ..Measurement::default()
+        }
+    }
+    fn set_timing(m: &mut Measurement, hop_ns: Option<u64>, compute_ns: u64, rejected: u32) {
+        m.hop_in_ns = hop_ns.unwrap_or(0);
+        m.compute_ns = compute_ns;
+        m.rejected = rejected;
+    }
+    fn report(&self) -> StageReport {
+        StageReport::None
+    }
+}
 
 /// Run until the plant's FINAL marker, then wait for the launcher's STOP.
 pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
-    let mut inbox = ctx.input::<PlantState>(Topic::State, "plant state")?;
-    let out = ctx.endpoint.publisher::<Measurement>(Topic::Measurement)?;
-    let mut sensor = Sensor::new(&ctx.scenario);
-    let mut stats = runtime::stats::LiveStats::new(
-        &ctx.endpoint,
-        1,
-        &[m::HOP_PLANT_SENSOR, m::COMPUTE_SENSOR],
-    )?;
-    let dt = ctx.scenario.base_period_s();
-    ctx.enter_realtime();
-    ctx.wait_start()?;
-    let watchdog = ctx.watchdog();
-    let mut frame = 0u64;
-    loop {
-        let Some(r) = inbox.next(frame, None, watchdog)? else {
-            continue;
-        };
-        let k = r.sample.header.frame;
-        if r.is_final() {
-            let m = Measurement {
-                flags: flags::FINAL | (r.sample.flags & flags::DIVERGED),
-                ..Measurement::default()
-            };
-            out.send(m, k, k as f64 * dt)?;
-            break;
-        }
-        let t0 = clock::monotonic_ns();
-        let y = sensor.measure(&r.sample.state);
-        let m = Measurement {
-            measured: y,
-            hop_in_ns: r.hop_ns(),
-            compute_ns: clock::monotonic_ns() - t0,
-            rejected: inbox.counters.rejected() as u32,
-            ..Measurement::default()
-        };
-        out.send(m, k, k as f64 * dt)?;
-        frame = k + 1;
-        stats.record(0, m.hop_in_ns);
-        stats.record(1, m.compute_ns);
-        stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
-    }
-    ctx.finish(&mut stats, frame, inbox.counters, serde_json::json!({}))
+    let sensor = Sensor::new(&ctx.scenario);
+    drive(
+        ctx,
+        SensorShell(sensor),
+        [0.0; f16_model::N_STATES],
+        Measurement::default(),
+    )
 }

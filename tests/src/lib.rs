@@ -74,10 +74,18 @@ impl Drop for Scratch {
     }
 }
 
-/// `summary.json` of a run directory.
-pub fn summary(dir: &str) -> serde_json::Value {
-    let text = std::fs::read_to_string(Path::new(dir).join("summary.json")).expect("summary.json");
-    serde_json::from_str(&text).expect("summary.json is JSON")
+pub use hil::launcher::Status;
+pub use hil::summary::{RunMode, RunSummary, SimSummary, Verdict};
+pub use runtime::Process;
+
+/// `summary.json` of a `hil run` directory, as the launcher's own type.
+pub fn summary(dir: &str) -> RunSummary {
+    hil::summary::read(&Path::new(dir).join("summary.json")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `summary.json` of a `hil sim` directory, as its own type.
+pub fn sim_summary(dir: &str) -> SimSummary {
+    hil::summary::read(&Path::new(dir).join("summary.json")).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Files of run `run_id` (hex) in /dev/shm.
@@ -165,21 +173,14 @@ pub fn sim_digest(s: &Scratch, scenario: &str) -> String {
     let out = s.join(&format!("sim-{scenario}"));
     let o = run_hil(&["sim", "--scenario", scenario, "--no-record", "--out", &out]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    summary(&out)["trajectory_digest"]
-        .as_str()
-        .unwrap()
-        .to_string()
+    sim_summary(&out).trajectory_digest
 }
 
 /// A run left nothing behind: no leftover files reported, nothing in /dev/shm.
-pub fn assert_clean(run: &serde_json::Value) {
-    let id = run["run_id"].as_str().unwrap();
-    assert!(
-        run["leftover_files"].as_array().unwrap().is_empty(),
-        "{:?}",
-        run["leftover_files"]
-    );
-    assert!(shm_files(id).is_empty(), "{:?}", shm_files(id));
+pub fn assert_clean(run: &RunSummary) {
+    assert!(run.leftover_files.is_empty(), "{:?}", run.leftover_files);
+    let shm = shm_files(&run.run_id);
+    assert!(shm.is_empty(), "{shm:?}");
 }
 
 /// Start `hil` with `args` in the background (stdout discarded).
@@ -246,19 +247,31 @@ pub fn next_run_is_clean(s: &Scratch, tag: &str) {
 /// Every deadline miss of a real-time run is counted once and explained by a cause. Tests
 /// that need a real-time run to finish give it an explicit miss budget and assert this
 /// accounting, never that the machine was quiet enough for zero misses.
-pub fn assert_misses_explained(run: &serde_json::Value) {
-    let misses = run["deadline"]["misses"].as_u64().expect("deadline.misses");
-    let causes: u64 = run["deadline"]["causes"]
-        .as_object()
-        .expect("deadline.causes")
-        .values()
-        .map(|c| c.as_u64().expect("a count"))
-        .sum();
+pub fn assert_misses_explained(run: &RunSummary) {
+    let causes: u64 = run.deadline.causes.values().sum();
     assert_eq!(
-        causes, misses,
-        "every miss explained: {}",
-        run["deadline"]["causes"]
+        causes, run.deadline.misses,
+        "every miss explained: {:?}",
+        run.deadline.causes
     );
+}
+
+/// A run's misses of one cause.
+pub fn misses_by(run: &RunSummary, cause: &str) -> u64 {
+    run.deadline.causes.get(cause).copied().unwrap_or(0)
+}
+
+/// A run's latency count of one measurement (0 when it has none).
+pub fn latency_count(run: &RunSummary, measurement: &str) -> u64 {
+    run.latency_ns.get(measurement).map_or(0, |p| p.count)
+}
+
+/// The report a process of the run left.
+pub fn report(run: &RunSummary, p: Process) -> &runtime::Report {
+    run.processes[&p]
+        .report
+        .as_ref()
+        .unwrap_or_else(|| panic!("{p} wrote no report"))
 }
 
 /// Busy loops at the default policy, one per core, for as long as the value lives.

@@ -1,231 +1,11 @@
-//! Every failure a user or the machine can cause ends in a clear message, a non-zero exit
-//! and intact files: broken configuration, bad command lines, a peer that dies or hangs,
-//! a diverging plant, a full disk, an overloaded machine.
+//! Every failure a peer or the machine can cause ends in a clear message, a non-zero exit
+//! and intact files: a peer that dies or hangs, a diverging plant, a full disk, an
+//! overloaded machine. (Bad input is `bad_input.rs`.)
 
 use hil_tests::*;
 use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
-
-const BASE: &str = r#"name = "broken"
-duration_s = 1.0
-[flight]
-vt_ft_s = 600.0
-altitude_ft = 10000.0
-[manoeuvre]
-"#;
-
-/// `(case, file text, what the one-line error must contain)`.
-fn broken_configs() -> Vec<(&'static str, String, &'static str)> {
-    let with = |extra: &str| format!("{BASE}{extra}\n");
-    let replace = |from: &str, to: &str| BASE.replace(from, to);
-    vec![
-        (
-            "unknown top-level field",
-            format!("colour = 3\n{BASE}"),
-            "unknown field `colour`",
-        ),
-        (
-            "unknown nested field",
-            with("[controller]\nk9 = 1.0"),
-            "controller.k9",
-        ),
-        (
-            "wrong type",
-            replace("vt_ft_s = 600.0", "vt_ft_s = \"fast\""),
-            "flight.vt_ft_s",
-        ),
-        (
-            "missing field",
-            replace("altitude_ft = 10000.0\n", ""),
-            "altitude_ft",
-        ),
-        ("missing section", replace("[manoeuvre]\n", ""), "manoeuvre"),
-        (
-            "negative duration",
-            replace("duration_s = 1.0", "duration_s = -1.0"),
-            "(0, 3600]",
-        ),
-        (
-            "NaN",
-            replace("duration_s = 1.0", "duration_s = nan"),
-            "finite",
-        ),
-        (
-            "infinity",
-            replace("vt_ft_s = 600.0", "vt_ft_s = inf"),
-            "flight.vt_ft_s",
-        ),
-        (
-            "period not whole frames",
-            with("[rates]\ncontroller_period_s = 0.0105"),
-            "whole number of base frames",
-        ),
-        (
-            "gain outside (-1, 1)",
-            with("[controller]\nk1 = [0.9, 1.2, 0.9]"),
-            "controller.k1[1]",
-        ),
-        (
-            "gain on the open bound",
-            with("[controller]\nk2 = [0.8, 0.8, 1.0]"),
-            "(-1, 1)",
-        ),
-        (
-            "zero neurons",
-            with("[controller.nn1]\nneurons = 0"),
-            "controller.nn1.neurons",
-        ),
-        (
-            "negative noise",
-            with("[sensor.noise_std]\nalpha_deg = -0.1"),
-            "sensor.noise_std.alpha_deg",
-        ),
-        (
-            "delay not whole frames",
-            with("[actuator]\ndelay_s = 0.0505"),
-            "actuator.delay_s",
-        ),
-        (
-            "adaptation gain 2",
-            with("[controller.nn2]\ngain_v = 2.0"),
-            "controller.nn2.gain_v",
-        ),
-        (
-            "damage factor above 1",
-            with("[[damage]]\nat_s = 0.5\nrudder = 1.5"),
-            "damage[0].rudder",
-        ),
-        (
-            "command outside the tables",
-            with("alpha = [{ at_s = 0.5, deg = 80.0 }]"),
-            "[-10, 45]",
-        ),
-        (
-            "xcg outside [0, 1]",
-            replace("altitude_ft = 10000.0", "altitude_ft = 10000.0\nxcg = 2.0"),
-            "flight.xcg",
-        ),
-        (
-            "input scale length",
-            with("[controller.nn1]\ninput_scale = [1.0, 2.0]"),
-            "expected 10 values",
-        ),
-        (
-            "covariance not positive definite",
-            with(
-                "[sensor.covariance]\nchannels = [\"alpha_deg\", \"q_deg_s\"]\nmatrix = [[1.0, 2.0], [2.0, 1.0]]",
-            ),
-            "positive definite",
-        ),
-        (
-            "polling in real time",
-            with("[pipeline]\nmode = \"realtime\"\nwait = \"poll\""),
-            "pipeline.wait",
-        ),
-        (
-            "FIFO priority 0",
-            with("[pipeline.realtime]\nfifo_priority = { plant = 0 }"),
-            "pipeline.realtime.fifo_priority.plant",
-        ),
-        ("empty file", String::new(), "empty"),
-        (
-            "not TOML",
-            "this is = = not toml".to_string(),
-            "broken.toml:1",
-        ),
-    ]
-}
-
-#[test]
-fn broken_configurations_fail_at_load_with_file_field_and_range() {
-    let s = Scratch::new("badcfg");
-    let mut cases = broken_configs();
-    cases.push((
-        "file that does not exist",
-        String::from("\u{0}missing"),
-        "cannot read",
-    ));
-    cases.push((
-        "unreadable file (a directory)",
-        String::from("\u{0}dir"),
-        "cannot read",
-    ));
-    assert!(cases.len() >= 20);
-    for (what, text, needle) in &cases {
-        let file = s.path.join("broken.toml");
-        let _ = std::fs::remove_file(&file);
-        let _ = std::fs::remove_dir_all(&file);
-        match text.as_str() {
-            "\u{0}missing" => {}
-            "\u{0}dir" => std::fs::create_dir_all(&file).unwrap(),
-            t => std::fs::write(&file, t).unwrap(),
-        }
-        for cmd in ["run", "sim"] {
-            let out = s.join(&format!("out-{cmd}"));
-            let o = run_hil(&[
-                cmd,
-                "--config",
-                file.to_str().unwrap(),
-                "--out",
-                &out,
-                "--ipc-base",
-                &s.ipc_base(),
-            ]);
-            let err = String::from_utf8_lossy(&o.stderr);
-            assert_eq!(o.status.code(), Some(2), "{what} ({cmd}): {err}");
-            assert!(err.contains("broken.toml"), "{what}: names the file: {err}");
-            assert!(err.contains(needle), "{what}: expected {needle:?} in {err}");
-            assert_eq!(err.trim_end().lines().count(), 1, "{what}: one line: {err}");
-            assert!(!err.contains("panicked"), "{what}: {err}");
-            assert!(
-                !Path::new(&out).exists(),
-                "{what}: nothing written before the config is valid"
-            );
-            assert!(o.stdout.is_empty(), "{what}: nothing started");
-        }
-    }
-}
-
-#[test]
-fn bad_command_lines_are_usage_errors() {
-    let s = Scratch::new("badcli");
-    let out = s.join("o");
-    let cases: Vec<(Vec<&str>, &str)> = vec![
-        (
-            vec!["run", "--scenario", "case9"],
-            "known: case1, case2, case3",
-        ),
-        (
-            vec!["run", "--scenario", "case1", "--config", "x.toml"],
-            "cannot be used with",
-        ),
-        (
-            vec!["run", "--record", "a.rrd", "--no-record"],
-            "cannot be used with",
-        ),
-        (vec!["run", "--mode", "fast"], "invalid value 'fast'"),
-        (
-            vec!["run", "--duration", "0.0005", "--out", &out],
-            "duration_s",
-        ),
-        (
-            vec!["run", "--out", "/proc/forbidden/dir"],
-            "--out: cannot create the output directory /proc/forbidden/dir",
-        ),
-        (vec!["sim", "--out", "/proc/forbidden/dir"], "--out"),
-    ];
-    for (args, needle) in cases {
-        let o = run_hil(&args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(needle),
-            "{args:?}: expected {needle:?} in {err}"
-        );
-        assert!(!err.contains("panicked"));
-    }
-}
 
 /// SIGKILL and SIGTERM of every child, in lockstep and real time, early and late in the
 /// run: the launcher stops the rest within a second, names the child and the signal,
@@ -277,16 +57,16 @@ fn a_dying_peer_aborts_the_run_cleanly_and_names_itself() {
                 assert!(!st.success(), "{case}");
                 assert!(took < Duration::from_secs(1), "{case}: hil took {took:?}");
                 let v = summary(&out);
-                assert_eq!(v["status"], "aborted", "{case}");
-                let reason = v["reason"].as_str().unwrap();
+                assert_eq!(v.status, Status::Aborted, "{case}");
+                let reason = v.reason.as_deref().unwrap();
                 assert!(reason.contains(&bin), "{case}: {reason}");
                 match sig {
                     libc::SIGKILL => assert!(reason.contains("SIGKILL"), "{case}: {reason}"),
                     _ => assert!(reason.contains("stopped by SIGTERM"), "{case}: {reason}"),
                 }
-                let id = v["run_id"].as_str().unwrap();
+                let id = &v.run_id;
                 assert!(shm_files(id).is_empty(), "{case}: {:?}", shm_files(id));
-                assert!(v["leftover_files"].as_array().unwrap().is_empty(), "{case}");
+                assert!(v.leftover_files.is_empty(), "{case}");
                 // What was written up to the abort is readable.
                 let c = std::process::Command::new(python())
                     .arg(script("check_latency.py"))
@@ -360,13 +140,13 @@ fn a_hung_peer_is_caught_by_the_watchdog_in_lockstep() {
             "{bin}: watchdog 1 s, took {took:?}"
         );
         let v = summary(&out);
-        assert_eq!(v["status"], "aborted", "{bin}");
-        let reason = v["reason"].as_str().unwrap();
+        assert_eq!(v.status, Status::Aborted, "{bin}");
+        let reason = v.reason.as_deref().unwrap();
         assert!(
             reason.contains("watchdog") && reason.contains(&format!("{bin} is not answering")),
             "{bin}: {reason}"
         );
-        assert!(shm_files(v["run_id"].as_str().unwrap()).is_empty());
+        assert!(shm_files(&v.run_id).is_empty());
     }
 }
 
@@ -403,22 +183,15 @@ fn a_hung_peer_in_real_time_holds_the_last_positions_then_aborts() {
     let (st, _) = wait_exit(&mut h, Duration::from_secs(8));
     assert!(!st.success());
     let v = summary(&out);
-    assert_eq!(v["status"], "aborted");
-    let reason = v["reason"].as_str().unwrap();
+    assert_eq!(v.status, Status::Aborted);
+    let reason = v.reason.as_deref().unwrap();
     assert!(
         reason.contains("plant-proc") && reason.contains("300 consecutive deadline misses"),
         "{reason}"
     );
-    let misses = v["deadline"]["misses"].as_u64().unwrap();
+    let misses = v.deadline.misses;
     assert!(misses >= 300, "{misses}");
-    assert!(
-        v["deadline"]["causes"]["no_positions"]
-            .as_u64()
-            .unwrap_or(0)
-            > 0,
-        "{}",
-        v["deadline"]["causes"]
-    );
+    assert!(misses_by(&v, "no_positions") > 0, "{:?}", v.deadline.causes);
     // Hold-last-value: over the missed frames the applied surfaces do not move.
     let csv = std::fs::read_to_string(Path::new(&out).join("trajectory.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();
@@ -434,7 +207,7 @@ fn a_hung_peer_in_real_time_holds_the_last_positions_then_aborts() {
         .map(|r| r.split(',').nth(col).unwrap())
         .collect();
     assert!(tail.windows(2).all(|w| w[0] == w[1]), "held positions");
-    assert!(shm_files(v["run_id"].as_str().unwrap()).is_empty());
+    assert!(shm_files(&v.run_id).is_empty());
 }
 
 /// The plant is the timing master: whatever a downstream stage does, it keeps its frames.
@@ -485,8 +258,8 @@ fn a_stopped_stage_never_stalls_the_real_time_plant() {
             unsafe { libc::kill(pid, libc::SIGCONT) };
             assert!(!st.success(), "{case}");
             let v = summary(&out);
-            assert_eq!(v["status"], "aborted", "{case}");
-            let reason = v["reason"].as_str().unwrap();
+            assert_eq!(v.status, Status::Aborted, "{case}");
+            let reason = v.reason.as_deref().unwrap();
             assert!(
                 reason.contains("plant-proc")
                     && reason.contains("consecutive deadline misses")
@@ -494,18 +267,12 @@ fn a_stopped_stage_never_stalls_the_real_time_plant() {
                 "{case}: {reason}"
             );
             assert!(
-                v["deadline"]["causes"]["no_positions"]
-                    .as_u64()
-                    .unwrap_or(0)
-                    > 0,
-                "{case}: {}",
-                v["deadline"]["causes"]
+                misses_by(&v, "no_positions") > 0,
+                "{case}: {:?}",
+                v.deadline.causes
             );
             assert_misses_explained(&v);
-            assert!(
-                shm_files(v["run_id"].as_str().unwrap()).is_empty(),
-                "{case}"
-            );
+            assert!(shm_files(&v.run_id).is_empty(), "{case}");
         }
     }
 }
@@ -526,12 +293,12 @@ fn a_diverging_plant_ends_the_run_as_diverged_with_its_time() {
     ]);
     assert!(!o.status.success());
     let v = summary(&out);
-    assert_eq!(v["status"], "aborted");
-    assert_eq!(v["reason"], "diverged");
-    assert_eq!(v["diverged"], true);
-    let t = v["diverged_at_s"].as_f64().unwrap();
+    assert_eq!(v.status, Status::Aborted);
+    assert_eq!(v.reason.as_deref(), Some("diverged"));
+    assert!(v.diverged);
+    let t = v.diverged_at_s.unwrap();
     assert!(t > 6.0 && t < 10.0, "{t}");
-    assert!(v["diverged_reason"].as_str().unwrap().contains("vt"));
+    assert!(v.diverged_reason.as_deref().unwrap().contains("vt"));
     assert_clean(&v);
 }
 
@@ -642,7 +409,7 @@ fn runs_are_private_to_their_user() {
     }
     let (st, _) = wait_exit(&mut h, Duration::from_secs(10));
     let v = summary(&out);
-    assert_eq!(v["status"], "completed", "{:?}", v["reason"]);
+    assert_eq!(v.status, Status::Completed, "{:?}", v.reason);
     assert_misses_explained(&v);
     assert!(st.success());
     assert!(seen > 0 && sockets > 0, "shm {seen}, sockets {sockets}");
@@ -690,12 +457,12 @@ fn an_overloaded_machine_counts_misses_and_lockstep_keeps_its_digest() {
     ]);
     let v = summary(&rt);
     assert_eq!(
-        v["status"],
-        "completed",
+        v.status,
+        Status::Completed,
         "{}",
         String::from_utf8_lossy(&o.stdout)
     );
-    assert_eq!(v["frames"], 3000);
+    assert_eq!(v.frames, 3000);
     assert_misses_explained(&v);
     let ls = s.join("ls");
     let o = run_hil(&[
@@ -711,8 +478,5 @@ fn an_overloaded_machine_counts_misses_and_lockstep_keeps_its_digest() {
         &s.ipc_base(),
     ]);
     assert!(o.status.success());
-    assert_eq!(
-        summary(&ls)["trajectory_digest"].as_str().unwrap(),
-        reference
-    );
+    assert_eq!(summary(&ls).trajectory_digest, reference);
 }

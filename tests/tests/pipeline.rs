@@ -30,24 +30,21 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
             String::from_utf8_lossy(&o.stderr)
         );
         let v = summary(&out);
-        assert_eq!(v["mode"], "lockstep");
-        assert_eq!(v["status"], "completed");
-        assert_eq!(v["frames"], 15000);
+        assert_eq!(v.mode, RunMode::Lockstep);
+        assert_eq!(v.status, Status::Completed);
+        assert_eq!(v.frames, 15000);
         assert_eq!(
-            v["trajectory_digest"].as_str().unwrap(),
-            reference,
+            v.trajectory_digest, reference,
             "{scenario}: process set differs from hil sim"
         );
-        assert_eq!(
-            v["monitor"]["trajectory_digest"].as_str().unwrap(),
-            reference
-        );
-        assert_eq!(v["monitor"]["frames_dropped"], 0);
-        assert_eq!(v["deadline"]["verdict"], "pass");
-        for p in ["plant", "sensor", "controller", "actuator"] {
-            assert_eq!(v["processes"][p]["exit_code"], 0, "{scenario} {p}");
-            assert_eq!(v["processes"][p]["report"]["inbox"]["wrong_run"], 0);
-            assert_eq!(v["processes"][p]["report"]["inbox"]["non_finite"], 0);
+        assert_eq!(v.monitor.trajectory_digest, reference);
+        assert_eq!(v.monitor.frames_dropped, 0);
+        assert_eq!(v.deadline.verdict, Verdict::Pass);
+        for p in Process::CHAIN {
+            let exit = v.processes[&p].exit.as_ref().expect("exit");
+            assert_eq!(exit.exit_code, Some(0), "{scenario} {p}");
+            assert_eq!(report(&v, p).inbox.wrong_run, 0);
+            assert_eq!(report(&v, p).inbox.non_finite, 0);
         }
         assert_clean(&v);
     }
@@ -74,22 +71,21 @@ fn a_three_second_realtime_run_completes_with_a_verdict() {
     ]);
     let wall = t.elapsed();
     let v = summary(&out);
-    assert_eq!(v["mode"], "realtime");
+    assert_eq!(v.mode, RunMode::Realtime);
     assert_eq!(
-        v["status"],
-        "completed",
+        v.status,
+        Status::Completed,
         "{}",
         String::from_utf8_lossy(&o.stdout)
     );
-    assert_eq!(v["frames"], 3000);
+    assert_eq!(v.frames, 3000);
     assert!(wall >= Duration::from_secs(3), "real time: {wall:?}");
-    let misses = v["deadline"]["misses"].as_u64().unwrap();
-    let verdict = v["deadline"]["verdict"].as_str().unwrap();
-    assert_eq!(
-        verdict == "pass",
-        misses <= v["deadline"]["budget"].as_u64().unwrap()
-    );
-    assert_eq!(o.status.success(), verdict == "pass");
+    let misses = v.deadline.misses;
+    let pass = v.deadline.verdict == Verdict::Pass;
+    assert_eq!(pass, misses <= v.deadline.budget);
+    assert_eq!(o.status.success(), pass);
+    assert_misses_explained(&v);
+    let verdict = if pass { "pass" } else { "fail" };
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         text.trim_end()
@@ -100,11 +96,25 @@ fn a_three_second_realtime_run_completes_with_a_verdict() {
         "{text}"
     );
     // Every frame appears once in the turnaround (or is a miss); hops count every frame.
-    let lat = &v["latency_ns"];
-    assert_eq!(lat["turnaround"]["count"].as_u64().unwrap() + misses, 3000);
-    assert_eq!(lat["hop_plant_sensor"]["count"], 3000);
-    assert_eq!(lat["wake_late_plant"]["count"], 3000);
+    assert_eq!(latency_count(&v, "turnaround") + misses, 3000);
+    assert_hops_count_every_frame(&v, 3000);
+    assert_eq!(latency_count(&v, "wake_late_plant"), 3000);
     assert_clean(&v);
+}
+
+/// In real time the plant -> sensor hop counts every frame the sensor measured: all of
+/// them, unless a stall of the machine made it skip some (the plant then misses them).
+fn assert_hops_count_every_frame(v: &RunSummary, frames: u64) {
+    let skipped = report(v, Process::Sensor).inbox.skipped;
+    assert_eq!(
+        latency_count(v, "hop_plant_sensor") + skipped,
+        frames,
+        "hops + frames the sensor skipped"
+    );
+    assert!(
+        skipped <= v.deadline.misses,
+        "a skipped frame is a missed frame"
+    );
 }
 
 #[test]
@@ -142,13 +152,19 @@ fn killing_any_child_stops_the_run_within_a_second_and_leaves_nothing() {
             "{bin}: hil took {took:?} to stop"
         );
         let v = summary(&out);
-        assert_eq!(v["status"], "aborted");
-        let reason = v["reason"].as_str().unwrap();
+        assert_eq!(v.status, Status::Aborted);
+        let reason = v.reason.as_deref().unwrap();
         assert!(
             reason.contains(&bin) && reason.contains("SIGKILL"),
             "{reason}"
         );
-        assert_eq!(v["processes"][child]["signal"], "SIGKILL");
+        let p = v
+            .processes
+            .iter()
+            .find(|(p, _)| p.name() == child)
+            .map(|(_, i)| i.exit.clone().expect("exit"))
+            .unwrap();
+        assert_eq!(p.signal.as_deref(), Some("SIGKILL"));
         assert_clean(&v);
         next_run_is_clean(&s, &format!("after-{child}"));
     }
@@ -182,43 +198,38 @@ fn two_runs_at_once_do_not_see_each_others_samples() {
     assert!(a.wait().unwrap().success());
     assert!(b.wait().unwrap().success());
     let (va, vb) = (summary(&o1), summary(&o2));
-    assert_ne!(va["run_id"], vb["run_id"]);
-    assert_eq!(va["trajectory_digest"].as_str().unwrap(), ref1);
-    assert_eq!(vb["trajectory_digest"].as_str().unwrap(), ref2);
+    assert_ne!(va.run_id, vb.run_id);
+    assert_eq!(va.trajectory_digest, ref1);
+    assert_eq!(vb.trajectory_digest, ref2);
     for v in [&va, &vb] {
         // Counts add up in lockstep: the frame-rate measurements every frame, the hops
         // into and out of the controller every controller frame.
-        let lat = &v["latency_ns"];
         for m in [
             "hop_plant_sensor",
             "hop_actuator_plant",
             "turnaround",
             "compute_plant",
         ] {
-            assert_eq!(lat[m]["count"], 15000, "{m}: {lat}");
+            assert_eq!(latency_count(v, m), 15000, "{m}: {:?}", v.latency_ns);
         }
         for m in [
             "hop_sensor_controller",
             "hop_controller_actuator",
             "compute_controller",
         ] {
-            assert_eq!(lat[m]["count"], 1500, "{m}: {lat}");
+            assert_eq!(latency_count(v, m), 1500, "{m}: {:?}", v.latency_ns);
         }
-        for p in ["plant", "sensor", "controller", "actuator"] {
-            let inbox = &v["processes"][p]["report"]["inbox"];
-            assert_eq!(inbox["wrong_run"], 0);
+        for p in Process::CHAIN {
+            let inbox = report(v, p).inbox;
+            assert_eq!(inbox.wrong_run, 0);
             // Every frame, plus the FINAL marker downstream of the plant; the actuator gets
             // fresh commands only (lockstep), one per controller frame.
             let expected = match p {
-                "plant" => 15000,
-                "actuator" => 1501,
+                Process::Plant => 15000,
+                Process::Actuator => 1501,
                 _ => 15001,
             };
-            assert_eq!(
-                inbox["accepted"].as_u64().unwrap(),
-                expected,
-                "{p}: {inbox}"
-            );
+            assert_eq!(inbox.accepted, expected, "{p}: {inbox:?}");
         }
         assert_clean(v);
     }
@@ -247,7 +258,7 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
     let v = summary(&out);
-    assert_eq!(v["latency_logs"].as_array().unwrap().len(), 10);
+    assert_eq!(v.latency_logs.len(), 10);
     let check = std::process::Command::new(python())
         .arg(script("check_latency.py"))
         .arg(&out)
@@ -260,7 +271,12 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
         String::from_utf8_lossy(&check.stderr)
     );
     let c: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
-    assert_eq!(c["measurements"]["hop_plant_sensor"]["count"], 3000);
+    // The independent reader counts what the summary counts.
+    assert_eq!(
+        c["measurements"]["hop_plant_sensor"]["count"],
+        latency_count(&v, "hop_plant_sensor")
+    );
+    assert_hops_count_every_frame(&v, 3000);
     assert!(
         c["measurements"]["turnaround"]["intervals"]
             .as_u64()
@@ -268,19 +284,10 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
             >= 3
     );
     // Counts add up: every frame once in the turnaround or as a miss; hops every frame.
-    let misses = v["deadline"]["misses"].as_u64().unwrap();
-    assert_eq!(
-        v["latency_ns"]["turnaround"]["count"].as_u64().unwrap() + misses,
-        3000
-    );
-    let causes: u64 = v["deadline"]["causes"]
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|x| x.as_u64().unwrap())
-        .sum();
-    assert_eq!(causes, misses, "every miss explained");
-    assert_eq!(v["latency_ns"]["compute_controller"]["count"], 300);
+    let misses = v.deadline.misses;
+    assert_eq!(latency_count(&v, "turnaround") + misses, 3000);
+    assert_misses_explained(&v);
+    assert_eq!(latency_count(&v, "compute_controller"), 300);
 }
 
 #[test]
@@ -314,9 +321,9 @@ fn lockstep_with_a_controller_period_longer_than_the_chain_queue_matches_hil_sim
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
     let v = summary(&run);
-    assert_eq!(v["trajectory_digest"], summary(&sim)["trajectory_digest"]);
-    assert_eq!(v["recording"]["dropped"], 0);
-    assert_eq!(v["monitor"]["samples_per_topic"]["command"], 751);
-    assert_eq!(v["latency_ns"]["hop_controller_actuator"]["count"], 750);
+    assert_eq!(v.trajectory_digest, sim_summary(&sim).trajectory_digest);
+    assert_eq!(v.recording.as_ref().map(|r| r.dropped), Some(0));
+    assert_eq!(v.monitor.samples_per_topic["command"], 751);
+    assert_eq!(latency_count(&v, "hop_controller_actuator"), 750);
     assert_clean(&v);
 }

@@ -24,16 +24,16 @@ fn a_lockstep_run_records_every_frame_and_reads_back() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
     let v = summary(&out);
-    let rec = &v["recording"];
-    assert_eq!(rec["dropped"], 0, "{rec}");
-    assert_eq!(rec["rows"], 6000);
-    assert_eq!(rec["complete"], true);
+    let rec = v.recording.as_ref().expect("recording");
+    assert_eq!(rec.dropped, 0, "{rec:?}");
+    assert_eq!(rec.rows, 6000);
+    assert!(rec.complete);
     for t in ["state", "measurement", "surfaces"] {
-        assert_eq!(rec["samples_per_topic"][t], 6001, "{t}: {rec}");
+        assert_eq!(rec.samples_per_topic[t], 6001, "{t}: {rec:?}");
     }
     // Lockstep: fresh commands only, one per controller frame, and the FINAL marker.
-    assert_eq!(rec["samples_per_topic"]["command"], 601, "{rec}");
-    assert!(rec["file"].as_str().unwrap().ends_with("run.rrd"));
+    assert_eq!(rec.samples_per_topic["command"], 601, "{rec:?}");
+    assert!(rec.file.as_deref().unwrap().ends_with("run.rrd"));
     let c = check_recording(&out, &["--latency"]);
     assert_eq!(c["frames"], 6000);
 }
@@ -53,7 +53,7 @@ fn hil_sim_records_the_same_entities() {
         &s.ipc_base(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(summary(&out)["recording"]["dropped"], 0);
+    assert_eq!(sim_summary(&out).recording.map(|r| r.dropped), Some(0));
     assert_eq!(check_recording(&out, &[])["frames"], 15000);
     // --no-record writes nothing.
     let none = s.join("none");
@@ -69,7 +69,7 @@ fn hil_sim_records_the_same_entities() {
     ]);
     assert!(o.status.success());
     assert!(!std::path::Path::new(&none).join("run.rrd").exists());
-    assert!(summary(&none)["recording"].is_null());
+    assert!(sim_summary(&none).recording.is_none());
 }
 
 #[test]
@@ -100,11 +100,11 @@ fn an_interrupted_run_leaves_a_valid_recording_up_to_that_point() {
     let st = h.wait().unwrap();
     assert!(!st.success());
     let v = summary(&out);
-    assert_eq!(v["status"], "aborted");
+    assert_eq!(v.status, Status::Aborted);
     assert!(
-        v["reason"].as_str().unwrap().contains("SIGINT"),
-        "{}",
-        v["reason"]
+        v.reason.as_deref().unwrap().contains("SIGINT"),
+        "{:?}",
+        v.reason
     );
     let c = check_recording(&out, &["--partial"]);
     let frames = c["frames"].as_u64().unwrap();

@@ -38,12 +38,12 @@ fn back_to_back_runs_leak_nothing() {
         std::fs::create_dir_all(&dir).unwrap();
         let cfg = dir.join("config.toml");
         std::fs::write(&cfg, scenario.to_toml()).unwrap();
-        let rec = hil::launcher::Recording {
+        let rec = hil::recording::Recording {
             file: (i % 2 == 0).then(|| dir.join("run.rrd")),
             ..Default::default()
         };
         let r = hil::launcher::launch(&scenario, &cfg, &dir, &base, &rec).unwrap();
-        assert_eq!(r.status, "completed", "run {i}: {:?}", r.reason);
+        assert_eq!(r.status, Status::Completed, "run {i}: {:?}", r.reason);
         assert!(r.leftovers.is_empty(), "run {i}: {:?}", r.leftovers);
         assert_eq!(count_dir("/dev/shm"), shm_before, "run {i}: /dev/shm grew");
         // Only the base's own clean-up lock stays.

@@ -1,20 +1,41 @@
-//! Recording `hil sim`: the in-process loop publishes each frame on the same topics the
+//! Recording `hil sim`: the in-process chain publishes each frame on the same topics the
 //! process set uses, and the same recorder process writes rerun. So a sim and a run record
 //! the same entity paths the same way, and `hil` itself never links rerun.
 
-use crate::launcher::{ChildExit, Kid, Recording, binary_dir, spawn_child};
+use crate::children::{ChildArgs, ChildExit, Kid, binary_dir, spawn_child};
+use crate::recording::{Recording, RecordingSummary};
 use crate::sim::SimOutcome;
+use frame::{FrameRecord, Process, Schedule};
 use ipc::{
     Command, Delivery, Endpoint, Measurement, PlantState, Pub, RunControl, RunDomain, RunLock,
     Surfaces, Topic, Wakeup, flags,
 };
-use report::metrics::FrameRecord;
 use scenario::Scenario;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+/// Why the recorder of a `hil sim` could not be started.
+#[derive(Debug, thiserror::Error)]
+pub enum FeedError {
+    /// The recorder binary is missing.
+    #[error(transparent)]
+    Find(#[from] crate::children::FindError),
+    /// The run's iceoryx2 domain or the publishers could not be set up.
+    #[error(transparent)]
+    Ipc(#[from] ipc::IpcError),
+    /// The recorder could not be started.
+    #[error(transparent)]
+    Spawn(#[from] crate::children::SpawnError),
+    /// It ended, or never subscribed, before the frames began.
+    #[error("{0}")]
+    Connect(String),
+    /// The scenario's initial condition could not be trimmed.
+    #[error("initial trim: {0}")]
+    Trim(#[from] f16_model::TrimError),
+}
+
 /// The recorder of one `hil sim` run and the publishers feeding it.
-pub struct SimRecorder {
+pub struct SimFeed {
     domain: RunDomain,
     _lock: RunLock,
     // Ports before the endpoint: they are dropped first.
@@ -27,15 +48,10 @@ pub struct SimRecorder {
     kid: Kid,
     prev_surfaces: [f64; 4],
     dt_s: f64,
-    /// Frames between published commands ([`scenario::Scenario::command_step`]).
-    command_step: u64,
+    schedule: Schedule,
 }
 
-fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
-}
-
-impl SimRecorder {
+impl SimFeed {
     /// Start the recorder for `scenario` (its resolved config at `config`) writing into
     /// `dir`, and wait until it is subscribed.
     pub fn start(
@@ -44,29 +60,27 @@ impl SimRecorder {
         dir: &Path,
         ipc_base: &Path,
         rec: &Recording,
-    ) -> Result<Self, String> {
-        let bins = binary_dir().map_err(err)?;
+    ) -> Result<Self, FeedError> {
+        let bins = binary_dir()?;
         ipc::remove_stale_runs(ipc_base);
-        let run_id = crate::launcher::random_run_id();
-        let domain = RunDomain::new(run_id, ipc_base).map_err(err)?;
-        let lock = domain.lock().map_err(err)?;
+        let run_id = crate::children::random_run_id();
+        let domain = RunDomain::new(run_id, ipc_base)?;
+        let lock = domain.lock()?;
         // Lossless: the simulation waits for the recorder rather than dropping frames.
-        let endpoint =
-            Endpoint::open(&domain, "hil-sim", Delivery::Lossless, Wakeup::Poll).map_err(err)?;
-        let state = endpoint.publisher(Topic::State).map_err(err)?;
-        let measurement = endpoint.publisher(Topic::Measurement).map_err(err)?;
-        let command = endpoint.publisher(Topic::Command).map_err(err)?;
-        let surfaces = endpoint.publisher(Topic::Surfaces).map_err(err)?;
-        let control = endpoint.publisher(Topic::Control).map_err(err)?;
-        let mut kid = spawn_child(
-            &bins,
-            "recorder",
+        let endpoint = Endpoint::open(&domain, "hil-sim", Delivery::Lossless, Wakeup::Poll)?;
+        let state = endpoint.publisher(Topic::State)?;
+        let measurement = endpoint.publisher(Topic::Measurement)?;
+        let command = endpoint.publisher(Topic::Command)?;
+        let surfaces = endpoint.publisher(Topic::Surfaces)?;
+        let control = endpoint.publisher(Topic::Control)?;
+        let args = ChildArgs {
+            bins: &bins,
             config,
             dir,
             ipc_base,
             run_id,
-            &rec.args(),
-        )?;
+        };
+        let mut kid = spawn_child(&args, Process::Recorder, &rec.args())?;
         let until = Instant::now() + Duration::from_secs_f64(scenario.pipeline.connect_timeout_s);
         let subscribed = |p: (usize, usize)| p.1 >= 1;
         while !(subscribed(state.connections())
@@ -76,26 +90,29 @@ impl SimRecorder {
             && subscribed(control.connections()))
         {
             if let Ok(Some(s)) = kid.child.try_wait() {
-                return Err(format!(
-                    "recorder {} before it connected",
-                    ChildExit::from_status(s, false).describe()
-                ));
+                return Err(FeedError::Connect(format!(
+                    "recorder {} before it connected{}",
+                    ChildExit::from_status(s, false).describe(),
+                    kid.last_error()
+                        .map(|l| format!(": {l}"))
+                        .unwrap_or_default()
+                )));
             }
             if Instant::now() > until {
                 let _ = kid.child.kill();
-                return Err("the recorder did not connect in time".into());
+                return Err(FeedError::Connect(
+                    "the recorder did not connect in time".into(),
+                ));
             }
             std::thread::sleep(Duration::from_millis(2));
         }
-        control
-            .send_raw(RunControl {
-                run_id,
-                command: RunControl::START,
-                reserved: 0,
-                t0_ns: ipc::clock::monotonic_ns(),
-            })
-            .map_err(err)?;
-        let trim = scenario.trim().map_err(err)?;
+        control.send_raw(RunControl {
+            run_id,
+            command: RunControl::START,
+            reserved: 0,
+            t0_ns: ipc::clock::monotonic_ns(),
+        })?;
+        let trim = scenario.trim()?;
         Ok(Self {
             domain,
             _lock: lock,
@@ -108,7 +125,7 @@ impl SimRecorder {
             kid,
             prev_surfaces: trim.control.as_array(),
             dt_s: scenario.base_period_s(),
-            command_step: scenario.command_step(),
+            schedule: Schedule::of(scenario),
         })
     }
 
@@ -128,23 +145,15 @@ impl SimRecorder {
             ..Measurement::default()
         };
         self.measurement.send(m, k, t).map_err(io)?;
-        let mut c = Command {
-            command: r.command.as_array(),
-            ..Command::default()
+        let c = match &r.controller {
+            Some(o) => Command::from(o),
+            None => Command {
+                command: r.command.as_array(),
+                ..Command::default()
+            },
         };
-        if let Some(o) = &r.controller {
-            c.reference_rad = o.reference_rad;
-            c.virtual_rates_rad_s = o.virtual_rates_rad_s;
-            c.nn1_output = o.nn1_output;
-            c.nn2_output = o.nn2_output;
-            c.eps1 = o.eps1;
-            c.eps2 = o.eps2;
-            c.nn_norms = o.nn_norms;
-            c.condition = o.condition;
-            c.flags = flags::FRESH | if o.held { flags::HELD } else { 0 };
-        }
-        // The command topic as the process set fills it (see `Scenario::command_step`).
-        if k.is_multiple_of(self.command_step) {
+        // The command topic as the process set fills it (see `Schedule::publishes`).
+        if self.schedule.publishes(Process::Controller, k) {
             self.command.send(c, k, t).map_err(io)?;
         }
         let p = Surfaces {
@@ -156,13 +165,9 @@ impl SimRecorder {
         Ok(())
     }
 
-    /// Publish the FINAL markers, stop the recorder, wait for it, and clean up. Returns its
-    /// exit and report.
-    pub fn finish(
-        mut self,
-        outcome: &SimOutcome,
-        dir: &Path,
-    ) -> (ChildExit, Option<serde_json::Value>) {
+    /// Publish the FINAL markers, stop the recorder, wait for it, and clean up. Returns what
+    /// it recorded.
+    pub fn finish(mut self, outcome: &SimOutcome, dir: &Path) -> RecordingSummary {
         let k = outcome.flight.frames;
         let t = k as f64 * self.dt_s;
         let fin = flags::FINAL
@@ -215,6 +220,6 @@ impl SimRecorder {
         let domain = self.domain.clone();
         drop(self);
         domain.remove_all();
-        (exit, report)
+        RecordingSummary::new(&exit, report.as_ref())
     }
 }

@@ -1,24 +1,84 @@
-//! Latency, jitter and compute time of a run, from the timing fields the processes put in
-//! their samples: every sample is recorded (no sampling) into an HdrHistogram at 1 ns
-//! resolution over 1 ns .. 10 s with 3 significant digits.
+//! The latency measurements of a run, in one place: their names and ids (the ids travel in
+//! the processes' stats samples), the histogram every one is recorded in (HdrHistogram,
+//! 1 ns .. 10 s, 3 significant digits: every sample, no sampling), percentiles, the
+//! standard interval logs, and the table `hil run` prints. Plain library, no IPC: what a
+//! sample's timing fields mean is the monitor's business.
+#![warn(missing_docs)]
 
-use hdrhistogram::Histogram;
+pub use hdrhistogram::Histogram;
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder;
-use ipc::{Command, Measurement, PlantState, Surfaces, flags, measurement as m};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// Highest trackable value [ns]: 10 s.
+/// Highest trackable value [ns]: 10 s. Larger values are clamped to it and still counted.
 pub const MAX_NS: u64 = 10_000_000_000;
 
-/// The measurements, in report order (shared with the processes' stats).
-pub use ipc::MEASUREMENTS;
+/// Significant digits of every histogram.
+pub const SIGNIFICANT_DIGITS: u8 = 3;
+
+/// The histogram every measurement is recorded in: 1 ns .. [`MAX_NS`], 3 digits.
+pub fn histogram() -> Histogram<u64> {
+    // The bounds are constants that satisfy hdrhistogram's preconditions (1 <= low,
+    // high >= 2 low, digits <= 5), so this cannot fail.
+    Histogram::new_with_bounds(1, MAX_NS, SIGNIFICANT_DIGITS).expect("constant valid bounds")
+}
+
+/// The latency measurements of a run, `(name, what)`; their index is the measurement's id
+/// (see [`id`]), as carried in the processes' stats samples.
+pub const MEASUREMENTS: [(&str, &str); 10] = [
+    (
+        "hop_plant_sensor",
+        "plant -> sensor: receive minus publish time",
+    ),
+    ("hop_sensor_controller", "sensor -> controller"),
+    ("hop_controller_actuator", "controller -> actuator"),
+    ("hop_actuator_plant", "actuator -> plant"),
+    (
+        "turnaround",
+        "plant publishes x(t_k) -> plant receives frame k's positions",
+    ),
+    ("compute_plant", "plant: RK4 step and envelope check"),
+    ("compute_sensor", "sensor: one measurement"),
+    (
+        "compute_controller",
+        "controller: one control-law step (controller frames)",
+    ),
+    ("compute_actuator", "actuator: one frame"),
+    (
+        "wake_late_plant",
+        "plant: wake-up lateness against t0 + k dt (real-time mode)",
+    ),
+];
+
+/// Ids of [`MEASUREMENTS`].
+pub mod id {
+    /// plant -> sensor hop.
+    pub const HOP_PLANT_SENSOR: u32 = 0;
+    /// sensor -> controller hop.
+    pub const HOP_SENSOR_CONTROLLER: u32 = 1;
+    /// controller -> actuator hop.
+    pub const HOP_CONTROLLER_ACTUATOR: u32 = 2;
+    /// actuator -> plant hop.
+    pub const HOP_ACTUATOR_PLANT: u32 = 3;
+    /// Frame turnaround.
+    pub const TURNAROUND: u32 = 4;
+    /// Plant compute.
+    pub const COMPUTE_PLANT: u32 = 5;
+    /// Sensor compute.
+    pub const COMPUTE_SENSOR: u32 = 6;
+    /// Controller compute.
+    pub const COMPUTE_CONTROLLER: u32 = 7;
+    /// Actuator compute.
+    pub const COMPUTE_ACTUATOR: u32 = 8;
+    /// Plant wake-up lateness.
+    pub const WAKE_LATE_PLANT: u32 = 9;
+}
 
 /// Percentiles of one measurement [ns].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct Percentiles {
     /// Samples recorded.
     pub count: u64,
@@ -54,11 +114,58 @@ impl Percentiles {
     }
 }
 
-/// One histogram per measurement, and optionally its interval log.
+/// One histogram per measurement over the whole run, and optionally its interval log.
 pub struct Latency {
     hist: Vec<Histogram<u64>>,
-    realtime: bool,
     logs: Option<IntervalLogs>,
+}
+
+impl Latency {
+    /// Empty histograms. With `log_dir` (and the base period), every measurement also gets
+    /// an interval log there.
+    pub fn new(log_dir: Option<(&Path, f64)>) -> std::io::Result<Self> {
+        Ok(Self {
+            hist: MEASUREMENTS.iter().map(|_| histogram()).collect(),
+            logs: log_dir
+                .map(|(d, dt)| IntervalLogs::open(d, dt))
+                .transpose()?,
+        })
+    }
+
+    /// Record value `v` [ns] of measurement `id`, made in frame `frame`. Values above 10 s
+    /// are clamped to it (and still counted); 0 is recorded as 1 ns.
+    pub fn record(&mut self, id: u32, v: u64, frame: u64) {
+        let v = v.max(1);
+        let i = id as usize;
+        if let Some(h) = self.hist.get_mut(i) {
+            h.saturating_record(v);
+            if let Some(l) = &mut self.logs {
+                l.record(i, v, frame);
+            }
+        }
+    }
+
+    /// Write the last intervals and close the logs; returns the files written.
+    pub fn finish_logs(&mut self) -> Result<Vec<PathBuf>, String> {
+        self.logs
+            .as_mut()
+            .map_or(Ok(Vec::new()), IntervalLogs::finish)
+    }
+
+    /// Percentiles of every measurement with samples, by name.
+    pub fn summary(&self) -> BTreeMap<String, Percentiles> {
+        MEASUREMENTS
+            .iter()
+            .zip(&self.hist)
+            .filter(|(_, h)| !h.is_empty())
+            .map(|((n, _), h)| (n.to_string(), Percentiles::of(h)))
+            .collect()
+    }
+
+    /// The histograms, in [`MEASUREMENTS`] order.
+    pub fn histograms(&self) -> &[Histogram<u64>] {
+        &self.hist
+    }
 }
 
 /// The `DIR/latency/<measurement>.hlog` files: the standard HdrHistogram interval log (V2
@@ -66,7 +173,7 @@ pub struct Latency {
 /// tools (the Java `HistogramLogProcessor`, Python `hdrh`) read them.
 struct IntervalLogs {
     files: Vec<Option<std::io::BufWriter<std::fs::File>>>,
-    paths: Vec<std::path::PathBuf>,
+    paths: Vec<PathBuf>,
     interval: Vec<Histogram<u64>>,
     current: Vec<u64>,
     dt_s: f64,
@@ -83,7 +190,7 @@ impl IntervalLogs {
                 .iter()
                 .map(|(n, _)| dir.join(format!("{n}.hlog")))
                 .collect(),
-            interval: MEASUREMENTS.iter().map(|_| new_hist()).collect(),
+            interval: MEASUREMENTS.iter().map(|_| histogram()).collect(),
             current: vec![0; MEASUREMENTS.len()],
             dt_s,
             serializer: V2DeflateSerializer::new(),
@@ -136,7 +243,7 @@ impl IntervalLogs {
         self.interval[i].reset();
     }
 
-    fn finish(&mut self) -> Result<Vec<std::path::PathBuf>, String> {
+    fn finish(&mut self) -> Result<Vec<PathBuf>, String> {
         for i in 0..MEASUREMENTS.len() {
             self.write(i);
         }
@@ -158,99 +265,8 @@ impl IntervalLogs {
     }
 }
 
-fn new_hist() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, MAX_NS, 3).expect("valid histogram bounds")
-}
-
-impl Latency {
-    /// Empty histograms; the wake-up lateness only counts in real-time mode. With
-    /// `log_dir`, every measurement also gets an interval log there.
-    pub fn new(realtime: bool, log_dir: Option<(&Path, f64)>) -> std::io::Result<Self> {
-        Ok(Self {
-            hist: MEASUREMENTS.iter().map(|_| new_hist()).collect(),
-            realtime,
-            logs: log_dir
-                .map(|(d, dt)| IntervalLogs::open(d, dt))
-                .transpose()?,
-        })
-    }
-
-    fn rec(&mut self, i: u32, v: u64, frame: u64) {
-        // Values above 10 s are clamped to it (and still counted); 0 is recorded as 1 ns.
-        let v = v.max(1);
-        self.hist[i as usize].saturating_record(v);
-        if let Some(l) = &mut self.logs {
-            l.record(i as usize, v, frame);
-        }
-    }
-
-    /// Write the last intervals and close the logs; returns the files written.
-    pub fn finish_logs(&mut self) -> Result<Vec<std::path::PathBuf>, String> {
-        self.logs
-            .as_mut()
-            .map_or(Ok(Vec::new()), IntervalLogs::finish)
-    }
-
-    /// A plant state: carries frame k-1's hop, turnaround and compute, and frame k's
-    /// wake-up lateness. The first state has no previous frame.
-    pub fn plant(&mut self, s: &PlantState) {
-        let k = s.header.frame;
-        if k > 0 {
-            if s.flags & flags::PREV_MISSED == 0 {
-                self.rec(m::HOP_ACTUATOR_PLANT, s.hop_in_prev_ns, k - 1);
-                self.rec(m::TURNAROUND, s.turnaround_prev_ns, k - 1);
-            }
-            self.rec(m::COMPUTE_PLANT, s.compute_prev_ns, k - 1);
-        }
-        if self.realtime && s.flags & flags::FINAL == 0 {
-            self.rec(m::WAKE_LATE_PLANT, s.wake_late_ns, k);
-        }
-    }
-
-    /// A measurement (not the FINAL marker).
-    pub fn sensor(&mut self, meas: &Measurement) {
-        let k = meas.header.frame;
-        self.rec(m::HOP_PLANT_SENSOR, meas.hop_in_ns, k);
-        self.rec(m::COMPUTE_SENSOR, meas.compute_ns, k);
-    }
-
-    /// A command (not the FINAL marker).
-    pub fn controller(&mut self, c: &Command) {
-        let k = c.header.frame;
-        self.rec(m::HOP_SENSOR_CONTROLLER, c.hop_in_ns, k);
-        if c.flags & flags::FRESH != 0 {
-            self.rec(m::COMPUTE_CONTROLLER, c.compute_ns, k);
-        }
-    }
-
-    /// Surface positions (not the FINAL marker). Only positions made on receipt of a
-    /// command carry a controller -> actuator hop (in lockstep: controller frames).
-    pub fn actuator(&mut self, s: &Surfaces) {
-        let k = s.header.frame;
-        if s.flags & flags::COMMAND_RECEIVED != 0 {
-            self.rec(m::HOP_CONTROLLER_ACTUATOR, s.hop_in_ns, k);
-        }
-        self.rec(m::COMPUTE_ACTUATOR, s.compute_ns, k);
-    }
-
-    /// Percentiles of every measurement with samples.
-    pub fn summary(&self) -> BTreeMap<&'static str, Percentiles> {
-        MEASUREMENTS
-            .iter()
-            .zip(&self.hist)
-            .filter(|(_, h)| !h.is_empty())
-            .map(|((n, _), h)| (*n, Percentiles::of(h)))
-            .collect()
-    }
-
-    /// The histograms, in [`MEASUREMENTS`] order.
-    pub fn histograms(&self) -> &[Histogram<u64>] {
-        &self.hist
-    }
-}
-
 /// The latency table `hil run` prints: a row a measurement, in microseconds.
-pub fn table(summary: &BTreeMap<&'static str, Percentiles>) -> String {
+pub fn table(summary: &BTreeMap<String, Percentiles>) -> String {
     use std::fmt::Write as _;
     let mut o = String::new();
     let _ = writeln!(

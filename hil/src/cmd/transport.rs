@@ -6,35 +6,20 @@
 //! other. One-way latency is receive time minus the header's publish time, on the same
 //! CLOCK_MONOTONIC, exactly as the pipeline measures its hops.
 
-use crate::cli::{CliError, PongArgs, TransportBenchArgs};
-use crate::latency::{MAX_NS, Percentiles};
-use hdrhistogram::Histogram;
+use crate::args::{PongArgs, Transport, TransportBenchArgs};
+use crate::error::CliError;
 use ipc::{Delivery, Endpoint, PlantState, RunDomain, Topic, Wakeup, clock};
+use latency::{Percentiles, histogram as hist};
 use std::io::{Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::process::{Command, ExitCode, Stdio};
 use std::time::Duration;
 
-/// Transport of one benchmark row.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Transport {
-    /// ipc layer, the receiver sleeps on an iceoryx2 event.
-    Event,
-    /// ipc layer, the receiver spins on its queue.
-    Poll,
-    /// A Unix stream socket carrying the same payload bytes (the baseline).
-    Socket,
-}
-
 const PAYLOAD: usize = std::mem::size_of::<PlantState>();
-
-fn hist() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, MAX_NS, 3).expect("histogram bounds")
-}
 
 fn pin(core: Option<usize>) {
     if let Some(c) = core {
-        let _ = crate::pin_to_core(c);
+        let _ = runtime::sched::pin(c);
     }
 }
 
@@ -112,7 +97,6 @@ struct Row {
 }
 
 fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, CliError> {
-    let fail = |e: String| CliError::Failed(anyhow::anyhow!(e));
     let (ping_core, pong_core) = if pinned {
         (Some(0), Some(1))
     } else {
@@ -146,85 +130,20 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
         .spawn()
         .map_err(|e| fail(format!("starting the pong process: {e}")))?;
     // Pin only this thread; unpin after the row so the next row starts free.
-    let saved = core_affinity_current();
+    let saved = runtime::sched::allowed_cores();
     pin(ping_core);
     let mut rtt = hist();
     let mut one = hist();
     let total = a.warmup + a.samples;
-    let result = (|| -> Result<(), CliError> {
-        match t {
-            Transport::Socket => {
-                let Some(l) = &listener else { return Ok(()) };
-                let (mut s, _) = l.accept().map_err(|e| fail(format!("accept: {e}")))?;
-                let mut buf = [0u8; PAYLOAD];
-                for i in 0..total {
-                    let sent = clock::monotonic_ns();
-                    buf[..8].copy_from_slice(&sent.to_le_bytes());
-                    s.write_all(&buf).map_err(|e| fail(e.to_string()))?;
-                    s.read_exact(&mut buf).map_err(|e| fail(e.to_string()))?;
-                    let back = clock::monotonic_ns();
-                    if i >= a.warmup {
-                        rtt.saturating_record((back - sent).max(1));
-                        let ow = u64::from_le_bytes(buf[8..16].try_into().unwrap_or_default());
-                        one.saturating_record(ow.max(1));
-                    }
-                }
-            }
-            _ => {
-                let domain =
-                    RunDomain::new(run_id, &a.ipc_base).map_err(|e| fail(e.to_string()))?;
-                let _lock = domain.lock().map_err(|e| fail(e.to_string()))?;
-                let wake = if t == Transport::Event {
-                    Wakeup::Event
-                } else {
-                    Wakeup::Poll
-                };
-                {
-                    let ep = Endpoint::open(&domain, "bench-ping", Delivery::DropOldest, wake)
-                        .map_err(|e| fail(e.to_string()))?;
-                    let publisher = ep
-                        .publisher::<PlantState>(Topic::BenchPing)
-                        .map_err(|e| fail(e.to_string()))?;
-                    let sub = ep
-                        .subscriber::<PlantState>(Topic::BenchPong, 16)
-                        .map_err(|e| fail(e.to_string()))?;
-                    let until = std::time::Instant::now() + Duration::from_secs(10);
-                    while publisher.connections().1 < 1 || sub.connections().0 < 1 {
-                        if std::time::Instant::now() > until {
-                            return Err(fail("the pong process did not connect".into()));
-                        }
-                        std::thread::sleep(Duration::from_millis(1));
-                    }
-                    for i in 0..total {
-                        let sent = publisher
-                            .send(PlantState::default(), i as u64, 0.0)
-                            .map_err(|e| fail(e.to_string()))?;
-                        let reply = loop {
-                            if let Some(r) = sub.try_recv().map_err(|e| fail(e.to_string()))? {
-                                break r;
-                            }
-                            if t == Transport::Event {
-                                sub.wait(Duration::from_millis(100))
-                                    .map_err(|e| fail(e.to_string()))?;
-                            } else {
-                                std::hint::spin_loop();
-                            }
-                        };
-                        let back = clock::monotonic_ns();
-                        if i >= a.warmup {
-                            rtt.saturating_record((back - sent).max(1));
-                            one.saturating_record(reply.hop_in_prev_ns.max(1));
-                        }
-                    }
-                    let _ = publisher.send(PlantState::default(), u64::MAX, 0.0);
-                }
-                let _ = child.wait();
-                domain.remove_all();
-            }
-        }
-        Ok(())
-    })();
-    restore_affinity(&saved);
+    let mut h = [&mut rtt, &mut one];
+    let result = match (&listener, t) {
+        (Some(l), Transport::Socket) => ping_socket(l, a.warmup, total, &mut h),
+        (_, Transport::Socket) => Ok(()),
+        _ => ping_ipc(a, run_id, t, total, &mut h).map(|()| {
+            let _ = child.wait();
+        }),
+    };
+    runtime::sched::set_affinity(&saved);
     drop(listener);
     let _ = std::fs::remove_file(&sock);
     let _ = child.kill();
@@ -246,23 +165,88 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
     })
 }
 
-fn core_affinity_current() -> Vec<usize> {
-    core_affinity::get_core_ids()
-        .unwrap_or_default()
-        .iter()
-        .map(|c| c.id)
-        .collect()
+fn fail(e: impl std::fmt::Display) -> CliError {
+    CliError::failed(e)
 }
 
-fn restore_affinity(cores: &[usize]) {
-    // SAFETY: building a cpu_set_t and applying it to the calling thread.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for c in cores {
-            libc::CPU_SET(*c, &mut set);
+/// The socket baseline's ping side: `total` round trips, the last `total - warmup`
+/// recorded into `h` (round trip, one way).
+fn ping_socket(
+    l: &UnixListener,
+    warmup: usize,
+    total: usize,
+    h: &mut [&mut latency::Histogram<u64>; 2],
+) -> Result<(), CliError> {
+    let (mut s, _) = l.accept().map_err(|e| fail(format!("accept: {e}")))?;
+    let mut buf = [0u8; PAYLOAD];
+    for i in 0..total {
+        let sent = clock::monotonic_ns();
+        buf[..8].copy_from_slice(&sent.to_le_bytes());
+        s.write_all(&buf).map_err(fail)?;
+        s.read_exact(&mut buf).map_err(fail)?;
+        let back = clock::monotonic_ns();
+        if i >= warmup {
+            h[0].saturating_record((back - sent).max(1));
+            let ow = u64::from_le_bytes(buf[8..16].try_into().unwrap_or_default());
+            h[1].saturating_record(ow.max(1));
         }
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
     }
+    Ok(())
+}
+
+/// The ipc rows' ping side, over the project's own ports in a domain of their own.
+fn ping_ipc(
+    a: &TransportBenchArgs,
+    run_id: u64,
+    t: Transport,
+    total: usize,
+    h: &mut [&mut latency::Histogram<u64>; 2],
+) -> Result<(), CliError> {
+    let domain = RunDomain::new(run_id, &a.ipc_base).map_err(fail)?;
+    let _lock = domain.lock().map_err(fail)?;
+    let wake = if t == Transport::Event {
+        Wakeup::Event
+    } else {
+        Wakeup::Poll
+    };
+    let result = (|| {
+        let ep = Endpoint::open(&domain, "bench-ping", Delivery::DropOldest, wake).map_err(fail)?;
+        let publisher = ep.publisher::<PlantState>(Topic::BenchPing).map_err(fail)?;
+        let sub = ep
+            .subscriber::<PlantState>(Topic::BenchPong, 16)
+            .map_err(fail)?;
+        let until = std::time::Instant::now() + Duration::from_secs(10);
+        while publisher.connections().1 < 1 || sub.connections().0 < 1 {
+            if std::time::Instant::now() > until {
+                return Err(fail("the pong process did not connect"));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        for i in 0..total {
+            let sent = publisher
+                .send(PlantState::default(), i as u64, 0.0)
+                .map_err(fail)?;
+            let reply = loop {
+                if let Some(r) = sub.try_recv().map_err(fail)? {
+                    break r;
+                }
+                if t == Transport::Event {
+                    sub.wait(Duration::from_millis(100)).map_err(fail)?;
+                } else {
+                    std::hint::spin_loop();
+                }
+            };
+            let back = clock::monotonic_ns();
+            if i >= a.warmup {
+                h[0].saturating_record((back - sent).max(1));
+                h[1].saturating_record(reply.hop_in_prev_ns.max(1));
+            }
+        }
+        let _ = publisher.send(PlantState::default(), u64::MAX, 0.0);
+        Ok(())
+    })();
+    domain.remove_all();
+    result
 }
 
 /// `hil bench transport`.
@@ -270,7 +254,7 @@ pub fn transport(a: &TransportBenchArgs) -> Result<ExitCode, CliError> {
     if a.samples == 0 {
         return Err(CliError::Usage("--samples: must be at least 1".into()));
     }
-    let cores = core_affinity_current().len();
+    let cores = runtime::sched::allowed_cores().len();
     let mut rows = Vec::new();
     for pinned in [false, true] {
         if pinned && cores < 2 {

@@ -1,6 +1,7 @@
 //! `hil model derivs` and `hil model trim`.
 
-use crate::cli::{CliError, DerivsArgs, ModelArgs, TrimArgs};
+use crate::args::{DerivsArgs, ModelArgs, TrimArgs};
+use crate::error::CliError;
 use crate::numfmt::sig;
 use f16_model::{
     AeroAdjust, CONTROL_LIMITS, CONTROL_NAMES, Control, F16, InertiaForm, ModelOptions, N_STATES,

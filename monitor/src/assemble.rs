@@ -1,21 +1,29 @@
-//! Rebuild the frames of a run from its topics, for the launcher and the recorder.
+//! Rebuild the frames of a run from its topics, and explain its deadline misses.
 
-use crate::metrics::FrameRecord;
-use controller_proc::ControlOutput;
 use f16_model::Control;
+use frame::{FrameRecord, Schedule};
 use ipc::{Command, Measurement, PlantState, Surfaces, flags};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+/// A frame rebuilt from the topics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rebuilt {
+    /// The frame as the chain ran it (with the sensor's measurement when it arrived).
+    pub record: FrameRecord,
+    /// When the plant published x(t_k) (CLOCK_MONOTONIC) [ns].
+    pub published_ns: u64,
+}
+
 /// Where a missed frame's time went, from the timing its samples carried.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Miss {
     /// The frame whose positions came late.
     pub frame: u64,
     /// `plant_woke_late`, `no_positions`, `hop_actuator_plant` (the positions were
     /// published before the deadline and still came late), or the measurement that took
     /// longest (`hop_plant_sensor`, `compute_controller`, ...).
-    pub cause: &'static str,
+    pub cause: String,
     /// One line for people: what happened, with the figure.
     pub explanation: String,
     /// Plant wake-up lateness of the frame [ns].
@@ -102,7 +110,7 @@ pub fn attribute(
     };
     Miss {
         frame: k,
-        cause,
+        cause: cause.to_string(),
         explanation,
         wake_late_ns: wake,
         hops_ns: hops,
@@ -140,21 +148,20 @@ pub struct Assembler {
 }
 
 impl Assembler {
-    /// An assembler that explains misses against a frame budget (publish to deadline) of
-    /// `budget_ns`.
-    pub fn new(budget_ns: u64) -> Self {
-        Self {
-            budget_ns,
-            command_step: 1,
-            ..Self::default()
-        }
+    /// An assembler for a run of `schedule`: commands every `command_step` frames, misses
+    /// explained against the frame's deadline budget.
+    pub fn new(schedule: &Schedule) -> Self {
+        Self::with(schedule.deadline_budget_ns, schedule.command_step())
     }
 
-    /// Expect a command every `step` frames (the decimation in lockstep) instead of every
-    /// frame.
-    pub fn with_command_step(mut self, step: u64) -> Self {
-        self.command_step = step.max(1);
-        self
+    /// An assembler that explains misses against a frame budget (publish to deadline) of
+    /// `budget_ns`, with a command every `command_step` frames.
+    pub fn with(budget_ns: u64, command_step: u64) -> Self {
+        Self {
+            budget_ns,
+            command_step: command_step.max(1),
+            ..Self::default()
+        }
     }
 
     /// The frame of the command in force during frame `k`.
@@ -225,7 +232,7 @@ impl Assembler {
     /// stage from a late wake-up) for up to 50 frames; a missed frame whose command never
     /// came (a stage upstream of the actuator stopped) is rebuilt with the command the
     /// actuator held, the last one.
-    pub fn pop(&mut self) -> Option<(FrameRecord, Option<Miss>)> {
+    pub fn pop(&mut self) -> Option<(Rebuilt, Option<Miss>)> {
         loop {
             let k = self.next;
             match self.try_frame(k) {
@@ -259,10 +266,7 @@ impl Assembler {
             return Next::Wait;
         }
         // Between controller frames the command is in force, not fresh.
-        let in_force = |c: &Command| Command {
-            flags: c.flags & !(flags::FRESH | flags::HELD),
-            ..*c
-        };
+        let in_force = |c: &Command| c.in_force();
         let c = match received {
             Some(c) if ck == k => c,
             Some(c) => in_force(&c),
@@ -273,7 +277,8 @@ impl Assembler {
             None if self.closed => return Next::Drop,
             None => return Next::Wait,
         };
-        let r = record(k, &s, &c, n.applied_prev);
+        let mut r = record(k, &s, &c, n.applied_prev);
+        r.measured = self.measurements.get(&k).map(|m| m.measured);
         let miss = missed.then(|| {
             attribute(
                 k,
@@ -290,7 +295,14 @@ impl Assembler {
         self.measurements.retain(|f, _| *f > k);
         self.surfaces.retain(|f, _| *f > k);
         self.next += 1;
-        Next::Frame(r, miss)
+        let published_ns = s.header.publish_ns;
+        Next::Frame(
+            Rebuilt {
+                record: r,
+                published_ns,
+            },
+            miss,
+        )
     }
 
     /// Frame `k` cannot be rebuilt (a sample was lost). It can still have missed its
@@ -311,7 +323,7 @@ impl Assembler {
                 ),
                 None => Miss {
                     frame: k,
-                    cause: "samples_lost",
+                    cause: "samples_lost".into(),
                     explanation: "the frame's plant state was lost; no timing known".into(),
                     wake_late_ns: 0,
                     hops_ns: [None; 3],
@@ -332,7 +344,7 @@ impl Assembler {
 // Returned by value and matched at once: boxing the frame would allocate per frame.
 #[allow(clippy::large_enum_variant)]
 enum Next {
-    Frame(FrameRecord, Option<Miss>),
+    Frame(Rebuilt, Option<Miss>),
     Wait,
     Drop,
 }
@@ -340,25 +352,12 @@ enum Next {
 /// The frame record of state `s` and command `c` of frame `k`, with the positions the plant
 /// applied over it.
 pub fn record(k: u64, s: &PlantState, c: &Command, applied: [f64; 4]) -> FrameRecord {
-    let controller = (c.flags & flags::FRESH != 0).then(|| ControlOutput {
-        command: Control::from_array(c.command),
-        reference_rad: c.reference_rad,
-        virtual_rates_rad_s: c.virtual_rates_rad_s,
-        nn1_output: c.nn1_output,
-        nn2_output: c.nn2_output,
-        eps1: c.eps1,
-        eps2: c.eps2,
-        nn_norms: c.nn_norms,
-        condition: c.condition,
-        held: c.flags & flags::HELD != 0,
-        saturated: [0, 1, 2].map(|i| c.saturated & (1 << i) != 0),
-    });
     FrameRecord {
         frame: k,
         state: s.state,
         command: Control::from_array(c.command),
         surfaces: Control::from_array(applied),
-        controller,
+        controller: (c.flags & flags::FRESH != 0).then(|| c.output()),
         measured: None,
     }
 }
@@ -394,15 +393,15 @@ mod tests {
         a.push_state(state(1));
         let (r, miss) = a.pop().unwrap();
         assert!(miss.is_none());
-        assert_eq!((r.frame, r.surfaces.elevator_deg), (0, 1.0));
-        assert!(r.controller.is_some());
+        assert_eq!((r.record.frame, r.record.surfaces.elevator_deg), (0, 1.0));
+        assert!(r.record.controller.is_some());
         assert!(a.pop().is_none());
     }
 
     #[test]
     fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
         let budget = 900_000;
-        let mut a = Assembler::new(budget);
+        let mut a = Assembler::with(budget, 1);
         let mut late_wake = state(0);
         late_wake.wake_late_ns = 2_000_000;
         a.push_state(late_wake);
@@ -436,7 +435,7 @@ mod tests {
         p1.header.publish_ns = 1_250_000;
         a.push_surfaces(p1);
         let (r, miss) = a.pop().unwrap();
-        assert_eq!(r.frame, 1);
+        assert_eq!(r.record.frame, 1);
         let miss = miss.unwrap();
         assert_eq!(miss.cause, "compute_controller", "{miss:?}");
         assert!(miss.explanation.contains("1200 us"), "{}", miss.explanation);
@@ -459,7 +458,7 @@ mod tests {
 
     #[test]
     fn with_commands_on_controller_frames_only_the_command_stays_in_force() {
-        let mut a = Assembler::new(0).with_command_step(10);
+        let mut a = Assembler::with(0, 10);
         for k in 0..=25 {
             a.push_state(state(k));
         }
@@ -469,14 +468,19 @@ mod tests {
         let out: Vec<_> = std::iter::from_fn(|| a.pop()).collect();
         // Frames 0..9 use command 0; frame 10 needs command 10, not here yet.
         assert_eq!(out.len(), 10);
-        assert!(out[0].0.controller.is_some());
-        assert!(out[1..].iter().all(|(r, _)| r.controller.is_none()));
-        assert!(out.iter().all(|(r, _)| r.command.elevator_deg == 1.0));
+        assert!(out[0].0.record.controller.is_some());
+        assert!(out[1..].iter().all(|(r, _)| r.record.controller.is_none()));
+        assert!(
+            out.iter()
+                .all(|(r, _)| r.record.command.elevator_deg == 1.0)
+        );
         let mut c10 = command(10);
         c10.command = [0.1, 2.0, 0.0, 0.0];
         a.push_command(c10);
         a.push_command(command(20));
-        let out: Vec<_> = std::iter::from_fn(|| a.pop()).map(|(r, _)| r).collect();
+        let out: Vec<_> = std::iter::from_fn(|| a.pop())
+            .map(|(r, _)| r.record)
+            .collect();
         assert_eq!(out.len(), 15, "frames 10..24 (25 needs state 26)");
         assert_eq!(out[0].command.elevator_deg, 2.0);
         assert_eq!(out[9].command.elevator_deg, 2.0);
@@ -497,7 +501,7 @@ mod tests {
             a.push_command(command(k));
         }
         let frames: Vec<u64> = std::iter::from_fn(|| a.pop())
-            .map(|(r, _)| r.frame)
+            .map(|(r, _)| r.record.frame)
             .collect();
         // State 2 is missing: frames 1 (needs state 2) and 2 (needs state 2) cannot be built.
         assert_eq!(frames, vec![0, 3, 4]);
@@ -507,7 +511,7 @@ mod tests {
 
     #[test]
     fn a_missed_frame_that_cannot_be_rebuilt_is_still_explained() {
-        let mut a = Assembler::new(900_000);
+        let mut a = Assembler::with(900_000, 1);
         let mut s0 = state(0);
         s0.wake_late_ns = 3_000_000;
         a.push_state(s0);
@@ -517,17 +521,20 @@ mod tests {
         a.push_state(state(2));
         // Command 0 never came (the controller skipped the frame); command 1 did.
         a.push_command(command(1));
-        assert_eq!(a.pop().map(|(r, _)| r.frame), Some(1));
+        assert_eq!(a.pop().map(|(r, _)| r.record.frame), Some(1));
         let misses: Vec<Miss> = a.take_unrecorded_misses().collect();
         assert_eq!(misses.len(), 1);
-        assert_eq!((misses[0].frame, misses[0].cause), (0, "plant_woke_late"));
+        assert_eq!(
+            (misses[0].frame, misses[0].cause.as_str()),
+            (0, "plant_woke_late")
+        );
         assert_eq!(a.dropped(), 1);
     }
 
     #[test]
     fn missed_frames_without_a_command_hold_the_last_one() {
         // The sensor stopped after frame 1: no commands from frame 2 on, the plant misses.
-        let mut a = Assembler::new(900_000);
+        let mut a = Assembler::with(900_000, 1);
         let mut c0 = command(0);
         c0.command = [0.1, 3.0, 0.0, 0.0];
         a.push_command(c0);
@@ -548,7 +555,7 @@ mod tests {
             missed.iter().all(|m| m.cause == "no_positions"),
             "{missed:?}"
         );
-        assert!(out[2..].iter().all(|(r, _)| r.controller.is_none()));
+        assert!(out[2..].iter().all(|(r, _)| r.record.controller.is_none()));
         // The rest comes out once the run is closed; the last state has no successor.
         a.close();
         let rest: Vec<_> = std::iter::from_fn(|| a.pop()).collect();

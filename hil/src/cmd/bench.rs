@@ -2,35 +2,20 @@
 //! `hil sim` and lockstep `hil run` (event and poll waits) alternately on the same
 //! scenario and prints medians and the ratio to the simulation measured in the same run.
 
-use crate::cli::{BenchArgs, BenchCommand, CliError, PipelineBenchArgs};
-use crate::launcher::launch;
+use crate::args::PipelineBenchArgs;
+use crate::error::CliError;
+use crate::launcher::{Status, launch};
+use crate::rundir::write_config;
 use crate::sim::simulate_to_csv;
-use crate::sim_cmd::write_config;
+use benchkit::median;
 use scenario::{Mode, WaitStrategy};
 use std::process::ExitCode;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v[v.len() / 2]
-    }
-}
-
-/// `hil bench ...`.
-pub fn bench(a: &BenchArgs) -> Result<ExitCode, CliError> {
-    match &a.command {
-        BenchCommand::Pipeline(p) => pipeline(p),
-        BenchCommand::Transport(t) => crate::transport_bench::transport(t),
-        BenchCommand::Pong(p) => crate::transport_bench::pong(p),
-    }
-}
-
-fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
-    let base = scenario::builtin(&a.scenario).map_err(|e| CliError::Usage(e.to_string()))?;
+/// `hil bench pipeline`.
+pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
+    let base = scenario::builtin(&a.scenario).map_err(|e| CliError::usage(e.to_string()))?;
     if a.runs == 0 {
-        return Err(CliError::Usage("--runs: must be at least 1".into()));
+        return Err(CliError::usage("--runs: must be at least 1"));
     }
     let dir = std::env::temp_dir().join(format!("hil-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| CliError::Failed(e.into()))?;
@@ -55,13 +40,12 @@ fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
             let out = dir.join(format!("run-{i}-{j}"));
             std::fs::create_dir_all(&out).map_err(|e| CliError::Failed(e.into()))?;
             let cfg = write_config(&s, &out)?;
-            let recording = crate::launcher::Recording {
+            let recording = crate::recording::Recording {
                 file: record.then(|| out.join("run.rrd")),
                 ..Default::default()
             };
-            let r = launch(&s, &cfg, &out, &a.ipc_base, &recording)
-                .map_err(|e| CliError::Failed(e.into()))?;
-            if r.status != "completed" {
+            let r = launch(&s, &cfg, &out, &a.ipc_base, &recording).map_err(anyhow::Error::from)?;
+            if r.status != Status::Completed {
                 return Err(CliError::Failed(anyhow::anyhow!(
                     "benchmark run aborted: {}",
                     r.reason.unwrap_or_default()
@@ -72,7 +56,7 @@ fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
-    let sim_s = median(sim);
+    let sim_s = median(&mut sim);
     let t = base.duration_s;
     runtime::say!(
         "hil bench pipeline: {} ({t} s simulated), median of {} runs each, same machine, same run",
@@ -93,8 +77,8 @@ fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         t / sim_s,
         1.0
     );
-    for ((name, _, _), v) in variants.iter().zip(runs) {
-        let m = median(v);
+    for ((name, _, _), mut v) in variants.iter().zip(runs) {
+        let m = median(&mut v);
         runtime::say!(
             "{:<28} {:>12.1} {:>14.1} {:>14.2}",
             name,

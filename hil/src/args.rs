@@ -1,9 +1,9 @@
-//! Command-line interface of `hil`.
+//! The command line of `hil`: argument types only (the commands take them from here;
+//! `dispatch` runs them).
 //!
 //! Exit codes: 0 success, 1 a run or computation failed, 2 bad input (arguments or files).
 
 use clap::{Args, Parser, Subcommand};
-use std::process::ExitCode;
 
 /// Hardware-in-the-loop style F-16 flight-control simulation.
 #[derive(Debug, Parser)]
@@ -81,7 +81,7 @@ pub struct TransportBenchArgs {
 pub struct PongArgs {
     /// Transport to answer on.
     #[arg(long, value_enum)]
-    pub transport: crate::transport_bench::Transport,
+    pub transport: Transport,
     /// Benchmark run id (hex).
     #[arg(long, value_parser = |s: &str| u64::from_str_radix(s, 16))]
     pub run_id: u64,
@@ -94,6 +94,17 @@ pub struct PongArgs {
     /// Base directory of iceoryx2's per-run files.
     #[arg(long, default_value = ipc::run::DEFAULT_BASE)]
     pub ipc_base: std::path::PathBuf,
+}
+
+/// Transport of one `hil bench transport` row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Transport {
+    /// ipc layer, the receiver sleeps on an iceoryx2 event.
+    Event,
+    /// ipc layer, the receiver spins on its queue.
+    Poll,
+    /// A Unix stream socket carrying the same payload bytes (the baseline).
+    Socket,
 }
 
 /// Frame mode of `hil run`.
@@ -183,8 +194,8 @@ pub struct RecordArgs {
 
 impl RecordArgs {
     /// The recording of a run writing into `dir`.
-    pub fn recording(&self, dir: &std::path::Path) -> crate::launcher::Recording {
-        crate::launcher::Recording {
+    pub fn recording(&self, dir: &std::path::Path) -> crate::recording::Recording {
+        crate::recording::Recording {
             file: if self.no_record {
                 None
             } else {
@@ -283,41 +294,4 @@ pub struct TrimArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// A failure, classified by exit code.
-#[derive(Debug)]
-pub enum CliError {
-    /// Bad input: one line naming the argument or file; exit code 2.
-    Usage(String),
-    /// The command ran and failed; exit code 1.
-    Failed(anyhow::Error),
-}
-
-impl From<anyhow::Error> for CliError {
-    fn from(e: anyhow::Error) -> Self {
-        CliError::Failed(e)
-    }
-}
-
-/// Run a parsed command line and map the outcome to an exit code.
-pub fn run(cli: Cli) -> ExitCode {
-    let result = match cli.command {
-        Command::Model(ModelCommand::Derivs(a)) => crate::model_cmd::derivs(&a),
-        Command::Model(ModelCommand::Trim(a)) => crate::model_cmd::trim(&a),
-        Command::Sim(a) => crate::sim_cmd::sim(&a),
-        Command::Run(a) => crate::run_cmd::run(&a),
-        Command::Bench(a) => crate::bench_cmd::bench(&a),
-    };
-    match result {
-        Ok(code) => code,
-        Err(CliError::Usage(msg)) => {
-            runtime::complain!("error: {msg}");
-            ExitCode::from(2)
-        }
-        Err(CliError::Failed(e)) => {
-            runtime::complain!("error: {e:#}");
-            ExitCode::from(1)
-        }
-    }
 }

@@ -1,0 +1,126 @@
+//! Which stage acts, waits for its input and publishes on which frame, per mode. The
+//! in-process chain, the process loops and the monitor that rebuilds frames all ask here.
+
+use crate::Process;
+use scenario::{Mode, Scenario};
+
+/// The frame schedule of one run.
+///
+/// Every stage runs every frame except the controller, which runs on controller frames
+/// (k mod decimation = 0). What crosses the controller's two topics depends on the mode:
+///
+/// - real time: the controller publishes the command in force on every frame and the
+///   actuator waits for it every frame, so each frame's chain runs through all four stages
+///   and every hop is measured every frame;
+/// - lockstep: the controller publishes fresh commands only, on controller frames, and the
+///   actuator waits for a command on those frames only. The frames between depend on nothing
+///   newer than the last command, so the actuator steps them at once and the plant finds
+///   their positions already queued.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Schedule {
+    /// Base frames per controller period.
+    pub decimation: u64,
+    /// Frames in the run.
+    pub frames: u64,
+    /// Lockstep or real time.
+    pub mode: Mode,
+    /// Base period [ns].
+    pub period_ns: u64,
+    /// Time from the plant's publish of x(t_k) to the deadline of frame k's positions [ns]:
+    /// the period minus the plant's own integration budget.
+    pub deadline_budget_ns: u64,
+}
+
+impl Schedule {
+    /// The schedule of `scenario` in its `pipeline.mode`.
+    pub fn of(scenario: &Scenario) -> Self {
+        let period_s = scenario.base_period_s();
+        Self {
+            decimation: scenario.decimation().max(1),
+            frames: scenario.frames(),
+            mode: scenario.pipeline.mode,
+            period_ns: (period_s * 1e9).round() as u64,
+            deadline_budget_ns: ((period_s * 1e9) - scenario.pipeline.plant_budget_us * 1e3)
+                .max(0.0) as u64,
+        }
+    }
+
+    /// Whether the controller steps on frame `k`.
+    pub fn is_controller_frame(&self, k: u64) -> bool {
+        k.is_multiple_of(self.decimation)
+    }
+
+    /// Frames between two samples on the command topic: 1 in real time, the decimation in
+    /// lockstep.
+    pub fn command_step(&self) -> u64 {
+        match self.mode {
+            Mode::Realtime => 1,
+            Mode::Lockstep => self.decimation,
+        }
+    }
+
+    /// The frame whose command sample is in force during frame `k`.
+    pub fn command_frame(&self, k: u64) -> u64 {
+        k - k % self.command_step()
+    }
+
+    /// Whether `stage` steps its model on frame `k`.
+    pub fn runs(&self, stage: Process, k: u64) -> bool {
+        match stage {
+            Process::Controller => self.is_controller_frame(k),
+            _ => true,
+        }
+    }
+
+    /// Whether `stage` waits for an input sample of frame `k` (the others use the input in
+    /// force). Past the last frame a stage waits for the FINAL marker only.
+    pub fn consumes(&self, stage: Process, k: u64) -> bool {
+        match stage {
+            Process::Actuator => k.is_multiple_of(self.command_step()) || k >= self.frames,
+            _ => true,
+        }
+    }
+
+    /// Whether `stage` publishes a sample for frame `k`.
+    pub fn publishes(&self, stage: Process, k: u64) -> bool {
+        match stage {
+            Process::Controller => k.is_multiple_of(self.command_step()),
+            _ => true,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn schedule(mode: Mode) -> Schedule {
+        let mut s = scenario::builtin("case1").unwrap();
+        s.pipeline.mode = mode;
+        Schedule::of(&s)
+    }
+
+    #[test]
+    fn the_controller_runs_every_tenth_frame_and_publishes_per_mode() {
+        let rt = schedule(Mode::Realtime);
+        let ls = schedule(Mode::Lockstep);
+        assert_eq!((rt.decimation, rt.frames), (10, 15_000));
+        assert_eq!(rt.deadline_budget_ns, 900_000);
+        for k in 0..30 {
+            let fresh = k % 10 == 0;
+            for s in [rt, ls] {
+                assert_eq!(s.runs(Process::Controller, k), fresh);
+                assert!(s.runs(Process::Actuator, k) && s.runs(Process::Sensor, k));
+                assert!(s.consumes(Process::Controller, k));
+            }
+            assert!(rt.publishes(Process::Controller, k));
+            assert!(rt.consumes(Process::Actuator, k));
+            assert_eq!(rt.command_frame(k), k);
+            assert_eq!(ls.publishes(Process::Controller, k), fresh);
+            assert_eq!(ls.consumes(Process::Actuator, k), fresh);
+            assert_eq!(ls.command_frame(k), k - k % 10);
+        }
+        // Past the end only the FINAL marker is left to wait for.
+        assert!(ls.consumes(Process::Actuator, 15_001));
+    }
+}

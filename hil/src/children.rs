@@ -1,0 +1,325 @@
+//! The launcher's children: finding their binaries, starting them, noticing how they
+//! ended, and stopping them.
+
+use runtime::Process;
+use serde::{Deserialize, Serialize};
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// How a child ended.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ChildExit {
+    /// Exit code, if it exited.
+    pub exit_code: Option<i32>,
+    /// Signal that killed it, if any.
+    pub signal: Option<String>,
+    /// The launcher had to stop it (it did not end on its own).
+    pub stopped_by_launcher: bool,
+}
+
+impl ChildExit {
+    /// From the status `wait` gave; `stopped` when the launcher signalled it.
+    pub fn from_status(s: ExitStatus, stopped: bool) -> Self {
+        Self {
+            exit_code: s.code(),
+            signal: s.signal().map(|n| runtime::signals::name(n).to_string()),
+            stopped_by_launcher: stopped,
+        }
+    }
+
+    /// Exited with code 0.
+    pub fn ok(&self) -> bool {
+        self.exit_code == Some(0)
+    }
+
+    /// "killed by SIGKILL", "exited with code 1".
+    pub fn describe(&self) -> String {
+        match (&self.signal, self.exit_code) {
+            (Some(sig), _) => format!("killed by {sig}"),
+            (None, Some(c)) => format!("exited with code {c}"),
+            (None, None) => "ended".into(),
+        }
+    }
+}
+
+/// Why a child could not be started.
+#[derive(Debug, thiserror::Error)]
+pub enum SpawnError {
+    /// Its log file could not be created.
+    #[error("creating {}: {source}", path.display())]
+    Log {
+        /// The log file (or its directory).
+        path: PathBuf,
+        /// The system's error.
+        source: std::io::Error,
+    },
+    /// The binary could not be executed.
+    #[error("starting {}: {source}", binary.display())]
+    Exec {
+        /// The binary.
+        binary: PathBuf,
+        /// The system's error.
+        source: std::io::Error,
+    },
+}
+
+/// Why the process binaries could not be found.
+#[derive(Debug, thiserror::Error)]
+pub enum FindError {
+    /// A binary is in none of the places looked in.
+    #[error(
+        "cannot find {binary} beside the hil executable{}; build every binary with `cargo build --release`",
+        if dir.as_os_str().is_empty() { String::new() } else { format!(" ({})", dir.display()) }
+    )]
+    Missing {
+        /// The binary's name.
+        binary: &'static str,
+        /// Where it was looked for.
+        dir: PathBuf,
+    },
+    /// The launcher's own executable could not be located.
+    #[error("locating the hil executable: {0}")]
+    Locate(std::io::Error),
+}
+
+/// A started child process.
+pub struct Kid {
+    /// Which process.
+    pub name: Process,
+    /// The child.
+    pub child: Child,
+    /// How it ended, once it has.
+    pub exit: Option<ChildExit>,
+    log: PathBuf,
+}
+
+/// A fresh random run id (never 0).
+pub fn random_run_id() -> u64 {
+    let mut b = [0u8; 8];
+    if getrandom::fill(&mut b).is_err() {
+        let t = ipc::clock::monotonic_ns() ^ (u64::from(std::process::id()) << 32);
+        b = t.to_le_bytes();
+    }
+    u64::from_le_bytes(b) | 1
+}
+
+/// Where the process binaries are: beside the running executable (the recorder's too), or
+/// in `HIL_BIN_DIR` when that is set (a program that embeds the launcher, e.g. a test).
+pub fn binary_dir() -> Result<PathBuf, FindError> {
+    let dir = match std::env::var_os("HIL_BIN_DIR") {
+        Some(d) => PathBuf::from(d),
+        None => {
+            let exe = std::env::current_exe().map_err(FindError::Locate)?;
+            exe.parent().map(Path::to_owned).unwrap_or_default()
+        }
+    };
+    for p in Process::CHAIN.iter().chain(&[Process::Recorder]) {
+        if !dir.join(p.binary()).is_file() {
+            return Err(FindError::Missing {
+                binary: p.binary(),
+                dir,
+            });
+        }
+    }
+    Ok(dir)
+}
+
+/// What every child of a run gets on its command line.
+pub struct ChildArgs<'a> {
+    /// Directory of the binaries.
+    pub bins: &'a Path,
+    /// The run's resolved scenario.
+    pub config: &'a Path,
+    /// The run's output directory.
+    pub dir: &'a Path,
+    /// Base directory of the runs' iceoryx2 files.
+    pub ipc_base: &'a Path,
+    /// The run id.
+    pub run_id: u64,
+}
+
+/// Start process `name` of a run, its output going to `DIR/logs/<binary>.log`, in a
+/// process group of its own (a Ctrl-C reaches the launcher only, which stops the children
+/// in order).
+pub fn spawn_child(
+    a: &ChildArgs<'_>,
+    name: Process,
+    extra: &[std::ffi::OsString],
+) -> Result<Kid, SpawnError> {
+    let logs = a.dir.join("logs");
+    std::fs::create_dir_all(&logs).map_err(|source| SpawnError::Log {
+        path: logs.clone(),
+        source,
+    })?;
+    let log = logs.join(format!("{}.log", name.binary()));
+    let log_err = |source| SpawnError::Log {
+        path: log.clone(),
+        source,
+    };
+    let out = std::fs::File::create(&log).map_err(log_err)?;
+    let err = out.try_clone().map_err(log_err)?;
+    let binary = a.bins.join(name.binary());
+    let child = std::process::Command::new(&binary)
+        .arg("--config")
+        .arg(a.config)
+        .arg("--run-id")
+        .arg(format!("{:016x}", a.run_id))
+        .arg("--out")
+        .arg(a.dir)
+        .arg("--ipc-base")
+        .arg(a.ipc_base)
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(out)
+        .stderr(err)
+        .process_group(0)
+        .spawn()
+        .map_err(|source| SpawnError::Exec { binary, source })?;
+    Ok(Kid {
+        name,
+        child,
+        exit: None,
+        log,
+    })
+}
+
+impl Kid {
+    /// Wait for the child to end by itself for up to `timeout`, then kill it.
+    pub fn finish(&mut self, timeout: Duration) -> ChildExit {
+        let until = Instant::now() + timeout;
+        loop {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                return ChildExit::from_status(s, false);
+            }
+            if Instant::now() > until {
+                let _ = self.child.kill();
+                return match self.child.wait() {
+                    Ok(s) => ChildExit::from_status(s, true),
+                    Err(_) => ChildExit {
+                        exit_code: None,
+                        signal: None,
+                        stopped_by_launcher: true,
+                    },
+                };
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    fn term(&self) {
+        // SAFETY: signalling our own child by pid.
+        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
+    }
+
+    fn kill_and_reap(&mut self) {
+        let _ = self.child.kill();
+        if let Ok(s) = self.child.wait() {
+            self.exit = Some(ChildExit::from_status(s, true));
+        }
+    }
+
+    /// The child's last `error:` line in its log, if it wrote one.
+    pub fn last_error(&self) -> Option<String> {
+        let text = std::fs::read_to_string(&self.log).ok()?;
+        text.lines()
+            .rev()
+            .find(|l| l.starts_with("error:"))
+            .map(|l| l.trim_start_matches("error: ").to_string())
+    }
+}
+
+/// The children of a run.
+pub struct Children(pub Vec<Kid>);
+
+impl Children {
+    /// The first child that ended on its own since the last call, with how.
+    pub fn check(&mut self) -> Option<(Process, ChildExit)> {
+        for k in self.0.iter_mut().filter(|k| k.exit.is_none()) {
+            if let Ok(Some(s)) = k.child.try_wait() {
+                let e = ChildExit::from_status(s, false);
+                k.exit = Some(e.clone());
+                return Some((k.name, e));
+            }
+        }
+        None
+    }
+
+    /// `name`'s last error line, as ": <line>" (empty when it wrote none).
+    pub fn detail(&self, name: Process) -> String {
+        self.0
+            .iter()
+            .find(|k| k.name == name)
+            .and_then(Kid::last_error)
+            .map(|l| format!(": {l}"))
+            .unwrap_or_default()
+    }
+
+    /// Wait for everyone to leave on their own (after STOP) for `grace`: SIGTERM whoever is
+    /// still running halfway, SIGKILL at the end, and reap everyone.
+    pub fn stop_all(&mut self, grace: Duration) {
+        let until = Instant::now() + grace;
+        let mut termed = false;
+        loop {
+            let mut running = 0;
+            for k in self.0.iter_mut().filter(|k| k.exit.is_none()) {
+                match k.child.try_wait() {
+                    Ok(Some(s)) => k.exit = Some(ChildExit::from_status(s, termed)),
+                    _ => running += 1,
+                }
+            }
+            if running == 0 {
+                return;
+            }
+            if !termed && Instant::now() + grace / 2 > until {
+                self.0
+                    .iter()
+                    .filter(|k| k.exit.is_none())
+                    .for_each(Kid::term);
+                termed = true;
+            }
+            if Instant::now() > until {
+                self.0
+                    .iter_mut()
+                    .filter(|k| k.exit.is_none())
+                    .for_each(Kid::kill_and_reap);
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    /// Stop every child quickly (an abort): SIGTERM now, SIGKILL after `grace` (the
+    /// recorder gets longer, to flush and close its file).
+    pub fn abort_all(&mut self, grace: Duration) {
+        self.0
+            .iter()
+            .filter(|k| k.exit.is_none())
+            .for_each(Kid::term);
+        let start = Instant::now();
+        let allowed = |k: &Kid| {
+            if k.name == Process::Recorder {
+                grace * 20
+            } else {
+                grace
+            }
+        };
+        while self
+            .0
+            .iter()
+            .any(|k| k.exit.is_none() && start.elapsed() < allowed(k))
+        {
+            for k in self.0.iter_mut().filter(|k| k.exit.is_none()) {
+                if let Ok(Some(s)) = k.child.try_wait() {
+                    k.exit = Some(ChildExit::from_status(s, true));
+                }
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        self.0
+            .iter_mut()
+            .filter(|k| k.exit.is_none())
+            .for_each(Kid::kill_and_reap);
+    }
+}

@@ -1,0 +1,7 @@
+//! The commands, one module each; each takes its arguments from [`crate::args`].
+
+pub mod bench;
+pub mod model;
+pub mod run;
+pub mod sim;
+pub mod transport;

@@ -1,0 +1,47 @@
+//! `hil run`: the scenario through the real process set, with `summary.json`,
+//! `trajectory.csv`, per-process reports and logs, and the deadline verdict.
+
+use crate::args::RunArgs;
+use crate::error::CliError;
+use crate::launcher::launch;
+use crate::rundir::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
+use crate::summary::{RunMode, RunSummary};
+use std::process::ExitCode;
+
+/// `hil run`.
+pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
+    let mut s = resolve_scenario(&a.scenario, a.nn)?;
+    if let Some(m) = a.mode {
+        s.pipeline.mode = m.into();
+    }
+    if let Some(d) = a.duration {
+        s.duration_s = d;
+    }
+    if let Some(n) = a.max_misses {
+        s.pipeline.max_misses = n;
+    }
+    s.validate()
+        .map_err(|e| CliError::usage(format!("after the command-line overrides: {e}")))?;
+    let mode = RunMode::from(s.pipeline.mode);
+    let dir = out_dir(a.out.as_deref(), &s, mode.name());
+    prepare_out_dir(&dir)?;
+    let config = write_config(&s, &dir)?;
+    let config = std::fs::canonicalize(&config).unwrap_or(config);
+    let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
+    runtime::signals::install();
+    let recording = a.record.recording(&dir);
+    let r = launch(&s, &config, &dir, &a.ipc_base, &recording).map_err(anyhow::Error::from)?;
+    let mut summary = RunSummary::new(&s, &r);
+    if let Err(e) = write_json(&dir.join("summary.json"), &summary) {
+        summary.file_errors.push(format!("{e:#}"));
+    }
+    crate::table::print_run(&summary, &dir);
+    for e in &summary.file_errors {
+        runtime::complain!("error: output: {e}");
+    }
+    Ok(if summary.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}

@@ -1,0 +1,106 @@
+//! `hil sim`: the whole chain in one process, with `summary.json`, `trajectory.csv` and a
+//! short table.
+
+use crate::args::SimArgs;
+use crate::error::CliError;
+use crate::rundir::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
+use crate::sim::{SimOutcome, simulate_to_csv, simulate_to_csv_and};
+use crate::sim_feed::SimFeed;
+use crate::summary::{Baseline, Improvement, RunMode, SimSummary};
+use anyhow::Context as _;
+use scenario::{NnMode, Scenario};
+use std::path::Path;
+use std::process::ExitCode;
+
+fn run_one(s: &Scenario, dir: &Path, feed: Option<&mut SimFeed>) -> Result<SimOutcome, CliError> {
+    let path = dir.join("trajectory.csv");
+    let file =
+        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let csv = std::io::BufWriter::new(file);
+    let (outcome, _) = match feed {
+        Some(f) => simulate_to_csv_and(s, csv, |r| f.frame(r)),
+        None => simulate_to_csv(s, csv),
+    }
+    .map_err(|e| CliError::failed(format!("{}: {e}", path.display())))?;
+    Ok(outcome)
+}
+
+/// The same scenario with the networks off, for `--compare-baseline`.
+fn baseline(
+    s: &Scenario,
+    dir: &Path,
+    nn: &SimOutcome,
+) -> Result<(Baseline, Improvement), CliError> {
+    let mut b = s.clone();
+    b.controller.nn = NnMode::Off;
+    let bdir = dir.join("baseline");
+    prepare_out_dir(&bdir)?;
+    let bo = run_one(&b, &bdir, None)?;
+    let ratio = |base: Option<f64>, nn: Option<f64>| match (base, nn) {
+        (Some(b), Some(n)) if n > 0.0 => Some(b / n),
+        _ => None,
+    };
+    let (bt, t) = (&bo.flight.tracking, &nn.flight.tracking);
+    let imp = Improvement {
+        alpha: ratio(bt.alpha.rms_post_deg, t.alpha.rms_post_deg),
+        beta: ratio(bt.beta.rms_post_deg, t.beta.rms_post_deg),
+        phi: ratio(bt.phi.rms_post_deg, t.phi.rms_post_deg),
+    };
+    let base = Baseline {
+        tracking: bo.flight.tracking,
+        surfaces: bo.flight.surfaces,
+        trajectory_digest: bo.flight.trajectory_digest.clone(),
+        diverged: bo.diverged.is_some(),
+    };
+    Ok((base, imp))
+}
+
+/// `hil sim`.
+pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
+    let s = resolve_scenario(&a.scenario, a.nn)?;
+    let dir = out_dir(a.out.as_deref(), &s, "sim");
+    prepare_out_dir(&dir)?;
+    let config = write_config(&s, &dir)?;
+    let recording = a.record.recording(&dir);
+    let mut feed = if recording.enabled() {
+        Some(
+            SimFeed::start(&s, &config, &dir, &a.ipc_base, &recording)
+                .map_err(|e| CliError::failed(format!("starting the recorder: {e}")))?,
+        )
+    } else {
+        None
+    };
+    let outcome = run_one(&s, &dir, feed.as_mut())?;
+    let recorded = feed.map(|f| f.finish(&outcome, &dir));
+    let (baseline, improvement) = if a.compare_baseline {
+        let (b, i) = baseline(&s, &dir, &outcome)?;
+        (Some(b), Some(i))
+    } else {
+        (None, None)
+    };
+    let f = &outcome.flight;
+    let summary = SimSummary {
+        scenario: s.name.clone(),
+        mode: RunMode::Sim,
+        seed: s.seed,
+        frames: f.frames,
+        sim_time_s: f.sim_time_s,
+        wall_time_s: outcome.wall_time_s,
+        realtime_factor: f.sim_time_s / outcome.wall_time_s.max(1e-12),
+        trajectory_digest: f.trajectory_digest.clone(),
+        diverged: outcome.diverged.is_some(),
+        diverged_at_s: outcome.diverged.as_ref().map(|d| d.0),
+        diverged_reason: outcome.diverged.as_ref().map(|d| d.1.clone()),
+        flight: f.into(),
+        baseline,
+        improvement,
+        recording: recorded,
+    };
+    write_json(&dir.join("summary.json"), &summary)?;
+    crate::table::print_sim(&summary, &dir);
+    Ok(if summary.diverged {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}

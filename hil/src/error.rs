@@ -1,0 +1,32 @@
+//! How a command fails, classified by exit code.
+
+/// A failure of a `hil` command.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad input: one line naming the argument, file or field; exit code 2.
+    #[error("{0}")]
+    Usage(String),
+    /// The command ran and failed; exit code 1.
+    #[error(transparent)]
+    Failed(#[from] anyhow::Error),
+}
+
+impl CliError {
+    /// A usage error.
+    pub fn usage(msg: impl Into<String>) -> Self {
+        CliError::Usage(msg.into())
+    }
+
+    /// A failure with a message.
+    pub fn failed(msg: impl std::fmt::Display) -> Self {
+        CliError::Failed(anyhow::anyhow!("{msg}"))
+    }
+
+    /// Its exit code: 2 for bad input, 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Usage(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+}

@@ -1,0 +1,80 @@
+//! Where a run is recorded, and what the recorder reported.
+
+use crate::children::ChildExit;
+use runtime::report::{Report, StageReport};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// Where the recorder sends the run (no recorder when all are off).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Recording {
+    /// `.rrd` file to write.
+    pub file: Option<PathBuf>,
+    /// Start a local viewer and stream to it.
+    pub spawn: bool,
+    /// Stream to a running viewer at this URL.
+    pub connect: Option<String>,
+}
+
+impl Recording {
+    /// Whether a recorder runs at all.
+    pub fn enabled(&self) -> bool {
+        self.file.is_some() || self.spawn || self.connect.is_some()
+    }
+
+    /// The recorder's arguments.
+    pub fn args(&self) -> Vec<std::ffi::OsString> {
+        let mut a = Vec::new();
+        if let Some(f) = &self.file {
+            a.push("--record".into());
+            a.push(f.clone().into_os_string());
+        }
+        if self.spawn {
+            a.push("--spawn".into());
+        }
+        if let Some(u) = &self.connect {
+            a.push("--connect".into());
+            a.push(u.into());
+        }
+        a
+    }
+}
+
+/// The `recording` object of a summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecordingSummary {
+    /// The `.rrd` file (none when only streaming).
+    pub file: Option<String>,
+    /// Samples the recorder received per topic.
+    pub samples_per_topic: BTreeMap<String, u64>,
+    /// Samples lost on the way to it plus frames it could not rebuild.
+    pub dropped: u64,
+    /// Frame rows written.
+    pub rows: u64,
+    /// Every topic's FINAL marker arrived.
+    pub complete: bool,
+    /// Its own status (none when it wrote no report).
+    pub status: Option<runtime::ReportStatus>,
+    /// How it ended: "exited with code 0", "killed by SIGKILL".
+    pub exit: String,
+}
+
+impl RecordingSummary {
+    /// From the recorder's exit and report.
+    pub fn new(exit: &ChildExit, report: Option<&Report>) -> Self {
+        let r = match report.map(|r| &r.extra) {
+            Some(StageReport::Recorder(r)) => r.clone(),
+            _ => Default::default(),
+        };
+        Self {
+            file: r.file,
+            samples_per_topic: r.samples_per_topic,
+            dropped: r.dropped,
+            rows: r.rows,
+            complete: r.complete,
+            status: report.map(|r| r.status),
+            exit: exit.describe(),
+        }
+    }
+}

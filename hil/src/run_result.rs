@@ -1,0 +1,104 @@
+//! What a run of the process set produced, and why one could not start.
+
+use crate::children::{ChildExit, FindError, SpawnError};
+use frame::Process;
+use ipc::IpcError;
+use latency::Percentiles;
+use monitor::Miss;
+use report::metrics::FlightSummary;
+use runtime::report::Report;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Every frame ran.
+    Completed,
+    /// It stopped early; the summary's `reason` says why.
+    Aborted,
+}
+
+/// Everything a finished (or aborted) run produced.
+pub struct RunResult {
+    /// The run's id.
+    pub run_id: u64,
+    /// Flight figures from the frames the monitor rebuilt.
+    pub flight: FlightSummary,
+    /// Frames rebuilt by the monitor.
+    pub frames_seen: u64,
+    /// Frames the monitor could not rebuild (a sample was dropped).
+    pub frames_dropped: u64,
+    /// Samples received per topic.
+    pub samples_per_topic: BTreeMap<String, u64>,
+    /// Wall time from START to the last frame [s].
+    pub wall_time_s: f64,
+    /// Completed or aborted.
+    pub status: Status,
+    /// Why it was aborted.
+    pub reason: Option<String>,
+    /// Exit of each child.
+    pub exits: BTreeMap<Process, ChildExit>,
+    /// Each child's report (`DIR/proc/<name>.json`), when it wrote one.
+    pub reports: BTreeMap<Process, Report>,
+    /// Deadline misses (plant's count).
+    pub misses: u64,
+    /// Late positions discarded (plant's count).
+    pub late_discarded: u64,
+    /// Files of the run left in /dev/shm or iceoryx2's directory after clean-up.
+    pub leftovers: Vec<PathBuf>,
+    /// Stale runs removed at start.
+    pub stale_removed: usize,
+    /// Latency percentiles per measurement.
+    pub latency: BTreeMap<String, Percentiles>,
+    /// Whether a recorder ran.
+    pub recorded: bool,
+    /// The interval logs written (`DIR/latency/*.hlog`).
+    pub latency_logs: Vec<PathBuf>,
+    /// Misses per cause.
+    pub miss_causes: BTreeMap<String, u64>,
+    /// The first misses, explained.
+    pub miss_list: Vec<Miss>,
+    /// Output files that could not be written completely.
+    pub file_errors: Vec<String>,
+}
+
+/// Misses listed one by one in the summary (all are counted by cause).
+pub const MAX_MISSES_LISTED: usize = 1000;
+
+/// Why a run could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LaunchError {
+    /// A process binary is missing.
+    #[error(transparent)]
+    Find(#[from] FindError),
+    /// The run's iceoryx2 domain or the launcher's ports could not be set up.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    /// A file or directory of the run could not be written.
+    #[error("{what} {}: {source}", path.display())]
+    Io {
+        /// `creating`, `writing`.
+        what: &'static str,
+        /// The file or directory.
+        path: PathBuf,
+        /// The system's error.
+        source: std::io::Error,
+    },
+    /// A child could not be started.
+    #[error(transparent)]
+    Spawn(#[from] SpawnError),
+    /// The scenario's initial condition could not be trimmed.
+    #[error("initial trim: {0}")]
+    Trim(#[from] f16_model::TrimError),
+}
+
+pub(crate) fn io_err(
+    what: &'static str,
+    path: &Path,
+) -> impl FnOnce(std::io::Error) -> LaunchError {
+    let path = path.to_owned();
+    move |source| LaunchError::Io { what, path, source }
+}

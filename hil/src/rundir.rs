@@ -1,0 +1,61 @@
+//! A run's directory and its scenario: resolving `--scenario` / `--config`, creating the
+//! output directory, writing `config.toml` and the JSON files.
+
+use crate::args::{NnArg, ScenarioArgs};
+use crate::error::CliError;
+use anyhow::Context as _;
+use scenario::{NnMode, Scenario};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Resolve `--scenario` / `--config` (default: the built-in `case1`) and `--nn`.
+pub fn resolve_scenario(a: &ScenarioArgs, nn: Option<NnArg>) -> Result<Scenario, CliError> {
+    let mut s = match (&a.scenario, &a.config) {
+        (Some(_), Some(_)) => {
+            return Err(CliError::usage(
+                "--scenario and --config are exclusive: give one",
+            ));
+        }
+        (_, Some(file)) => scenario::load(file),
+        (Some(name), None) => scenario::builtin(name),
+        (None, None) => scenario::builtin("case1"),
+    }
+    .map_err(|e| CliError::usage(e.to_string()))?;
+    if let Some(nn) = nn {
+        s.controller.nn = match nn {
+            NnArg::On => NnMode::On,
+            NnArg::Off => NnMode::Off,
+        };
+    }
+    Ok(s)
+}
+
+/// The output directory: `--out`, or `out/<scenario>/<what>`.
+pub fn out_dir(out: Option<&Path>, s: &Scenario, what: &str) -> PathBuf {
+    out.map(Path::to_owned)
+        .unwrap_or_else(|| PathBuf::from("out").join(&s.name).join(what))
+}
+
+/// Create the output directory, or a usage error naming it.
+pub fn prepare_out_dir(dir: &Path) -> Result<(), CliError> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        CliError::usage(format!(
+            "--out: cannot create the output directory {}: {e}",
+            dir.display()
+        ))
+    })
+}
+
+/// Write the resolved scenario (defaults filled in) as `DIR/config.toml`.
+pub fn write_config(s: &Scenario, dir: &Path) -> Result<PathBuf, CliError> {
+    let path = dir.join("config.toml");
+    std::fs::write(&path, s.to_toml()).with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
+}
+
+/// Pretty-print `v` as JSON to `path`.
+pub fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<(), CliError> {
+    let text = serde_json::to_string_pretty(v).context("serialising the summary")?;
+    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}

@@ -1,0 +1,395 @@
+//! Watching a run from the launcher: its monitor and control publisher, what it makes of
+//! the samples (latency, flight figures, `trajectory.csv`, the miss accounting), and the
+//! supervision loop that connects, starts, watches and ends the run.
+
+use crate::children::Children;
+use crate::run_result::{LaunchError, MAX_MISSES_LISTED, RunResult, Status, io_err};
+use crate::status_line::StatusLine;
+use frame::{Process, Schedule};
+use ipc::{
+    Command, Endpoint, Measurement, PlantState, ProcessStats, Pub, RunControl, RunDomain, Surfaces,
+    Topic, clock,
+};
+use latency::Latency;
+use monitor::{Miss, Monitor, Observer, Rebuilt, TOPICS};
+use report::metrics::{FlightMetrics, TrajectoryWriter};
+use scenario::{Mode, Scenario};
+use std::collections::BTreeMap;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The launcher's side of the run: its monitor and control publisher, and what it makes of
+/// the samples (latency, flight figures, `trajectory.csv`, the miss accounting).
+pub(crate) struct Watch {
+    monitor: Monitor,
+    pub(crate) control: Pub<RunControl>,
+    schedule: Schedule,
+    recording: bool,
+    connect_timeout_s: f64,
+    watchdog_s: f64,
+    sink: Sink,
+}
+
+/// What the monitor's frames and samples go into.
+struct Sink {
+    realtime: bool,
+    latency: Latency,
+    metrics: FlightMetrics,
+    csv: Option<TrajectoryWriter<BufWriter<std::fs::File>>>,
+    csv_path: PathBuf,
+    status: StatusLine,
+    misses: u64,
+    late_discarded: u64,
+    miss_causes: BTreeMap<String, u64>,
+    miss_list: Vec<Miss>,
+    frames_seen: u64,
+    file_errors: Vec<String>,
+    /// When the frames started, and when the last one was rebuilt.
+    started: Instant,
+    wall_time_s: f64,
+}
+
+impl Observer for Sink {
+    fn state(&mut self, s: &PlantState) {
+        monitor::timing::plant(&mut self.latency, s, self.realtime);
+        // The plant's running counts: right even if it never sends its FINAL state.
+        self.misses = u64::from(s.misses);
+        self.late_discarded = u64::from(s.late_discarded);
+    }
+    fn measurement(&mut self, m: &Measurement) {
+        monitor::timing::sensor(&mut self.latency, m);
+    }
+    fn command(&mut self, c: &Command) {
+        monitor::timing::controller(&mut self.latency, c);
+    }
+    fn surfaces(&mut self, s: &Surfaces) {
+        monitor::timing::actuator(&mut self.latency, s);
+    }
+    fn stats(&mut self, s: &ProcessStats) {
+        self.status.update(s);
+    }
+    fn miss(&mut self, m: &Miss) {
+        *self.miss_causes.entry(m.cause.clone()).or_insert(0) += 1;
+        if self.miss_list.len() < MAX_MISSES_LISTED {
+            self.miss_list.push(m.clone());
+        }
+    }
+    fn frame(&mut self, f: &Rebuilt) {
+        self.metrics.push(&f.record);
+        self.frames_seen += 1;
+        self.wall_time_s = self.started.elapsed().as_secs_f64();
+        // A file that cannot be written (full disk) stops being written; the run goes on
+        // undisturbed and the error is reported at the end.
+        if let Some(w) = &mut self.csv
+            && let Err(e) = w.push(&f.record)
+        {
+            self.file_errors.push(format!(
+                "{}: {e}; the file stops at frame {}",
+                self.csv_path.display(),
+                f.record.frame
+            ));
+            self.csv = None;
+        }
+    }
+}
+
+impl Watch {
+    pub(crate) fn new(
+        scenario: &Scenario,
+        dir: &Path,
+        endpoint: &Endpoint,
+        recording: bool,
+    ) -> Result<Self, LaunchError> {
+        let trim = scenario.trim()?;
+        let schedule = Schedule::of(scenario);
+        let csv_path = dir.join("trajectory.csv");
+        let file = std::fs::File::create(&csv_path).map_err(io_err("creating", &csv_path))?;
+        let csv = TrajectoryWriter::new(
+            BufWriter::new(file),
+            scenario.base_period_s(),
+            trim.slow_state(),
+        )
+        .map_err(io_err("writing", &csv_path))?;
+        let log_dir = dir.join("latency");
+        let latency = Latency::new(Some((&log_dir, scenario.base_period_s())))
+            .map_err(io_err("creating", &log_dir))?;
+        Ok(Self {
+            monitor: Monitor::open(endpoint, &schedule)?,
+            control: endpoint.publisher(Topic::Control)?,
+            schedule,
+            recording,
+            connect_timeout_s: scenario.pipeline.connect_timeout_s,
+            watchdog_s: scenario.pipeline.watchdog_s,
+            sink: Sink {
+                realtime: scenario.pipeline.mode == Mode::Realtime,
+                latency,
+                metrics: FlightMetrics::new(scenario, trim.control.throttle),
+                csv: Some(csv),
+                csv_path,
+                status: StatusLine::new(scenario.base_period_s(), scenario.duration_s),
+                misses: 0,
+                late_discarded: 0,
+                miss_causes: BTreeMap::new(),
+                miss_list: Vec::new(),
+                frames_seen: 0,
+                file_errors: Vec::new(),
+                started: Instant::now(),
+                wall_time_s: 0.0,
+            },
+        })
+    }
+
+    /// The stage that stopped, when nothing progresses: topic i is published by process i,
+    /// so the first topic that lags is the output of the stage that stopped. A command
+    /// covers the frames up to the next one.
+    fn stuck_stage(&self) -> Process {
+        let step = self.schedule.command_step();
+        let covers = |i: usize| if i == 2 { step } else { 1 };
+        let seen = self.monitor.seen();
+        (0..4)
+            .min_by_key(|&i| seen[i].latest.map_or(0, |f| f + covers(i)))
+            .and_then(Process::from_index)
+            .unwrap_or(Process::Plant)
+    }
+
+    /// Ports not yet connected, by name. Each chain topic: its publisher, and its next
+    /// stage, the launcher and (if any) the recorder as subscribers.
+    fn missing_ports(&self) -> Vec<String> {
+        let mut missing = Vec::new();
+        let want = if self.recording { 3 } else { 2 };
+        let chain = Process::CHAIN;
+        for (i, (p, s)) in self.monitor.connections().into_iter().enumerate() {
+            let (publisher, next) = (chain[i], chain[(i + 1) % 4]);
+            if p < 1 {
+                missing.push(format!("{} publisher of {}", publisher.binary(), TOPICS[i]));
+            }
+            if s < want {
+                missing.push(format!(
+                    "{} of {want} subscribers of {} ({}, launcher{})",
+                    want - s,
+                    TOPICS[i],
+                    next.binary(),
+                    if self.recording { ", recorder" } else { "" }
+                ));
+            }
+        }
+        let (_, subs) = self.control.connections();
+        let procs = chain.len() + usize::from(self.recording);
+        if subs < procs {
+            missing.push(format!("{} of {procs} control subscribers", procs - subs));
+        }
+        missing
+    }
+
+    pub(crate) fn into_result(
+        mut self,
+        run_id: u64,
+        stale_removed: usize,
+        end: Ending,
+    ) -> RunResult {
+        self.sink.status.clear();
+        let mut file_errors = std::mem::take(&mut self.sink.file_errors);
+        if let Some(w) = self.sink.csv.take()
+            && let Err(e) = w.finish()
+        {
+            file_errors.push(format!("{}: {e}", self.sink.csv_path.display()));
+        }
+        let latency_logs = match self.sink.latency.finish_logs() {
+            Ok(files) => files,
+            Err(e) => {
+                file_errors.push(format!("latency log {e}; later intervals are missing"));
+                Vec::new()
+            }
+        };
+        let seen = self.monitor.seen();
+        let s = self.sink;
+        RunResult {
+            run_id,
+            flight: s.metrics.finish(),
+            frames_seen: s.frames_seen,
+            frames_dropped: self.monitor.frames_dropped(),
+            samples_per_topic: TOPICS
+                .iter()
+                .zip(seen)
+                .map(|(n, t)| (n.to_string(), t.count))
+                .collect(),
+            wall_time_s: s.wall_time_s,
+            status: end.status,
+            reason: end.reason,
+            exits: BTreeMap::new(),
+            reports: BTreeMap::new(),
+            misses: s.misses,
+            late_discarded: s.late_discarded,
+            leftovers: Vec::new(),
+            stale_removed,
+            latency: s.latency.summary(),
+            recorded: self.recording,
+            latency_logs,
+            miss_causes: s.miss_causes,
+            miss_list: s.miss_list,
+            file_errors,
+        }
+    }
+}
+
+/// Tell every process of the run to START (at `t0_ns`) or STOP.
+pub(crate) fn send_control(control: &Pub<RunControl>, run_id: u64, command: u32, t0_ns: u64) {
+    let _ = control.send_raw(RunControl {
+        run_id,
+        command,
+        reserved: 0,
+        t0_ns,
+    });
+}
+
+/// How the supervision ended.
+pub(crate) struct Ending {
+    status: Status,
+    reason: Option<String>,
+}
+
+impl Ending {
+    fn aborted(reason: String) -> Self {
+        Self {
+            status: Status::Aborted,
+            reason: Some(reason),
+        }
+    }
+}
+
+fn interrupted() -> String {
+    format!(
+        "interrupted by {}",
+        runtime::signals::name(runtime::signals::stop_signal())
+    )
+}
+
+/// Connect, start, watch. Children are aborted here when the run goes wrong; the caller
+/// stops the rest.
+pub(crate) fn supervise(w: &mut Watch, kids: &mut Children, domain: &RunDomain) -> Ending {
+    if let Err(reason) = wait_connected(w, kids) {
+        kids.abort_all(Duration::from_millis(500));
+        return Ending::aborted(reason);
+    }
+    // Every port exists now: shut other users out of the run's shared memory.
+    domain.restrict_permissions();
+    // Frame 0 a little in the future, so every process is back in its wait when it starts.
+    let t0 = clock::monotonic_ns() + 100_000_000;
+    send_control(&w.control, domain.run_id(), RunControl::START, t0);
+    w.sink.started = Instant::now();
+    watch(w, kids, domain)
+}
+
+/// Wait until every port is connected, or say why not.
+fn wait_connected(w: &Watch, kids: &mut Children) -> Result<(), String> {
+    let connect = Duration::from_secs_f64(w.connect_timeout_s);
+    let started = Instant::now();
+    loop {
+        let missing = w.missing_ports();
+        if missing.is_empty() {
+            return Ok(());
+        }
+        if let Some((name, e)) = kids.check() {
+            let detail = kids.detail(name);
+            return Err(format!(
+                "{} {} before the run started{detail}",
+                name.binary(),
+                e.describe()
+            ));
+        }
+        if runtime::signals::stop_requested() {
+            return Err(interrupted());
+        }
+        if started.elapsed() > connect {
+            return Err(format!(
+                "not every port connected within {:.1} s: missing {}",
+                connect.as_secs_f64(),
+                missing.join(", ")
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Watch the frames until every topic delivered its FINAL marker, a child dies, the user
+/// interrupts, or nothing progresses for the watchdog time. Once the run is over, one more
+/// pass takes what is still queued and rebuilds every frame that can be.
+fn watch(w: &mut Watch, kids: &mut Children, domain: &RunDomain) -> Ending {
+    let mut last_progress = Instant::now();
+    let mut frames_before = 0;
+    let mut ending: Option<Ending> = None;
+    loop {
+        let closing = ending.is_some();
+        if closing {
+            w.monitor.close();
+        }
+        let got = w.monitor.poll(&mut w.sink).unwrap_or(false);
+        let misses = w.monitor.plant_misses().unwrap_or(w.sink.misses);
+        w.sink.status.draw(w.monitor.next_frame(), misses);
+        if w.sink.frames_seen > frames_before {
+            frames_before = w.sink.frames_seen;
+            last_progress = Instant::now();
+        }
+        if let Some(e) = ending {
+            return e;
+        }
+        ending = check_end(w, kids, domain, last_progress);
+        if ending.is_none() && !got {
+            // Polling: the chain does not wake the monitor; 1 ms batches ~1000 lockstep frames.
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
+/// Whether the run is over now, and how.
+fn check_end(
+    w: &mut Watch,
+    kids: &mut Children,
+    domain: &RunDomain,
+    last_progress: Instant,
+) -> Option<Ending> {
+    if w.monitor.all_final() {
+        return Some(Ending {
+            status: Status::Completed,
+            reason: None,
+        });
+    }
+    if let Some((name, e)) = kids.check() {
+        let what = format!(
+            "{} {} at frame {}{}",
+            name.binary(),
+            e.describe(),
+            w.monitor.next_frame(),
+            kids.detail(name)
+        );
+        if name == Process::Recorder {
+            // The recording is lost from here on, not the run: the chain goes on and the
+            // launcher still writes the summary, trajectory and latency logs.
+            w.sink
+                .file_errors
+                .push(format!("{what}; the recording stops there"));
+            runtime::complain!("warning: {what}; the run goes on without recording");
+            // Its ports die with it, so a lossless publisher does not wait on them.
+            domain.remove_dead_nodes();
+            return None;
+        }
+        kids.abort_all(Duration::from_millis(500));
+        return Some(Ending::aborted(what));
+    }
+    if runtime::signals::stop_requested() {
+        kids.abort_all(Duration::from_millis(500));
+        return Some(Ending::aborted(interrupted()));
+    }
+    if last_progress.elapsed() > Duration::from_secs_f64(w.watchdog_s) {
+        let reason = format!(
+            "no progress for {:.1} s at frame {} (watchdog): {} is not answering",
+            w.watchdog_s,
+            w.monitor.next_frame(),
+            w.stuck_stage().binary()
+        );
+        kids.abort_all(Duration::from_millis(500));
+        return Some(Ending::aborted(reason));
+    }
+    None
+}

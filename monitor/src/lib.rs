@@ -1,0 +1,192 @@
+//! Watching a run from outside the frame chain, the same way for the launcher and the
+//! recorder: [`Monitor`] drains every topic with polling subscribers (it wakes nobody and
+//! waits for nobody), rebuilds each frame with the [`Assembler`], explains every deadline
+//! miss ([`Miss`]), and hands everything to an [`Observer`]. [`timing`] turns the samples'
+//! timing fields into the run's latency histograms.
+#![warn(missing_docs)]
+
+pub mod assemble;
+pub mod timing;
+
+pub use assemble::{Assembler, Miss, Rebuilt};
+
+use frame::Schedule;
+use ipc::{
+    Command, Endpoint, IpcError, Measurement, PlantState, ProcessStats, Sample, Sub, Surfaces,
+    Topic, flags, qos,
+};
+
+/// What a monitor hands on, in arrival order per topic; every method has a default that
+/// ignores it.
+pub trait Observer {
+    /// A plant state (the FINAL one too: it closes the last frame).
+    fn state(&mut self, _s: &PlantState) {}
+    /// A measurement (not the FINAL marker).
+    fn measurement(&mut self, _m: &Measurement) {}
+    /// A command (not the FINAL marker).
+    fn command(&mut self, _c: &Command) {}
+    /// Surface positions (not the FINAL marker).
+    fn surfaces(&mut self, _s: &Surfaces) {}
+    /// A process's stats.
+    fn stats(&mut self, _s: &ProcessStats) {}
+    /// A deadline miss, explained (in frame order, before or with its frame).
+    fn miss(&mut self, _m: &Miss) {}
+    /// A rebuilt frame, in order.
+    fn frame(&mut self, _f: &Rebuilt) {}
+}
+
+/// What the monitor saw of one topic.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct TopicSeen {
+    /// Samples received (the FINAL marker included).
+    pub count: u64,
+    /// Frame of the newest sample.
+    pub latest: Option<u64>,
+    /// The FINAL marker arrived.
+    pub fin: bool,
+    /// Samples missing between consecutive ones (lost on the way to the monitor).
+    pub gaps: u64,
+}
+
+impl TopicSeen {
+    fn saw(&mut self, frame: u64, step: u64, fin: bool) {
+        self.count += 1;
+        if let Some(l) = self.latest
+            && frame > l + step
+            && !fin
+        {
+            self.gaps += (frame - l - 1) / step;
+        }
+        self.latest = Some(frame);
+        self.fin |= fin;
+    }
+}
+
+/// Names of the chain's topics, in chain order (the keys of per-topic counts).
+pub const TOPICS: [&str; 4] = ["state", "measurement", "command", "surfaces"];
+
+/// A run watched from outside the chain.
+pub struct Monitor {
+    state: Sub<PlantState>,
+    measurement: Sub<Measurement>,
+    command: Sub<Command>,
+    surfaces: Sub<Surfaces>,
+    stats: Sub<ProcessStats>,
+    asm: Assembler,
+    seen: [TopicSeen; 4],
+    command_step: u64,
+}
+
+impl Monitor {
+    /// Subscribe to every topic of the run (queues of [`qos::MAX_BUFFER`]).
+    pub fn open(endpoint: &Endpoint, schedule: &Schedule) -> Result<Self, IpcError> {
+        Ok(Self {
+            state: endpoint.polling_subscriber(Topic::State, qos::MAX_BUFFER)?,
+            measurement: endpoint.polling_subscriber(Topic::Measurement, qos::MAX_BUFFER)?,
+            command: endpoint.polling_subscriber(Topic::Command, qos::MAX_BUFFER)?,
+            surfaces: endpoint.polling_subscriber(Topic::Surfaces, qos::MAX_BUFFER)?,
+            stats: endpoint.polling_subscriber(Topic::Stats, 256)?,
+            asm: Assembler::new(schedule),
+            seen: Default::default(),
+            command_step: schedule.command_step(),
+        })
+    }
+
+    /// Publishers and subscribers of each chain topic, in chain order.
+    pub fn connections(&self) -> [(usize, usize); 4] {
+        [
+            self.state.connections(),
+            self.measurement.connections(),
+            self.command.connections(),
+            self.surfaces.connections(),
+        ]
+    }
+
+    /// Take everything queued, hand it to `obs`, and rebuild the frames that are complete.
+    /// Returns whether any sample came.
+    pub fn poll(&mut self, obs: &mut impl Observer) -> Result<bool, IpcError> {
+        let mut got = false;
+        while let Some(x) = self.state.try_recv()? {
+            got = true;
+            self.seen[0].saw(x.header.frame, 1, is_final(&x));
+            obs.state(&x);
+            self.asm.push_state(x);
+        }
+        while let Some(m) = self.measurement.try_recv()? {
+            got = true;
+            self.seen[1].saw(m.header.frame, 1, is_final(&m));
+            if !is_final(&m) {
+                obs.measurement(&m);
+                self.asm.push_measurement(m);
+            }
+        }
+        while let Some(c) = self.command.try_recv()? {
+            got = true;
+            self.seen[2].saw(c.header.frame, self.command_step, is_final(&c));
+            if !is_final(&c) {
+                obs.command(&c);
+                self.asm.push_command(c);
+            }
+        }
+        while let Some(s) = self.surfaces.try_recv()? {
+            got = true;
+            self.seen[3].saw(s.header.frame, 1, is_final(&s));
+            if !is_final(&s) {
+                obs.surfaces(&s);
+                self.asm.push_surfaces(s);
+            }
+        }
+        while let Some(st) = self.stats.try_recv()? {
+            got = true;
+            obs.stats(&st);
+        }
+        while let Some((frame, miss)) = self.asm.pop() {
+            for m in self.asm.take_unrecorded_misses() {
+                obs.miss(&m);
+            }
+            if let Some(m) = &miss {
+                obs.miss(m);
+            }
+            obs.frame(&frame);
+        }
+        for m in self.asm.take_unrecorded_misses() {
+            obs.miss(&m);
+        }
+        Ok(got)
+    }
+
+    /// Nothing more will come (the run ended or was stopped): the next [`Monitor::poll`]
+    /// rebuilds every frame it can without waiting for samples that will not arrive.
+    pub fn close(&mut self) {
+        self.asm.close();
+    }
+
+    /// Every chain topic's FINAL marker arrived.
+    pub fn all_final(&self) -> bool {
+        self.seen.iter().all(|t| t.fin)
+    }
+
+    /// What arrived per topic, in chain order.
+    pub fn seen(&self) -> &[TopicSeen; 4] {
+        &self.seen
+    }
+
+    /// The next frame to be rebuilt.
+    pub fn next_frame(&self) -> u64 {
+        self.asm.next_frame()
+    }
+
+    /// Frames that could not be rebuilt.
+    pub fn frames_dropped(&self) -> u64 {
+        self.asm.dropped()
+    }
+
+    /// The plant's deadline misses so far, by its own count in the newest state.
+    pub fn plant_misses(&self) -> Option<u64> {
+        self.asm.latest_state().map(|s| u64::from(s.misses))
+    }
+}
+
+fn is_final<T: Sample>(s: &T) -> bool {
+    s.flags() & flags::FINAL != 0
+}

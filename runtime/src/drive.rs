@@ -1,0 +1,113 @@
+//! One loop for the stages downstream of the plant (sensor, controller, actuator): wait for
+//! the frame's input as the [`Schedule`] says, step the model, publish, and forward the
+//! FINAL marker. Each process only says how its samples map to its model's types.
+
+use crate::report::StageReport;
+use crate::stats::LiveStats;
+use crate::{Ctx, Outcome, ProcessError};
+use frame::{Schedule, Stage};
+use ipc::{Sample, clock};
+use scenario::Process;
+use std::convert::Infallible;
+
+/// How a downstream stage's model meets its topics.
+pub trait Shell {
+    /// The model.
+    type Model: Stage<Error = Infallible>;
+    /// The sample it consumes.
+    type In: Sample;
+    /// The sample it publishes.
+    type Out: Sample;
+    /// Which process this is.
+    const PROCESS: Process;
+    /// What its input is, for messages ("plant state").
+    const INPUT: &'static str;
+    /// Its stats lines: the hop into it and its compute time (`latency::id`).
+    const MEASUREMENTS: [u32; 2];
+
+    /// The model.
+    fn model(&mut self) -> &mut Self::Model;
+    /// The model's input from a sample.
+    fn decode(&self, sample: &Self::In) -> <Self::Model as Stage>::Input;
+    /// The sample of a step's output (timing fields are set by the loop).
+    fn encode(&mut self, output: &<Self::Model as Stage>::Output) -> Self::Out;
+    /// The sample of a frame on which the model does not run, from the last one.
+    fn in_force(&self, last: &Self::Out) -> Self::Out;
+    /// The FINAL marker to forward, from the one received and the last sample sent.
+    fn final_marker(&self, received: &Self::In, last: &Self::Out) -> Self::Out;
+    /// Write the frame's timing into the sample: the hop into this stage (when it received
+    /// a sample this frame), its compute time, and the samples it rejected so far.
+    fn set_timing(sample: &mut Self::Out, hop_ns: Option<u64>, compute_ns: u64, rejected: u32);
+    /// What only this stage reports.
+    fn report(&self) -> StageReport;
+}
+
+/// Run a downstream stage until the plant's FINAL marker, then wait for the launcher's STOP.
+///
+/// `input` is the model input in force before the first one arrives and `last` the sample
+/// in force before the first step (the trim command for the actuator and the controller).
+pub fn drive<S: Shell>(
+    ctx: &mut Ctx,
+    mut shell: S,
+    mut input: <S::Model as Stage>::Input,
+    mut last: S::Out,
+) -> Result<Outcome, ProcessError> {
+    let schedule = Schedule::of(&ctx.scenario);
+    let role = S::PROCESS;
+    let mut inbox = ctx.input::<S::In>(S::In::TOPIC, S::INPUT)?;
+    let out = ctx.endpoint.publisher::<S::Out>(S::Out::TOPIC)?;
+    let mut stats = LiveStats::new(&ctx.endpoint, role.index() as u32, &S::MEASUREMENTS)?;
+    let dt = ctx.scenario.base_period_s();
+    ctx.enter_realtime();
+    ctx.wait_start()?;
+    let watchdog = ctx.watchdog();
+    let mut frame = 0u64;
+    loop {
+        let (k, hop_ns) = if schedule.consumes(role, frame) {
+            let Some(r) = inbox.next(frame, None, watchdog)? else {
+                continue;
+            };
+            let k = r.sample.header().frame;
+            if r.is_final() {
+                out.send(shell.final_marker(&r.sample, &last), k, k as f64 * dt)?;
+                break;
+            }
+            input = shell.decode(&r.sample);
+            (k, Some(r.hop_ns()))
+        } else {
+            (frame, None)
+        };
+        let t0 = clock::monotonic_ns();
+        let runs = schedule.runs(role, k);
+        let mut sample = if runs {
+            let output = match shell.model().step(k, &input) {
+                Ok(o) => o,
+                Err(never) => match never {},
+            };
+            shell.encode(&output)
+        } else {
+            shell.in_force(&last)
+        };
+        let compute_ns = clock::monotonic_ns() - t0;
+        S::set_timing(
+            &mut sample,
+            hop_ns,
+            compute_ns,
+            inbox.counters.rejected() as u32,
+        );
+        if schedule.publishes(role, k) {
+            out.send(sample, k, k as f64 * dt)?;
+        }
+        last = sample;
+        frame = k + 1;
+        if let Some(h) = hop_ns {
+            stats.record(0, h);
+        }
+        if runs {
+            stats.record(1, compute_ns);
+        }
+        stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
+    }
+    let extra = shell.report();
+    ctx.finish(&mut stats, frame, inbox.counters, extra)
+}

@@ -1,0 +1,107 @@
+//! What a process leaves in `DIR/proc/<name>.json` for the launcher: typed on both sides.
+
+use crate::InboxCounters;
+use scenario::Process;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// How a process ended, by its own account.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ReportStatus {
+    /// It ran every frame it was given and left cleanly.
+    Completed,
+    /// It stopped early; `error` says why.
+    #[default]
+    Failed,
+}
+
+/// A process's report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Which process.
+    pub process: Process,
+    /// Completed or failed.
+    pub status: ReportStatus,
+    /// The error, when failed.
+    pub error: Option<String>,
+    /// Frames handled.
+    pub frames: u64,
+    /// Input counters.
+    pub inbox: InboxCounters,
+    /// Scheduling warnings.
+    pub warnings: Vec<String>,
+    /// What only this stage knows.
+    pub extra: StageReport,
+}
+
+/// The stage-specific part of a report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "stage", rename_all = "lowercase")]
+pub enum StageReport {
+    /// The plant.
+    Plant(PlantReport),
+    /// The controller.
+    Controller(ControllerReport),
+    /// The actuators.
+    Actuator(ActuatorReport),
+    /// The recorder.
+    Recorder(RecorderReport),
+    /// Nothing beyond the common fields (the sensor, or a process that failed early).
+    #[default]
+    None,
+}
+
+/// The plant's own figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct PlantReport {
+    /// SHA-256 of x(t_k) at every frame, as the plant integrated it.
+    pub trajectory_digest: String,
+    /// Deadline misses.
+    pub misses: u64,
+    /// Late positions discarded.
+    pub late_discarded: u64,
+    /// Largest wake-up lateness [ns] (real time).
+    pub max_wake_late_ns: u64,
+    /// When the plant left its envelope, if it did [s].
+    pub diverged_at_s: Option<f64>,
+    /// What left the envelope.
+    pub diverged_reason: Option<String>,
+}
+
+/// The controller's own figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct ControllerReport {
+    /// Control-law steps run.
+    pub controller_steps: u64,
+    /// Steps that held the last command (ill-conditioned G1 or G2).
+    pub held_steps: u64,
+}
+
+/// The actuators' own figures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct ActuatorReport {
+    /// Transport delay in base frames.
+    pub delay_frames: u64,
+}
+
+/// What the recorder wrote.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct RecorderReport {
+    /// Samples received per topic.
+    pub samples_per_topic: BTreeMap<String, u64>,
+    /// Samples lost on the way to it (gaps) plus frames it could not rebuild.
+    pub dropped: u64,
+    /// Frames it could not rebuild.
+    pub frames_dropped: u64,
+    /// Samples skipped per topic.
+    pub gaps_per_topic: BTreeMap<String, u64>,
+    /// Frame rows written.
+    pub rows: u64,
+    /// Deadline misses written as events.
+    pub deadline_misses_logged: u64,
+    /// Every topic's FINAL marker arrived.
+    pub complete: bool,
+    /// The `.rrd` file, when writing one.
+    pub file: Option<String>,
+}
