@@ -24,7 +24,7 @@ fn a_dying_peer_aborts_the_run_cleanly_and_names_itself() {
                 let late = n % 2 == 0;
                 let out = s.join(&format!("{mode}-{signame}-{child}"));
                 // Lockstep runs ~50x real time: long enough that the late kill (1.5 s) lands mid-run.
-                let duration = if mode == "lockstep" { "120" } else { "4" };
+                let duration = if mode == "lockstep" { "3600" } else { "4" };
                 let mut h = hil()
                     .args([
                         "run",
@@ -116,7 +116,7 @@ fn a_hung_peer_is_caught_by_the_watchdog_in_lockstep() {
                 &cfg,
                 // Long enough at lockstep speed (~50x) that the stop lands mid-run.
                 "--duration",
-                "120",
+                "3600",
                 "--no-record",
                 "--out",
                 &out,
