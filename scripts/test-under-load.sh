@@ -44,8 +44,9 @@ for i in range(1, n + 1):
         # "Running unittests src/lib.rs (target/release/deps/report-0123abcd)"
         m = re.match(r"\s*Running (.*)", line)
         if m:
-            d = re.search(r"deps/([A-Za-z0-9_]+?)-[0-9a-f]+\)", m.group(1))
-            binary = d.group(1) if d else m.group(1)
+            # Several packages have a test file of the same name: keep the build hash.
+            d = re.search(r"deps/([A-Za-z0-9_]+?)-([0-9a-f]{6})[0-9a-f]*\)", m.group(1))
+            binary = f"{d.group(1)}[{d.group(2)}]" if d else m.group(1)
             continue
         m = re.match(r"test (\S+) \.\.\. (ok|FAILED)", line)
         if m:

@@ -1,23 +1,35 @@
 //! The real-time path allocates nothing after start-up: plant, sensor, controller and
-//! actuator steps are counted by a global allocator that records every allocation.
+//! actuator steps are counted by a global allocator that records every allocation made
+//! on the stepping thread (the test harness's own threads allocate when they like).
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: the thread-local may be gone while a thread shuts down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -38,7 +50,11 @@ fn stepping_every_model_allocates_nothing() {
     let mut controller = controller_proc::Controller::with_trim(&s, &trim);
     let mut actuator = actuator_proc::Actuator::new(&s, &trim.control);
     let mut command = trim.control;
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    // The counter itself works: an allocation on this thread is seen.
+    let probe = allocations();
+    drop(std::hint::black_box(vec![1u8; 64]));
+    assert_eq!(allocations(), probe + 1);
+    let before = allocations();
     for k in 0..3000u64 {
         let y = sensor.measure(plant.state());
         if k % s.decimation() == 0 {
@@ -47,7 +63,7 @@ fn stepping_every_model_allocates_nothing() {
         let u = actuator.step(&command);
         plant.step(&u).unwrap();
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = allocations();
     assert_eq!(
         after - before,
         0,

@@ -140,71 +140,63 @@ fn a_dead_runs_files_are_found_and_removed() {
 fn a_sub_microsecond_wait_does_not_block_forever() {
     use std::sync::Arc;
     use std::sync::atomic::{AtomicU64, Ordering};
+    extern "C" fn nothing(_: libc::c_int) {}
     ipc::quiet_logging();
+    // A rescuer interrupts a wait that has lasted 3 s with a signal (a wait returns early
+    // on one), so a wait that blocks is reported instead of hanging the test. No second
+    // iceoryx2 node is involved. State: 0 idle, 1 armed, 2 rescued, 3 quit.
+    // SAFETY: installing a no-op handler for SIGUSR1 (no SA_RESTART, so the wait sees EINTR).
+    unsafe {
+        let mut sa: libc::sigaction = std::mem::zeroed();
+        sa.sa_sigaction = nothing as extern "C" fn(libc::c_int) as usize;
+        libc::sigemptyset(&mut sa.sa_mask);
+        libc::sigaction(libc::SIGUSR1, &sa, std::ptr::null_mut());
+    }
+    // SAFETY: the calling thread's own id.
+    let me = unsafe { libc::pthread_self() };
+    let state = Arc::new(AtomicU64::new(0));
+    let rescuer = {
+        let state = state.clone();
+        std::thread::spawn(move || {
+            let mut armed_at = None;
+            loop {
+                match state.load(Ordering::SeqCst) {
+                    1 => {
+                        let t = *armed_at.get_or_insert_with(std::time::Instant::now);
+                        if t.elapsed() > Duration::from_secs(3) {
+                            state.store(2, Ordering::SeqCst);
+                            // SAFETY: `me` is the test thread, alive until it joins us.
+                            unsafe { libc::pthread_kill(me, libc::SIGUSR1) };
+                        }
+                    }
+                    3 => return,
+                    _ => armed_at = None,
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        })
+    };
     let d = domain(0x5555, "short");
     let _lock = d.lock().unwrap();
     {
         let e = Endpoint::open(&d, "e", Delivery::DropOldest, ipc::Wakeup::Event).unwrap();
         let sub = e.subscriber::<Measurement>(Topic::Measurement, 4).unwrap();
-        let _own = e.publisher::<Measurement>(Topic::Measurement).unwrap();
-        // A rescuer notifies when a wait has lasted 3 s, so a wait that blocks is reported
-        // instead of hanging the test. State: 4 starting, 0 idle, 1 armed, 2 rescued, 3 quit.
-        let state = Arc::new(AtomicU64::new(4));
-        let rescuer = {
-            let (d, state) = (d.clone(), state.clone());
-            std::thread::spawn(move || {
-                let e = Endpoint::open(&d, "rescuer", Delivery::DropOldest, ipc::Wakeup::Event)
-                    .unwrap();
-                // Opening a service another thread just created can report it as still in
-                // creation on a loaded machine: retry for a while.
-                let t = std::time::Instant::now();
-                let p = loop {
-                    match e.publisher::<Measurement>(Topic::Measurement) {
-                        Ok(p) => break p,
-                        Err(err) if t.elapsed() < Duration::from_secs(20) => {
-                            let _ = err;
-                            std::thread::sleep(Duration::from_millis(20));
-                        }
-                        Err(err) => panic!("{err}"),
-                    }
-                };
-                state.store(0, Ordering::SeqCst);
-                let mut armed_at = None;
-                loop {
-                    match state.load(Ordering::SeqCst) {
-                        1 => {
-                            let t = *armed_at.get_or_insert_with(std::time::Instant::now);
-                            if t.elapsed() > Duration::from_secs(3) {
-                                state.store(2, Ordering::SeqCst);
-                                p.send(Measurement::default(), 0, 0.0).unwrap();
-                            }
-                        }
-                        3 => return,
-                        _ => armed_at = None,
-                    }
-                    std::thread::sleep(Duration::from_millis(5));
-                }
-            })
-        };
-        while state.load(Ordering::SeqCst) == 4 {
-            assert!(!rescuer.is_finished(), "the rescuer could not start");
-            std::thread::sleep(Duration::from_millis(5));
-        }
+        // A publisher exists, so the listener has a peer; it never notifies.
+        let _quiet = e.publisher::<Measurement>(Topic::Measurement).unwrap();
         for ns in [0u64, 1, 500, 999, 1_000, 1_500] {
             state.store(1, Ordering::SeqCst);
             let t = std::time::Instant::now();
             sub.wait(Duration::from_nanos(ns)).unwrap();
             let took = t.elapsed();
             let rescued = state.swap(0, Ordering::SeqCst) == 2;
-            while sub.try_recv().unwrap().is_some() {}
             assert!(
                 !rescued && took < Duration::from_secs(1),
-                "wait({ns} ns) blocked until someone notified ({took:?})"
+                "wait({ns} ns) blocked until interrupted ({took:?})"
             );
         }
-        state.store(3, Ordering::SeqCst);
-        rescuer.join().unwrap();
     }
+    state.store(3, Ordering::SeqCst);
+    rescuer.join().unwrap();
     d.remove_all();
     let _ = std::fs::remove_dir_all(base("short"));
 }
