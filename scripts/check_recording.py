@@ -40,6 +40,7 @@ REQUIRED = [
     "/flight/vt_ft_s", "/flight/altitude_ft", "/flight/throttle", "/flight/power_pct",
     "/nn/norm/w1", "/nn/norm/v1", "/nn/norm/w2", "/nn/norm/v2",
     "/nn/eps1/alpha_rad", "/nn/eps2/q_rad_s",
+    "/nn/hidden_sd_units/nn1", "/nn/hidden_sd_steps/nn2", "/nn/change_rel/w1", "/nn/change_rel/v2",
     "/ame/slow/CX_pct", "/ame/fast/Cm_pct",
     "/events/damage",
     "/config",

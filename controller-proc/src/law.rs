@@ -6,7 +6,7 @@ use crate::nominal::{Affine, NominalModel};
 use f16_model::{CONTROL_LIMITS, Control, RAD_TO_DEG, StateVector, idx};
 use nalgebra::{Matrix3, Vector3};
 use scenario::seeding::{Rng, Stream};
-use scenario::{Channel, NnMode, Scenario};
+use scenario::{Channel, InputRange, NnMode, Scenario};
 
 pub use frame::ControlOutput;
 
@@ -49,12 +49,28 @@ pub struct Controller {
     in_flight: Vec<Vector3<f64>>,
     /// The controller's copy of the actuators, when the compensation includes them.
     actuator: Option<ActuatorModel>,
+    /// The networks run (on or frozen).
     nn: bool,
+    /// The networks learn (on, not frozen).
+    learn: bool,
     nn1: Network,
     nn2: Network,
     memory: Option<Memory>,
     last_u: Vector3<f64>,
     step: u64,
+}
+
+/// Network 1's input scaling by physical ranges: `[x1 (angles); x2 (rates); x1d(k+1)
+/// (angles); bias]`.
+pub fn input_scale1(r: &InputRange) -> [f64; 10] {
+    let (a, w) = (1.0 / r.angle_rad, 1.0 / r.rate_rad_s);
+    [a, a, a, w, w, w, a, a, a, 1.0]
+}
+
+/// Network 2's: `[x1; x2; x2d(k) (rates); x1d(k+1); x1d(k+2); bias]`.
+pub fn input_scale2(r: &InputRange) -> [f64; 16] {
+    let (a, w) = (1.0 / r.angle_rad, 1.0 / r.rate_rad_s);
+    [a, a, a, w, w, w, w, w, w, a, a, a, a, a, a, 1.0]
 }
 
 fn cond(m: &Matrix3<f64>) -> f64 {
@@ -68,6 +84,32 @@ impl Controller {
     pub fn new(scenario: &Scenario) -> Result<Self, ControllerError> {
         let trim = scenario.trim()?;
         Ok(Self::with_trim(scenario, &trim))
+    }
+
+    /// The controller for a scenario and its trim, with the networks started from the
+    /// scenario's `load_weights` when it names a file.
+    pub fn load(
+        scenario: &Scenario,
+        trim: &f16_model::Trim,
+    ) -> Result<Self, crate::weights::WeightsError> {
+        let mut c = Self::with_trim(scenario, trim);
+        if let Some(path) = &scenario.controller.load_weights {
+            let w = crate::weights::read(path)?;
+            c.set_weights(&w)
+                .map_err(|e| crate::weights::WeightsError::Format {
+                    path: path.clone(),
+                    detail: e.to_string(),
+                })?;
+        }
+        Ok(c)
+    }
+
+    /// Save the networks' weights to the scenario's `save_weights`, when it names a file.
+    pub fn save(&self, scenario: &Scenario) -> Result<(), crate::weights::WeightsError> {
+        match &scenario.controller.save_weights {
+            Some(path) => crate::weights::write(path, &self.weights(&scenario.name)),
+            None => Ok(()),
+        }
     }
 
     /// The controller for a scenario and an already computed trim.
@@ -90,14 +132,14 @@ impl Controller {
             trim.control.rudder_deg,
         ) / RAD_TO_DEG;
         Self {
-            nominal: NominalModel::new(scenario, trim.control.throttle),
+            nominal: NominalModel::new(scenario, c.throttle_for(trim.control.throttle)),
             period_s: t,
             k1: Vector3::from(c.k1),
             k2: Vector3::from(c.k2),
             kc: c.kc,
             condition_limit: c.condition_limit,
             limits_rad: [1, 2, 3].map(|i| (l[i].0 / RAD_TO_DEG, l[i].1 / RAD_TO_DEG)),
-            throttle: trim.control.throttle,
+            throttle: c.throttle_for(trim.control.throttle),
             trim_alpha_deg: x0[idx::ALPHA_RAD] * RAD_TO_DEG,
             manoeuvre: scenario.clone(),
             filters,
@@ -107,9 +149,10 @@ impl Controller {
             actuator: (scenario.compensation_steps() > 0
                 && scenario.controller.delay_compensation.include_actuator)
                 .then(|| ActuatorModel::new(scenario, &trim.control)),
-            nn: c.nn == NnMode::On,
-            nn1: Network::new(&c.nn1, 10, &mut r1),
-            nn2: Network::new(&c.nn2, 16, &mut r2),
+            nn: c.nn != NnMode::Off,
+            learn: c.nn == NnMode::On,
+            nn1: Network::new(&c.nn1, &input_scale1(&c.input_range), &mut r1),
+            nn2: Network::new(&c.nn2, &input_scale2(&c.input_range), &mut r2),
             memory: None,
             last_u: u0,
             step: 0,
@@ -233,7 +276,7 @@ impl Controller {
         }
 
         // Step 3: network 1 learns from the transition it predicted at k-1.
-        if self.nn
+        if self.learn
             && let Some(m) = &self.memory
         {
             let eps1 = x1 - m.pred1;
@@ -293,13 +336,15 @@ impl Controller {
             ];
             self.nn1.predict(&z1)
         };
+        // The law uses the output low-passed (`output_lowpass`; 1 leaves it as it is).
+        let lo1 = if self.nn { self.nn1.smooth(lo1) } else { lo1 };
 
         // Step 4: virtual control.
         let e1 = lx1 - r0;
         let x2d = g1_inv * (r1 - lf1 - lo1 + self.k1.component_mul(&e1));
         let e2 = lx2 - x2d;
         // Step 5: network 2 learns from the measured rates (needs x2d(k)).
-        if self.nn
+        if self.learn
             && let Some(m) = &self.memory
         {
             let eps2 = (x2 - x2d) - m.pred2;
@@ -327,6 +372,7 @@ impl Controller {
             ];
             self.nn2.predict(&z2)
         };
+        let lo2 = if self.nn { self.nn2.smooth(lo2) } else { lo2 };
         let nu = -self.kc * (lg1.transpose() * self.k1.component_mul(&e1));
         let u = g2_inv * (x2d - lf2 - lo2 + self.k2.component_mul(&e2) + nu);
         if !u.iter().all(|v| v.is_finite()) {
@@ -341,10 +387,16 @@ impl Controller {
         // The networks learn causally: from the measured transition, with the command that
         // actually acts on the aircraft during this step (the one sent d steps ago).
         let applied = if d == 0 { u_sat } else { applied_now };
-        self.memory = Some(Memory {
-            pred1: f1 + g1 * x2 + o1,
-            pred2: f2 + g2 * applied - x2d + o2,
-        });
+        let (nominal1, nominal2) = (f1 + g1 * x2, f2 + g2 * applied - x2d);
+        let m = Memory {
+            pred1: nominal1 + o1,
+            pred2: nominal2 + o2,
+        };
+        out.nominal1 = nominal1.into();
+        out.prediction1 = m.pred1.into();
+        out.nominal2 = nominal2.into();
+        out.prediction2 = m.pred2.into();
+        self.memory = Some(m);
         if d > 0 {
             self.in_flight.rotate_left(1);
             self.in_flight[d - 1] = u_sat;
@@ -355,7 +407,55 @@ impl Controller {
         out.nn1_output = lo1.into();
         out.nn2_output = lo2.into();
         out.nn_norms = self.norms();
+        self.instruments(&mut out);
         out
+    }
+
+    fn instruments(&self, out: &mut ControlOutput) {
+        if !self.nn {
+            return;
+        }
+        let (a, b) = (self.nn1.instruments(), self.nn2.instruments());
+        out.hidden_sd_units = [a.hidden_sd_units, b.hidden_sd_units];
+        out.hidden_sd_steps = [a.hidden_sd_steps, b.hidden_sd_steps];
+        out.weight_change = [
+            a.w_change_rel,
+            a.v_change_rel,
+            b.w_change_rel,
+            b.v_change_rel,
+        ];
+    }
+
+    /// Both networks' weights, for saving (`--save-weights`).
+    pub fn weights(&self, scenario: &str) -> crate::weights::Weights {
+        crate::weights::Weights {
+            format: crate::weights::FORMAT.into(),
+            scenario: scenario.into(),
+            nn1: self.nn1.weights(),
+            nn2: self.nn2.weights(),
+        }
+    }
+
+    /// Start both networks from saved weights; refused (nothing changed) when a shape or
+    /// the input scaling differs.
+    pub fn set_weights(
+        &mut self,
+        w: &crate::weights::Weights,
+    ) -> Result<(), crate::weights::WeightsError> {
+        let (mut n1, mut n2) = (self.nn1.clone(), self.nn2.clone());
+        n1.set_weights(&w.nn1)
+            .map_err(|e| crate::weights::WeightsError::Mismatch {
+                network: "nn1",
+                detail: e,
+            })?;
+        n2.set_weights(&w.nn2)
+            .map_err(|e| crate::weights::WeightsError::Mismatch {
+                network: "nn2",
+                detail: e,
+            })?;
+        self.nn1 = n1;
+        self.nn2 = n2;
+        Ok(())
     }
 
     /// Fail safe: keep the last command, skip the next update (its prediction is unknown).
@@ -364,6 +464,7 @@ impl Controller {
         out.held = true;
         out.command = self.command(&self.last_u);
         out.nn_norms = self.norms();
+        self.instruments(&mut out);
         out
     }
 

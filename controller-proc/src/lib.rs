@@ -16,6 +16,7 @@ pub mod filter;
 pub mod law;
 pub mod network;
 pub mod nominal;
+pub mod weights;
 
 pub use law::{ControlOutput, Controller, ControllerError};
 pub use nominal::NominalModel;

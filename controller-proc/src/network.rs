@@ -10,7 +10,19 @@ use scenario::seeding::Rng;
 pub struct Network {
     v: DMatrix<f64>,
     w: OMatrix<f64, Dyn, U3>,
+    /// The initial draws, for the weight change the instruments report.
+    v0: DMatrix<f64>,
+    w0: OMatrix<f64, Dyn, U3>,
     scale: DVector<f64>,
+    /// The output the law uses, low-passed (`output_lowpass`).
+    smoothed: Option<Vector3<f64>>,
+    /// Per hidden unit, Welford's running mean and sum of squared deviations over the
+    /// forward passes at the measured state.
+    unit_mean: DVector<f64>,
+    unit_m2: DVector<f64>,
+    passes: u64,
+    /// Spread of the hidden layer across its units at the last forward pass.
+    sd_units: f64,
     /// Scaled input of the last forward pass.
     z: DVector<f64>,
     /// Hidden activations of the last forward pass.
@@ -47,22 +59,32 @@ fn eval(
 }
 
 impl Network {
-    /// A network with `inputs` inputs (bias included) and weights drawn uniform in
-    /// `[-init_range, init_range]` from `rng`, V first, column by column.
-    pub fn new(p: &NetworkSettings, inputs: usize, rng: &mut Rng) -> Self {
+    /// A network with `inputs` inputs (bias included): V drawn uniform in
+    /// `[-init_v_range, init_v_range]` from `rng` column by column, then W in
+    /// `[-init_w_range, init_w_range]`. Inputs scaled by `input_scale`, or by
+    /// `default_scale` when that is empty.
+    pub fn new(p: &NetworkSettings, default_scale: &[f64], rng: &mut Rng) -> Self {
+        let inputs = default_scale.len();
         let n = p.neurons;
-        let r = p.init_range;
-        let v = DMatrix::from_fn(inputs, n, |_, _| rng.uniform_in(-r, r));
-        let w = OMatrix::<f64, Dyn, U3>::from_fn(n, |_, _| rng.uniform_in(-r, r));
+        let (rv, rw) = (p.init_v_range, p.init_w_range);
+        let v = DMatrix::from_fn(inputs, n, |_, _| rng.uniform_in(-rv, rv));
+        let w = OMatrix::<f64, Dyn, U3>::from_fn(n, |_, _| rng.uniform_in(-rw, rw));
         let scale = if p.input_scale.is_empty() {
-            DVector::from_element(inputs, 1.0)
+            DVector::from_column_slice(default_scale)
         } else {
             DVector::from_column_slice(&p.input_scale)
         };
         Self {
+            v0: v.clone(),
+            w0: w.clone(),
             v,
             w,
             scale,
+            smoothed: None,
+            unit_mean: DVector::zeros(n),
+            unit_m2: DVector::zeros(n),
+            passes: 0,
+            sd_units: 0.0,
             z: DVector::zeros(inputs),
             h: DVector::zeros(n),
             s: DVector::zeros(n),
@@ -77,10 +99,129 @@ impl Network {
         self.z.len()
     }
 
-    /// Forward pass; keeps `z` and `h` for the next [`Network::update`].
+    /// Forward pass; keeps `z` and `h` for the next [`Network::update`] and counts the
+    /// hidden activations into the instruments.
     pub fn forward(&mut self, raw: &[f64]) -> Vector3<f64> {
         debug_assert_eq!(raw.len(), self.z.len());
-        eval(&self.v, &self.w, &self.scale, raw, &mut self.z, &mut self.h)
+        let y = eval(&self.v, &self.w, &self.scale, raw, &mut self.z, &mut self.h);
+        self.observe_hidden();
+        y
+    }
+
+    fn observe_hidden(&mut self) {
+        self.passes += 1;
+        let n = self.passes as f64;
+        let mut sum = 0.0;
+        let mut sum_sq = 0.0;
+        for ((h, mean), m2) in self
+            .h
+            .iter()
+            .zip(self.unit_mean.iter_mut())
+            .zip(self.unit_m2.iter_mut())
+        {
+            let d = h - *mean;
+            *mean += d / n;
+            *m2 += d * (h - *mean);
+            sum += h;
+            sum_sq += h * h;
+        }
+        let units = self.h.len().max(1) as f64;
+        let mean = sum / units;
+        self.sd_units = (sum_sq / units - mean * mean).max(0.0).sqrt();
+    }
+
+    /// The law's copy of an output: low-passed with coefficient `a` (1 = as it is).
+    pub fn smooth(&mut self, raw: Vector3<f64>) -> Vector3<f64> {
+        let a = self.p.output_lowpass;
+        let y = match self.smoothed {
+            Some(prev) if a < 1.0 => prev + (raw - prev) * a,
+            _ => raw,
+        };
+        self.smoothed = Some(y);
+        y
+    }
+
+    /// What the instruments say so far: the hidden layer's spread across its units at the
+    /// last pass, its spread over the passes (per unit, averaged over the units), and the
+    /// relative change of W and V from their initial draws, `|X - X0| / max(|X0|, |X|)`
+    /// (0: unmoved, 1: as large as the weights themselves).
+    pub fn instruments(&self) -> Instruments {
+        let n = self.passes.max(1) as f64;
+        let units = self.unit_m2.len().max(1) as f64;
+        let sd_steps = self.unit_m2.iter().map(|m2| (m2 / n).sqrt()).sum::<f64>() / units;
+        let rel = |d: f64, a: f64, b: f64| {
+            let m = a.max(b);
+            if m > 0.0 { d / m } else { 0.0 }
+        };
+        // Element by element: a matrix difference would allocate on every step.
+        let dist = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y) * (x - y))
+                .sum::<f64>()
+                .sqrt()
+        };
+        Instruments {
+            hidden_sd_units: self.sd_units,
+            hidden_sd_steps: sd_steps,
+            w_change_rel: rel(
+                dist(self.w.as_slice(), self.w0.as_slice()),
+                self.w0.norm(),
+                self.w.norm(),
+            ),
+            v_change_rel: rel(
+                dist(self.v.as_slice(), self.v0.as_slice()),
+                self.v0.norm(),
+                self.v.norm(),
+            ),
+        }
+    }
+
+    /// The weights, for saving.
+    pub fn weights(&self) -> LayerWeights {
+        LayerWeights {
+            inputs: self.v.nrows(),
+            neurons: self.v.ncols(),
+            input_scale: self.scale.iter().copied().collect(),
+            v: self.v.iter().copied().collect(),
+            w: self.w.iter().copied().collect(),
+        }
+    }
+
+    /// Take saved weights (they become the new reference of the weight change). Refused
+    /// when the shape or the input scaling differs from this network's.
+    pub fn set_weights(&mut self, l: &LayerWeights) -> Result<(), String> {
+        let (i, n) = (self.v.nrows(), self.v.ncols());
+        if l.inputs != i || l.neurons != n {
+            return Err(format!(
+                "shape {} inputs x {} neurons, this network has {i} x {n}",
+                l.inputs, l.neurons
+            ));
+        }
+        if l.v.len() != i * n || l.w.len() != n * 3 {
+            return Err(format!(
+                "{} V and {} W values, expected {} and {}",
+                l.v.len(),
+                l.w.len(),
+                i * n,
+                n * 3
+            ));
+        }
+        if l.input_scale.as_slice() != self.scale.as_slice() {
+            return Err(format!(
+                "input scaling {:?}, this network scales its inputs by {:?}",
+                l.input_scale,
+                self.scale.as_slice()
+            ));
+        }
+        if !l.v.iter().chain(&l.w).all(|x| x.is_finite()) {
+            return Err("non-finite weights".into());
+        }
+        self.v.copy_from_slice(&l.v);
+        self.w.copy_from_slice(&l.w);
+        self.v0.copy_from(&self.v);
+        self.w0.copy_from(&self.w);
+        Ok(())
     }
 
     /// Forward pass that leaves the training state alone (for predictions at states the
@@ -137,6 +278,36 @@ impl Network {
     }
 }
 
+/// What [`Network::instruments`] reports.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Instruments {
+    /// Standard deviation of the hidden activations across the units, last pass.
+    pub hidden_sd_units: f64,
+    /// Standard deviation of each unit's activation over the passes, averaged over units.
+    pub hidden_sd_steps: f64,
+    /// `|W - W0|_F / max(|W0|_F, |W|_F)`.
+    pub w_change_rel: f64,
+    /// `|V - V0|_F / max(|V0|_F, |V|_F)`.
+    pub v_change_rel: f64,
+}
+
+/// One network's weights as saved: column-major V (inputs x neurons) and W (neurons x 3),
+/// with the input scaling they were learned under.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerWeights {
+    /// Inputs, the bias included.
+    pub inputs: usize,
+    /// Hidden units.
+    pub neurons: usize,
+    /// The factors the inputs were scaled by.
+    pub input_scale: Vec<f64>,
+    /// V, column-major.
+    pub v: Vec<f64>,
+    /// W, column-major.
+    pub w: Vec<f64>,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -144,9 +315,9 @@ mod tests {
 
     #[test]
     fn learns_a_constant_target_and_stays_bounded() {
-        let p = NetworkSettings::default();
+        let p = NetworkSettings::spec();
         let mut rng = Rng::new(1, Stream::Network1);
-        let mut net = Network::new(&p, 4, &mut rng);
+        let mut net = Network::new(&p, &[1.0; 4], &mut rng);
         let target = Vector3::new(0.01, -0.02, 0.005);
         let x = [0.1, -0.2, 0.3, 1.0];
         let mut err = 0.0;
@@ -165,10 +336,10 @@ mod tests {
         let p = NetworkSettings {
             dead_zone: 0.1,
             max_norm_w: 0.01,
-            ..NetworkSettings::default()
+            ..NetworkSettings::spec()
         };
         let mut rng = Rng::new(1, Stream::Network2);
-        let mut net = Network::new(&p, 3, &mut rng);
+        let mut net = Network::new(&p, &[1.0; 3], &mut rng);
         net.forward(&[1.0, 1.0, 1.0]);
         assert!(!net.update(&Vector3::new(0.01, 0.0, 0.0)));
         for _ in 0..50 {

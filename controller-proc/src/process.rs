@@ -14,6 +14,7 @@ use runtime::{Ctx, Outcome, Process, ProcessError, StageReport};
 struct ControllerShell {
     law: Controller,
     counts: ControllerReport,
+    scenario: scenario::Scenario,
 }
 
 impl Shell for ControllerShell {
@@ -52,6 +53,11 @@ impl Shell for ControllerShell {
     fn report(&self) -> StageReport {
         StageReport::Controller(self.counts)
     }
+    fn at_end(&mut self) -> Result<(), ProcessError> {
+        self.law
+            .save(&self.scenario)
+            .map_err(|e| ProcessError::Model(format!("saving the weights: {e}")))
+    }
 }
 
 /// Run until the sensor's FINAL marker, then wait for the launcher's STOP.
@@ -60,7 +66,8 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         .scenario
         .trim()
         .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
-    let law = Controller::with_trim(&ctx.scenario, &trim);
+    let law = Controller::load(&ctx.scenario, &trim)
+        .map_err(|e| ProcessError::Config(format!("loading the weights: {e}")))?;
     let last = Command {
         command: trim.control.as_array(),
         ..Command::default()
@@ -68,6 +75,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let shell = ControllerShell {
         law,
         counts: ControllerReport::default(),
+        scenario: ctx.scenario.clone(),
     };
     drive(ctx, shell, [0.0; f16_model::N_STATES], last)
 }

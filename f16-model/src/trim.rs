@@ -110,6 +110,11 @@ pub enum TrimError {
 /// Residual norm below which a trim is accepted.
 pub const TRIM_TOLERANCE: f64 = 1e-10;
 
+/// Highest angle of attack a trim may use [deg]. The aerodynamic tables end at 45 deg; like
+/// Stevens & Lewis, whose level-flight trim table reaches slightly beyond that end, the
+/// trim extrapolates the end segment (as the model always does) up to this limit.
+pub const TRIM_ALPHA_MAX_DEG: f64 = 50.0;
+
 const N: usize = 6;
 const NAMES: [&str; N] = [
     "throttle",
@@ -120,17 +125,25 @@ const NAMES: [&str; N] = [
     "beta_deg",
 ];
 
-fn bounds() -> [(f64, f64, &'static str); N] {
+/// Per unknown: `(low, high, what the low bound is, what the high bound is)`.
+type Bound = (f64, f64, &'static str, &'static str);
+
+fn bounds() -> [Bound; N] {
     let l = CONTROL_LIMITS.range;
     let a = (CX_COLS.x0, CX_COLS.last());
     let b = (DLDA_ROWS.x0, DLDA_ROWS.last());
     [
-        (l[0].0, l[0].1, "limit"),
-        (l[1].0, l[1].1, "limit"),
-        (l[2].0, l[2].1, "limit"),
-        (l[3].0, l[3].1, "limit"),
-        (a.0 / RAD_TO_DEG, a.1 / RAD_TO_DEG, "table end"),
-        (b.0 / RAD_TO_DEG, b.1 / RAD_TO_DEG, "table end"),
+        (l[0].0, l[0].1, "limit", "limit"),
+        (l[1].0, l[1].1, "limit", "limit"),
+        (l[2].0, l[2].1, "limit", "limit"),
+        (l[3].0, l[3].1, "limit", "limit"),
+        (
+            a.0 / RAD_TO_DEG,
+            TRIM_ALPHA_MAX_DEG.max(a.1) / RAD_TO_DEG,
+            "table end",
+            "trim limit (the tables end at 45 deg and are extrapolated up to it)",
+        ),
+        (b.0 / RAD_TO_DEG, b.1 / RAD_TO_DEG, "table end", "table end"),
     ]
 }
 
@@ -139,7 +152,7 @@ pub fn trim(model: &F16, spec: &TrimSpec) -> Result<Trim, TrimError> {
     validate(spec)?;
     let bnd = bounds();
     let mut best: Option<([f64; N], f64, usize)> = None;
-    for alpha0_deg in [3.0, 8.0, 15.0, 25.0, 35.0, 44.0] {
+    for alpha0_deg in [3.0, 8.0, 15.0, 25.0, 35.0, 44.0, 48.0] {
         let z0 = [0.3, -1.0, 0.0, 0.0, alpha0_deg / RAD_TO_DEG, 0.0];
         let (z, res, it) = solve(model, spec, z0, &bnd);
         if res <= TRIM_TOLERANCE {
@@ -158,20 +171,20 @@ pub fn trim(model: &F16, spec: &TrimSpec) -> Result<Trim, TrimError> {
     let (z, residual, _) = best.expect("at least one start");
     let limits: Vec<LimitHit> = (0..N)
         .filter_map(|i| {
-            let (lo, hi, kind) = bnd[i];
+            let (lo, hi, lo_kind, hi_kind) = bnd[i];
             let deg = if i >= 4 { RAD_TO_DEG } else { 1.0 };
             let at = |b: f64| (z[i] - b).abs() <= 1e-9 * (1.0 + b.abs());
             if at(lo) {
                 Some(LimitHit {
                     name: NAMES[i],
                     bound: lo * deg,
-                    kind,
+                    kind: lo_kind,
                 })
             } else if at(hi) {
                 Some(LimitHit {
                     name: NAMES[i],
                     bound: hi * deg,
-                    kind,
+                    kind: hi_kind,
                 })
             } else {
                 None
@@ -258,8 +271,8 @@ fn norm(r: &[f64; N]) -> f64 {
     r.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
-fn clamp(z: &mut [f64; N], bnd: &[(f64, f64, &str); N]) {
-    for (v, (lo, hi, _)) in z.iter_mut().zip(bnd) {
+fn clamp(z: &mut [f64; N], bnd: &[Bound; N]) {
+    for (v, (lo, hi, _, _)) in z.iter_mut().zip(bnd) {
         *v = v.clamp(*lo, *hi);
     }
 }
@@ -269,7 +282,7 @@ fn solve(
     model: &F16,
     spec: &TrimSpec,
     mut z: [f64; N],
-    bnd: &[(f64, f64, &str); N],
+    bnd: &[Bound; N],
 ) -> ([f64; N], f64, usize) {
     const STEP: [f64; N] = [1e-6, 1e-5, 1e-5, 1e-5, 1e-7, 1e-7];
     clamp(&mut z, bnd);
@@ -282,7 +295,7 @@ fn solve(
         // Central-difference Jacobian, one-sided at a bound.
         let mut jac = [[0.0; N]; N];
         for j in 0..N {
-            let (lo, hi, _) = bnd[j];
+            let (lo, hi, _, _) = bnd[j];
             let mut zp = z;
             let mut zm = z;
             zp[j] = (z[j] + STEP[j]).min(hi);
@@ -467,6 +480,39 @@ mod tests {
         );
         let (da, dv) = drift(&m, &t);
         assert!(da < 0.01 && dv < 0.1, "turn drift {da} deg {dv} ft/s");
+    }
+
+    #[test]
+    fn the_slowest_published_trim_extrapolates_past_the_tables_end() {
+        // Stevens & Lewis's level-flight trim table starts at 130 ft/s, sea level, where
+        // the trim alpha lies just beyond the 45 deg end of the aerodynamic tables.
+        let t = trim(
+            &model(0.35),
+            &TrimSpec {
+                vt_ft_s: 130.0,
+                altitude_ft: 0.0,
+                turn_rate_rad_s: 0.0,
+            },
+        )
+        .unwrap();
+        let alpha = t.state[idx::ALPHA_RAD] * RAD_TO_DEG;
+        assert!(alpha > 45.0 && alpha < TRIM_ALPHA_MAX_DEG, "{alpha}");
+        assert!(t.residual <= TRIM_TOLERANCE);
+        // Slower, the trim needs more than the limit and says so.
+        let e = trim(
+            &model(0.35),
+            &TrimSpec {
+                vt_ft_s: 110.0,
+                altitude_ft: 0.0,
+                turn_rate_rad_s: 0.0,
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("alpha_deg at its trim limit") && e.contains(" 50 "),
+            "{e}"
+        );
     }
 
     #[test]

@@ -26,6 +26,21 @@ pub struct ControlOutput {
     pub nn_norms: [f64; 4],
     /// Condition numbers of G1 and G2.
     pub condition: [f64; 2],
+    /// The nominal model's one-step prediction of the slow state, `F1 + G1 x2` [rad]: what
+    /// network 1 corrects (the truth minus this is the model error it should output).
+    pub nominal1: [f64; 3],
+    /// Network 1's own prediction of the next slow state, `F1 + G1 x2 + W1^T h1` [rad].
+    pub prediction1: [f64; 3],
+    /// The nominal part of network 2's target, `F2 + G2 u - x2d(k)` [rad/s] (u as applied).
+    pub nominal2: [f64; 3],
+    /// Network 2's prediction of `e2(k+1)`, `F2 + G2 u - x2d(k) + W2^T h2` [rad/s].
+    pub prediction2: [f64; 3],
+    /// Spread of each network's hidden layer across its units this step `[nn1, nn2]`.
+    pub hidden_sd_units: [f64; 2],
+    /// Spread of each network's hidden units over the steps so far `[nn1, nn2]`.
+    pub hidden_sd_steps: [f64; 2],
+    /// Relative change of `[W1, V1, W2, V2]` from their initial draws so far.
+    pub weight_change: [f64; 4],
     /// G1 or G2 was too ill-conditioned (or the law gave a non-finite command): the last
     /// command was held.
     pub held: bool,

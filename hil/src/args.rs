@@ -146,6 +146,9 @@ pub struct RunArgs {
     /// Override the scenario's `controller.nn`.
     #[arg(long, value_enum)]
     pub nn: Option<NnArg>,
+    /// Saved network weights.
+    #[command(flatten)]
+    pub weights: WeightsArgs,
     /// Recording.
     #[command(flatten)]
     pub record: RecordArgs,
@@ -166,13 +169,27 @@ pub struct ScenarioArgs {
     pub config: Option<std::path::PathBuf>,
 }
 
-/// Networks on or off, overriding the scenario.
+/// Networks on, off or frozen, overriding the scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum NnArg {
     /// Networks adapt online.
     On,
     /// Nominal backstepping only.
     Off,
+    /// Networks applied with fixed weights (the initial draw, or `--load-weights`).
+    Frozen,
+}
+
+/// Saved network weights.
+#[derive(Debug, Clone, Default, Args)]
+pub struct WeightsArgs {
+    /// Start the networks from weights an earlier run saved (refused when their shapes or
+    /// input scaling differ from this scenario's networks).
+    #[arg(long, value_name = "FILE")]
+    pub load_weights: Option<std::path::PathBuf>,
+    /// Save both networks' final weights here (JSON, with the scenario and input scaling).
+    #[arg(long, value_name = "FILE")]
+    pub save_weights: Option<std::path::PathBuf>,
 }
 
 /// Where a run is recorded (rerun).
@@ -222,6 +239,9 @@ pub struct SimArgs {
     /// Also run with the networks off and report both.
     #[arg(long)]
     pub compare_baseline: bool,
+    /// Saved network weights.
+    #[command(flatten)]
+    pub weights: WeightsArgs,
     /// Recording.
     #[command(flatten)]
     pub record: RecordArgs,

@@ -1,15 +1,21 @@
 //! A run's directory and its scenario: resolving `--scenario` / `--config`, creating the
 //! output directory, writing `config.toml` and the JSON files.
 
-use crate::args::{NnArg, ScenarioArgs};
+use crate::args::{NnArg, ScenarioArgs, WeightsArgs};
 use crate::error::CliError;
 use anyhow::Context as _;
 use scenario::{NnMode, Scenario};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
-/// Resolve `--scenario` / `--config` (default: the built-in `case1`) and `--nn`.
-pub fn resolve_scenario(a: &ScenarioArgs, nn: Option<NnArg>) -> Result<Scenario, CliError> {
+/// Resolve `--scenario` / `--config` (default: the built-in `case1`), `--nn` and the
+/// weights files. A weights file to load is checked here, against this scenario's
+/// networks, so a wrong one is bad input before anything runs.
+pub fn resolve_scenario(
+    a: &ScenarioArgs,
+    nn: Option<NnArg>,
+    w: &WeightsArgs,
+) -> Result<Scenario, CliError> {
     let mut s = match (&a.scenario, &a.config) {
         (Some(_), Some(_)) => {
             return Err(CliError::usage(
@@ -25,7 +31,22 @@ pub fn resolve_scenario(a: &ScenarioArgs, nn: Option<NnArg>) -> Result<Scenario,
         s.controller.nn = match nn {
             NnArg::On => NnMode::On,
             NnArg::Off => NnMode::Off,
+            NnArg::Frozen => NnMode::Frozen,
         };
+    }
+    let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_owned());
+    if let Some(f) = &w.load_weights {
+        s.controller.load_weights = Some(absolute(f));
+    }
+    if let Some(f) = &w.save_weights {
+        s.controller.save_weights = Some(absolute(f));
+    }
+    if s.controller.load_weights.is_some() {
+        let trim = s
+            .trim()
+            .map_err(|e| CliError::usage(format!("initial trim: {e}")))?;
+        controller_proc::Controller::load(&s, &trim)
+            .map_err(|e| CliError::usage(format!("--load-weights: {e}")))?;
     }
     Ok(s)
 }

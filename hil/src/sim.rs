@@ -36,6 +36,9 @@ pub enum SimError {
     /// The plant rejected its input.
     #[error("{0}")]
     Plant(PlantError),
+    /// The networks' weights could not be loaded or saved.
+    #[error("{0}")]
+    Weights(#[from] controller_proc::weights::WeightsError),
 }
 
 /// The scenario's four models in a chain at frame 0.
@@ -44,7 +47,7 @@ pub fn chain(scenario: &Scenario) -> Result<Chain<Plant, Sensor, Controller, Act
     Ok(Chain::new(
         Plant::new(scenario).map_err(SimError::Plant)?,
         Sensor::new(scenario),
-        Controller::with_trim(scenario, &trim),
+        Controller::load(scenario, &trim)?,
         Actuator::new(scenario, &trim.control),
         Schedule::of(scenario),
         trim.state,
@@ -77,6 +80,7 @@ pub fn simulate(
         }
     }
     let wall_time_s = start.elapsed().as_secs_f64();
+    chain.controller.save(scenario)?;
     Ok(SimOutcome {
         flight: metrics.finish(),
         wall_time_s,

@@ -88,6 +88,25 @@ pub fn flight_table(f: &FlightFields, baseline: Option<&Baseline>) -> String {
         "NN norms max: W1 {:.4} V1 {:.4} W2 {:.4} V2 {:.4}; held steps {}",
         n.w1_norm_max, n.v1_norm_max, n.w2_norm_max, n.v2_norm_max, n.held_steps
     );
+    let l = &f.law;
+    let _ = writeln!(
+        o,
+        "law: cond(G1) max {:.1}, cond(G2) max {:.1}, theta max {:.1} deg",
+        l.condition_max_g1, l.condition_max_g2, l.theta_max_deg
+    );
+    if n.enabled {
+        for (name, f) in [("nn1", &n.nn1), ("nn2", &n.nn2)] {
+            let _ = writeln!(
+                o,
+                "{name}: hidden sd over steps {:.3}, across units {:.3}; W change {:.3}, V change {:.2e}; residual R^2 {}",
+                f.hidden_sd_steps,
+                f.hidden_sd_units,
+                f.w_change_rel,
+                f.v_change_rel,
+                opt(f.residual_r2, 3)
+            );
+        }
+    }
     o
 }
 

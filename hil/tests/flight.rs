@@ -36,19 +36,91 @@ fn case1_networks_beat_the_baseline_and_meet_the_targets() {
     assert!(nn.diverged.is_none() && base.diverged.is_none());
     let [a, _, p] = post(&nn.flight);
     let [ab, _, _] = post(&base.flight);
-    // controller.md's prototype: 0.018 deg with networks, 0.19 deg without; targets
-    // alpha <= 0.1 deg, improvement >= 2x, phi <= 2.5 deg, |beta| <= 2 deg throughout.
-    assert!(a <= 0.1, "alpha rms post {a}");
-    assert!(ab / a >= 2.0, "improvement {}", ab / a);
-    assert!(p <= 2.5, "phi rms post {p}");
-    assert!(
-        nn.flight.tracking.beta.max_deg <= 2.0,
-        "beta max {}",
-        nn.flight.tracking.beta.max_deg
-    );
+    // The targets of the defaults chosen by measurement (README, "What the networks do").
+    assert!(a <= 0.025, "alpha rms post {a}");
+    assert!(ab / a >= 5.0, "improvement {}", ab / a);
+    assert!(p <= 1.4, "phi rms post {p}");
+    let beta = nn.flight.tracking.beta.max_deg;
+    assert!(beta <= 1.2, "beta max {beta}");
     for (i, (n, b)) in post(&nn.flight).iter().zip(post(&base.flight)).enumerate() {
         assert!(n < &b, "channel {i}: nn {n} not better than baseline {b}");
     }
+    // The hidden layers do vary: the networks are functions of the state, not biases.
+    let f = &nn.flight.nn;
+    for (name, n) in [("nn1", f.nn1), ("nn2", f.nn2)] {
+        assert!(n.hidden_sd_steps >= 0.10, "{name}: {n:?}");
+        assert!(n.residual_r2.is_some_and(|r| r > 0.9), "{name}: {n:?}");
+    }
+}
+
+#[test]
+fn with_the_specs_defaults_every_hidden_unit_sits_at_one_half() {
+    // controller.md's values (inputs unscaled, weights +-1e-4): the pre-activations stay
+    // within +-2e-4, so each network is a one-step adaptive bias. It still tracks.
+    let s = scenario::builtin("case1_spec_defaults").unwrap();
+    let (out, _) = run(&s);
+    let f = &out.flight.nn;
+    for n in [f.nn1, f.nn2] {
+        assert!(
+            n.hidden_sd_steps < 1e-3 && n.hidden_sd_units < 1e-3,
+            "{n:?}"
+        );
+    }
+    let [a, _, _] = post(&out.flight);
+    assert!(a <= 0.025, "alpha rms post {a}");
+}
+
+#[test]
+fn sensor_noise_with_the_default_networks_does_not_make_the_surfaces_chatter() {
+    let s = scenario::builtin("sensor_noise").unwrap();
+    let (nn, _) = run(&with_nn(s.clone(), NnMode::On));
+    let (base, _) = run(&with_nn(s, NnMode::Off));
+    let [a, _, _] = post(&nn.flight);
+    assert!(a <= 0.03, "alpha rms post {a}");
+    let (u, b) = (&nn.flight.surfaces, &base.flight.surfaces);
+    assert!(
+        u.rudder.rms_rate_deg_s <= 1300.0,
+        "{}",
+        u.rudder.rms_rate_deg_s
+    );
+    for (name, n, off) in [
+        ("elevator", u.elevator, b.elevator),
+        ("aileron", u.aileron, b.aileron),
+        ("rudder", u.rudder, b.rudder),
+    ] {
+        // At most 2 % of the time, or (the aileron, which the roll with half an aileron
+        // saturates 3.5 % of the time with or without networks and noise) no more than the
+        // networks-off law.
+        let allowed = 0.02f64.max(off.saturated_fraction + 0.005);
+        assert!(
+            n.saturated_fraction <= allowed,
+            "{name} at its limit {} (networks off {})",
+            n.saturated_fraction,
+            off.saturated_fraction
+        );
+    }
+}
+
+#[test]
+fn frozen_weights_learned_on_case1_help_on_a_new_manoeuvre() {
+    let dir = std::env::temp_dir().join(format!("hil-frozen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let weights = dir.join("w.json");
+    let mut learn = scenario::builtin("case1").unwrap();
+    learn.controller.save_weights = Some(weights.clone());
+    run(&learn);
+    let s = scenario::builtin("new_manoeuvre").unwrap();
+    let mut frozen = with_nn(s.clone(), NnMode::Frozen);
+    frozen.controller.load_weights = Some(weights);
+    let (f, _) = run(&frozen);
+    let (off, _) = run(&with_nn(s, NnMode::Off));
+    let _ = std::fs::remove_dir_all(&dir);
+    let ([fa, _, fp], [oa, _, op]) = (post(&f.flight), post(&off.flight));
+    assert!(fa / oa <= 0.95, "alpha: frozen {fa} vs off {oa}");
+    assert!(fp / op <= 1.15, "phi: frozen {fp} vs off {op}");
+    // Frozen means frozen.
+    assert_eq!(f.flight.nn.nn1.w_change_rel, 0.0);
+    assert_eq!(f.flight.nn.nn2.v_change_rel, 0.0);
 }
 
 fn within_limits(c: &Control) -> bool {
@@ -58,15 +130,14 @@ fn within_limits(c: &Control) -> bool {
         .all(|(v, (lo, hi))| v.is_finite() && *v >= lo && *v <= hi)
 }
 
-/// high_alpha_40 is left out: at 600 ft/s the 40 deg pull takes the aircraft to a vertical
-/// climb (theta near 90 deg, where the Euler bank angle is singular), the damaged elevator
-/// cannot pitch it back down, and the speed bleeds below the envelope (README, "Scenario
-/// results"). Its own test below pins that behaviour, with and without networks.
+/// high_alpha_40_hold is left out: with the throttle at trim the held 40 deg pull takes
+/// the aircraft to a vertical climb and bleeds its speed below the envelope (README, "High
+/// alpha"). Its own test below pins that behaviour, and the full-throttle variant.
 #[test]
 fn every_scenario_flies_to_the_end_with_commands_within_limits() {
     for (name, _) in scenario::BUILTIN
         .iter()
-        .filter(|(n, _)| *n != "high_alpha_40")
+        .filter(|(n, _)| *n != "high_alpha_40_hold")
     {
         let s = scenario::builtin(name).unwrap();
         for nn in [NnMode::On, NnMode::Off] {
@@ -83,13 +154,26 @@ fn every_scenario_flies_to_the_end_with_commands_within_limits() {
 }
 
 #[test]
-fn high_alpha_40_departs_in_the_vertical_climb_with_or_without_networks() {
-    let s = scenario::builtin("high_alpha_40").unwrap();
+fn the_40_deg_hold_departs_at_trim_throttle_and_completes_at_full_throttle() {
+    let s = scenario::builtin("high_alpha_40_hold").unwrap();
     for nn in [NnMode::On, NnMode::Off] {
         let (out, commands) = run(&with_nn(s.clone(), nn));
         let (t, reason) = out.diverged.expect("departure");
         assert!(t > 6.0 && reason.contains("vt"), "{nn:?}: {t} {reason}");
         assert!(commands.iter().all(within_limits));
+        let mut full = with_nn(s.clone(), nn);
+        full.controller.throttle = scenario::ThrottleMode::Max;
+        let (out, commands) = run(&full);
+        assert!(
+            out.diverged.is_none(),
+            "{nn:?} at full throttle: {:?}",
+            out.diverged
+        );
+        assert!(
+            commands
+                .iter()
+                .all(|c| c.throttle == 1.0 && within_limits(c))
+        );
     }
 }
 
@@ -142,15 +226,22 @@ fn network_weights_stay_bounded_over_a_long_run() {
         Ok(())
     })
     .unwrap();
+    // V is a random-feature layer (uniform in [-1, 1]): its norm is set by its draw, about
+    // sqrt(inputs x neurons / 3); W starts at 0 and stays small.
+    let v0 = [
+        (10.0f64 * 100.0 / 3.0).sqrt(),
+        (16.0f64 * 100.0 / 3.0).sqrt(),
+    ];
     for i in 0..4 {
         assert!(
-            peak_after[i] <= peak_manoeuvre[i],
+            peak_after[i] <= peak_manoeuvre[i] * (1.0 + 1e-9),
             "norm {i}: {} after 15 s vs peak {} during the manoeuvre",
             peak_after[i],
             peak_manoeuvre[i]
         );
+        let bound = if i % 2 == 1 { 1.2 * v0[i / 2] } else { 1.0 };
         assert!(
-            peak_manoeuvre[i] < 1.0,
+            peak_manoeuvre[i] < bound,
             "norm {i} peaked at {}",
             peak_manoeuvre[i]
         );

@@ -120,6 +120,74 @@ fn sim_writes_summary_and_trajectory_with_the_documented_names() {
 }
 
 #[test]
+fn weights_saved_by_one_run_load_into_another_and_wrong_ones_are_refused() {
+    let t = TempDir::new("weights");
+    let w = t.0.join("w.json");
+    let out = |n: &str| t.0.join(n).display().to_string();
+    let o = hil(&[
+        "sim",
+        "--scenario",
+        "case1",
+        "--no-record",
+        "--save-weights",
+        w.to_str().unwrap(),
+        "--out",
+        &out("learn"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(w.is_file());
+    // Frozen on what case1 learned: the weights are applied and never move.
+    let o = hil(&[
+        "sim",
+        "--scenario",
+        "new_manoeuvre",
+        "--nn",
+        "frozen",
+        "--no-record",
+        "--load-weights",
+        w.to_str().unwrap(),
+        "--out",
+        &out("frozen"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: SimSummary = hil::summary::read(&t.0.join("frozen/summary.json")).unwrap();
+    assert_eq!(v.flight.nn.nn1.w_change_rel, 0.0);
+    assert!(v.flight.nn.enabled);
+    // A network of another shape (or scaling) refuses them: bad input, one line.
+    let cfg = t.0.join("other.toml");
+    let case1 = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/case1.toml"),
+    )
+    .unwrap();
+    for (extra, needle) in [
+        (
+            "[controller.nn1]\nneurons = 50\n",
+            "nn1: shape 10 inputs x 100 neurons",
+        ),
+        (
+            "[controller.input_range]\nangle_rad = 1.0\n",
+            "nn1: input scaling",
+        ),
+    ] {
+        std::fs::write(&cfg, format!("{case1}\n{extra}")).unwrap();
+        let o = hil(&[
+            "sim",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--no-record",
+            "--load-weights",
+            w.to_str().unwrap(),
+            "--out",
+            &out("refused"),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("w.json") && err.contains(needle), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+}
+
+#[test]
 fn sim_rejects_bad_input_with_exit_code_2() {
     let t = TempDir::new("simbad");
     let bad = t.0.join("bad.toml");

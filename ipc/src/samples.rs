@@ -101,7 +101,7 @@ pub struct Measurement {
 /// controller's telemetry. Published every frame in real time, on controller frames only in
 /// lockstep (`Scenario::command_step`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("hil::CommandV1")]
+#[type_name("hil::CommandV2")]
 #[repr(C)]
 pub struct Command {
     /// Header; `frame` = k.
@@ -124,6 +124,20 @@ pub struct Command {
     pub nn_norms: [f64; 4],
     /// Condition numbers of G1 and G2.
     pub condition: [f64; 2],
+    /// Nominal one-step prediction of the slow state, `F1 + G1 x2` [rad].
+    pub nominal1: [f64; 3],
+    /// Network 1's prediction of the next slow state [rad].
+    pub prediction1: [f64; 3],
+    /// Nominal part of network 2's target, `F2 + G2 u - x2d(k)` [rad/s].
+    pub nominal2: [f64; 3],
+    /// Network 2's prediction of `e2(k+1)` [rad/s].
+    pub prediction2: [f64; 3],
+    /// Hidden-layer spread across units this step `[nn1, nn2]`.
+    pub hidden_sd_units: [f64; 2],
+    /// Hidden-unit spread over the steps so far `[nn1, nn2]`.
+    pub hidden_sd_steps: [f64; 2],
+    /// Relative change of `[W1, V1, W2, V2]` from their initial draws.
+    pub weight_change: [f64; 4],
     /// sensor -> controller hop [ns].
     pub hop_in_ns: u64,
     /// Controller compute time [ns].
@@ -152,6 +166,13 @@ impl From<&frame::ControlOutput> for Command {
             eps2: o.eps2,
             nn_norms: o.nn_norms,
             condition: o.condition,
+            nominal1: o.nominal1,
+            prediction1: o.prediction1,
+            nominal2: o.nominal2,
+            prediction2: o.prediction2,
+            hidden_sd_units: o.hidden_sd_units,
+            hidden_sd_steps: o.hidden_sd_steps,
+            weight_change: o.weight_change,
             flags: flags::FRESH | if o.held { flags::HELD } else { 0 },
             saturated: o
                 .saturated
@@ -177,6 +198,13 @@ impl Command {
             eps2: self.eps2,
             nn_norms: self.nn_norms,
             condition: self.condition,
+            nominal1: self.nominal1,
+            prediction1: self.prediction1,
+            nominal2: self.nominal2,
+            prediction2: self.prediction2,
+            hidden_sd_units: self.hidden_sd_units,
+            hidden_sd_steps: self.hidden_sd_steps,
+            weight_change: self.weight_change,
             held: self.flags & flags::HELD != 0,
             saturated: [0, 1, 2].map(|i| self.saturated & (1 << i) != 0),
         }

@@ -58,6 +58,13 @@ pub fn layout() -> Blueprint {
         flight.into(),
         series("AME [%]", "ame").into(),
         series("prediction errors", "nn").into(),
+        Horizontal::new([
+            series("hidden-layer spread across units", "nn/hidden_sd_units").into(),
+            series("hidden-unit spread over the steps", "nn/hidden_sd_steps").into(),
+            series("weight change from the initial draw", "nn/change_rel").into(),
+        ])
+        .with_name("what the networks do")
+        .into(),
         series("latency, all percentiles [us]", "latency").into(),
         TextLogView::new("events: damage, deadline misses")
             .with_origin("events")

@@ -100,6 +100,18 @@ pub const ENTITIES: &[(&str, &str)] = &[
         "per-second percentiles from each process's stats",
     ),
     (
+        "nn/hidden_sd_units/{nn1,nn2}",
+        "spread of each network's hidden layer across its units (controller frames)",
+    ),
+    (
+        "nn/hidden_sd_steps/{nn1,nn2}",
+        "spread of each network's hidden units over the steps so far (controller frames)",
+    ),
+    (
+        "nn/change_rel/{w1,v1,w2,v2}",
+        "relative change of each layer from its initial draw (controller frames)",
+    ),
+    (
         "config",
         "the run's resolved scenario (text document, static)",
     ),
@@ -131,7 +143,7 @@ const SERIES_FRAME: [&str; 23] = [
     "flight/power_pct",
 ];
 
-const SERIES_CTRL: [&str; 19] = [
+const SERIES_CTRL: [&str; 27] = [
     "rates/p_deg_s/virtual",
     "rates/q_deg_s/virtual",
     "rates/r_deg_s/virtual",
@@ -151,6 +163,14 @@ const SERIES_CTRL: [&str; 19] = [
     "ame/fast/Cl_pct",
     "ame/fast/Cm_pct",
     "ame/fast/Cn_pct",
+    "nn/hidden_sd_units/nn1",
+    "nn/hidden_sd_units/nn2",
+    "nn/hidden_sd_steps/nn1",
+    "nn/hidden_sd_steps/nn2",
+    "nn/change_rel/w1",
+    "nn/change_rel/v1",
+    "nn/change_rel/w2",
+    "nn/change_rel/v2",
 ];
 
 /// Column buffers flushed with one `send_columns` per entity.
@@ -486,6 +506,14 @@ impl Observer for Writer {
                 ame[3],
                 ame[4],
                 ame[5],
+                c.hidden_sd_units[0],
+                c.hidden_sd_units[1],
+                c.hidden_sd_steps[0],
+                c.hidden_sd_steps[1],
+                c.weight_change[0],
+                c.weight_change[1],
+                c.weight_change[2],
+                c.weight_change[3],
             ];
             cols.ctrl_t.push(t);
             cols.ctrl_k.push(k as i64);

@@ -104,6 +104,30 @@ pub struct NnFigures {
     pub norms_final: [f64; 4],
     /// Controller steps that held the last command (ill-conditioned G1/G2).
     pub held_steps: u64,
+    /// What network 1 did (README, "What the networks do").
+    pub nn1: NetworkFigures,
+    /// What network 2 did.
+    pub nn2: NetworkFigures,
+}
+
+/// The instruments of one network over a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct NetworkFigures {
+    /// Each hidden unit's standard deviation over the controller steps, averaged over the
+    /// units (at 0 the hidden layer is a constant: the network is an adaptive bias).
+    pub hidden_sd_steps: f64,
+    /// The standard deviation across the hidden units, averaged over the steps.
+    pub hidden_sd_units: f64,
+    /// `|W - W0|_F / max(|W0|_F, |W|_F)` at the end (0: W never moved).
+    pub w_change_rel: f64,
+    /// The same for V.
+    pub v_change_rel: f64,
+    /// How much of the true one-step model error the network's output explains:
+    /// `1 - sum |D - o|^2 / sum |D - mean D|^2` over the steps, with `D` the error computed
+    /// from the true state (network 1: `x1(k+1) - (F1 + G1 x2)`; network 2: its target with
+    /// the true rates) and `o` the network's output. 1: all of it; 0: no better than the
+    /// mean; negative: worse. None when the networks did not run.
+    pub residual_r2: Option<f64>,
 }
 
 /// The flight part of `summary.json`.
@@ -123,6 +147,22 @@ pub struct FlightSummary {
     pub ame: Ame,
     /// Networks.
     pub nn: NnFigures,
+    /// The law itself.
+    pub law: LawFigures,
+}
+
+/// What the control law met on its way.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct LawFigures {
+    /// Largest condition number of G1 = T g1 over the run (the law divides by G1; its
+    /// third row grows with tan theta, singular at theta = 90 deg).
+    pub condition_max_g1: f64,
+    /// Largest condition number of G2 = T g2.
+    pub condition_max_g2: f64,
+    /// Controller steps that held the last command (`controller.condition_limit`).
+    pub held_steps: u64,
+    /// Largest pitch angle theta reached [deg].
+    pub theta_max_deg: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -188,6 +228,11 @@ impl AmeMeter {
         self.n += 1;
     }
 
+    /// Controller samples counted so far.
+    pub fn steps(&self) -> u64 {
+        self.n
+    }
+
     /// AME so far `[CX, CY, CZ, Cl, Cm, Cn]` [percent].
     pub fn percent(&self) -> [f64; 6] {
         let n = self.n.max(1) as f64;
@@ -215,6 +260,42 @@ pub struct FlightMetrics {
     norm_max: [f64; 4],
     norm_last: [f64; 4],
     held: u64,
+    condition_max: [f64; 2],
+    theta_max_deg: f64,
+    /// The previous controller step's output, for the residual of the next.
+    prev: Option<frame::ControlOutput>,
+    r2: [R2; 2],
+    sd_units_sum: [f64; 2],
+    last_instruments: Option<frame::ControlOutput>,
+}
+
+/// Accumulates `R^2 = 1 - SSE / SST` of a 3-vector output against its target.
+#[derive(Debug, Clone, Copy, Default)]
+struct R2 {
+    n: u64,
+    sse: f64,
+    sum: [f64; 3],
+    sum_sq: [f64; 3],
+}
+
+impl R2 {
+    fn add(&mut self, target: [f64; 3], output: [f64; 3]) {
+        self.n += 1;
+        for i in 0..3 {
+            let e = target[i] - output[i];
+            self.sse += e * e;
+            self.sum[i] += target[i];
+            self.sum_sq[i] += target[i] * target[i];
+        }
+    }
+
+    fn get(&self) -> Option<f64> {
+        let n = self.n as f64;
+        let sst: f64 = (0..3)
+            .map(|i| self.sum_sq[i] - self.sum[i] * self.sum[i] / n)
+            .sum();
+        (self.n > 1 && sst > 0.0).then(|| 1.0 - self.sse / sst)
+    }
 }
 
 impl FlightMetrics {
@@ -225,7 +306,7 @@ impl FlightMetrics {
             damage_s: scenario.first_damage_s(),
             dt_s: scenario.base_period_s(),
             period_s: scenario.rates.controller_period_s,
-            nn_enabled: scenario.controller.nn == scenario::NnMode::On,
+            nn_enabled: scenario.controller.nn != scenario::NnMode::Off,
             digest: TrajectoryDigest::new(),
             frames: 0,
             pre: Default::default(),
@@ -239,12 +320,19 @@ impl FlightMetrics {
             norm_max: [0.0; 4],
             norm_last: [0.0; 4],
             held: 0,
+            condition_max: [0.0; 2],
+            theta_max_deg: f64::NEG_INFINITY,
+            prev: None,
+            r2: [R2::default(); 2],
+            sd_units_sum: [0.0; 2],
+            last_instruments: None,
         }
     }
 
     /// Add frame k (frames must arrive in order, each once).
     pub fn push(&mut self, r: &FrameRecord) {
         self.digest.push(&r.state);
+        self.theta_max_deg = self.theta_max_deg.max(r.state[idx::THETA_RAD] * RAD_TO_DEG);
         self.frames += 1;
         let t_s = r.frame as f64 * self.dt_s;
         let pos = [
@@ -295,6 +383,47 @@ impl FlightMetrics {
         }
         self.norm_last = c.nn_norms;
         self.held += u64::from(c.held);
+        for i in 0..2 {
+            self.condition_max[i] = self.condition_max[i].max(c.condition[i]);
+        }
+        self.networks(r, c);
+    }
+
+    /// The networks' instruments at controller step `c` of frame `r`.
+    fn networks(&mut self, r: &FrameRecord, c: &frame::ControlOutput) {
+        if !self.nn_enabled {
+            return;
+        }
+        if let Some(p) = self.prev.filter(|p| !p.held)
+            && !c.held
+        {
+            let x1 = [idx::ALPHA_RAD, idx::BETA_RAD, idx::PHI_RAD].map(|i| r.state[i]);
+            let x2 = [idx::P_RAD_S, idx::Q_RAD_S, idx::R_RAD_S].map(|i| r.state[i]);
+            let d1 = [0, 1, 2].map(|i| x1[i] - p.nominal1[i]);
+            let o1 = [0, 1, 2].map(|i| p.prediction1[i] - p.nominal1[i]);
+            self.r2[0].add(d1, o1);
+            let d2 = [0, 1, 2].map(|i| x2[i] - c.virtual_rates_rad_s[i] - p.nominal2[i]);
+            let o2 = [0, 1, 2].map(|i| p.prediction2[i] - p.nominal2[i]);
+            self.r2[1].add(d2, o2);
+        }
+        for i in 0..2 {
+            self.sd_units_sum[i] += c.hidden_sd_units[i];
+        }
+        self.prev = Some(*c);
+        self.last_instruments = Some(*c);
+    }
+
+    fn network_figures(&self, i: usize) -> NetworkFigures {
+        let Some(c) = &self.last_instruments else {
+            return NetworkFigures::default();
+        };
+        NetworkFigures {
+            hidden_sd_steps: c.hidden_sd_steps[i],
+            hidden_sd_units: self.sd_units_sum[i] / self.ame.steps().max(1) as f64,
+            w_change_rel: c.weight_change[2 * i],
+            v_change_rel: c.weight_change[2 * i + 1],
+            residual_r2: self.r2[i].get(),
+        }
     }
 
     /// The summary of everything pushed so far.
@@ -312,6 +441,7 @@ impl FlightMetrics {
             rms_rate_deg_s: self.rate_rms[i].get().unwrap_or(0.0),
         };
         let running = self.ame.percent();
+        let (nn1, nn2) = (self.network_figures(0), self.network_figures(1));
         let ame = |i: usize| running[i];
         FlightSummary {
             frames: self.frames,
@@ -347,6 +477,14 @@ impl FlightMetrics {
                 v2_norm_max: self.norm_max[3],
                 norms_final: self.norm_last,
                 held_steps: self.held,
+                nn1,
+                nn2,
+            },
+            law: LawFigures {
+                condition_max_g1: self.condition_max[0],
+                condition_max_g2: self.condition_max[1],
+                held_steps: self.held,
+                theta_max_deg: self.theta_max_deg,
             },
         }
     }

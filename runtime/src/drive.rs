@@ -40,6 +40,10 @@ pub trait Shell {
     fn set_timing(sample: &mut Self::Out, hop_ns: Option<u64>, compute_ns: u64, rejected: u32);
     /// What only this stage reports.
     fn report(&self) -> StageReport;
+    /// After the last frame, before the report (e.g. save what the model learned).
+    fn at_end(&mut self) -> Result<(), ProcessError> {
+        Ok(())
+    }
 }
 
 /// Run a downstream stage until the plant's FINAL marker, then wait for the launcher's STOP.
@@ -108,6 +112,7 @@ pub fn drive<S: Shell>(
         }
         stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
     }
+    shell.at_end()?;
     let extra = shell.report();
     ctx.finish(&mut stats, frame, inbox.counters, extra)
 }

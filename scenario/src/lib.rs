@@ -248,6 +248,22 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "delay_100ms_comp",
         include_str!("../../scenarios/delay_100ms_comp.toml"),
     ),
+    (
+        "high_alpha_35_hold",
+        include_str!("../../scenarios/high_alpha_35_hold.toml"),
+    ),
+    (
+        "high_alpha_40_hold",
+        include_str!("../../scenarios/high_alpha_40_hold.toml"),
+    ),
+    (
+        "case1_spec_defaults",
+        include_str!("../../scenarios/case1_spec_defaults.toml"),
+    ),
+    (
+        "new_manoeuvre",
+        include_str!("../../scenarios/new_manoeuvre.toml"),
+    ),
 ];
 
 /// A built-in scenario by name; the error lists the known names.

@@ -21,8 +21,11 @@ fn every_builtin_scenario_loads_and_validates() {
     }
 }
 
+/// The defaults: controller.md's values, except where a measurement replaced them (the
+/// networks' initialisation, input scaling, V leakage and network 1's low-pass, README
+/// "What the networks do"; the conditioning limit, "High alpha").
 #[test]
-fn defaults_are_the_controller_md_values() {
+fn defaults_are_the_controller_md_values_or_the_measured_ones() {
     let s = p(MINIMAL).unwrap();
     assert_eq!(s.rates.base_rate_hz, 1000.0);
     assert_eq!(s.rates.controller_period_s, 0.01);
@@ -31,7 +34,25 @@ fn defaults_are_the_controller_md_values() {
     assert_eq!(s.controller.k2, [0.8; 3]);
     assert_eq!(s.controller.nn1.neurons, 100);
     assert_eq!(s.controller.nn2.gain_w, 0.5);
-    assert_eq!(s.controller.nn2.leakage_v, 1e-4);
+    assert_eq!(s.controller.nn2.leakage_w, 1e-4);
+    assert_eq!(s.controller.nn2.leakage_v, 0.0);
+    assert_eq!(
+        (s.controller.nn1.init_v_range, s.controller.nn1.init_w_range),
+        (1.0, 0.0)
+    );
+    assert_eq!(s.controller.nn1.output_lowpass, 0.1);
+    assert_eq!(s.controller.nn2.output_lowpass, 1.0);
+    assert_eq!(s.controller.input_range.angle_rad, 0.5);
+    assert_eq!(s.controller.condition_limit, 100.0);
+    // A section that gives one field keeps its network's own defaults for the rest.
+    let one = p(&format!("{MINIMAL}\n[controller.nn1]\nneurons = 20\n")).unwrap();
+    assert_eq!(one.controller.nn1.neurons, 20);
+    assert_eq!(one.controller.nn1.output_lowpass, 0.1);
+    assert_eq!(one.controller.nn2.output_lowpass, 1.0);
+    // The seed's network values are one scenario away.
+    let spec = builtin("case1_spec_defaults").unwrap();
+    assert_eq!(spec.controller.nn1.init_v_range, 1e-4);
+    assert_eq!(spec.controller.nn2.leakage_v, 1e-4);
     assert_eq!(s.controller.filter.alpha.wn_rad_s, 3.0);
     assert_eq!(s.controller.filter.phi.wa_rad_s, 8.0);
     assert_eq!(s.frames(), 2000);

@@ -264,6 +264,16 @@ impl Scenario {
             "controller periods",
             0,
         )?;
+        num(
+            "controller.input_range.angle_rad",
+            c.input_range.angle_rad,
+            left_open(0.0, 10.0),
+        )?;
+        num(
+            "controller.input_range.rate_rad_s",
+            c.input_range.rate_rad_s,
+            left_open(0.0, 100.0),
+        )?;
         network("controller.nn1", &c.nn1, 10)?;
         network("controller.nn2", &c.nn2, 16)?;
 
@@ -457,7 +467,21 @@ fn network(p: &str, n: &NetworkSettings, inputs: usize) -> R {
             hi_open: true,
         },
     )?;
-    num(&format!("{p}.init_range"), n.init_range, closed(0.0, 1.0))?;
+    num(
+        &format!("{p}.init_v_range"),
+        n.init_v_range,
+        closed(0.0, 10.0),
+    )?;
+    num(
+        &format!("{p}.init_w_range"),
+        n.init_w_range,
+        closed(0.0, 10.0),
+    )?;
+    num(
+        &format!("{p}.output_lowpass"),
+        n.output_lowpass,
+        left_open(0.0, 1.0),
+    )?;
     num(&format!("{p}.max_norm_w"), n.max_norm_w, closed(0.0, 1e9))?;
     num(&format!("{p}.max_norm_v"), n.max_norm_v, closed(0.0, 1e9))?;
     num(&format!("{p}.dead_zone"), n.dead_zone, closed(0.0, 1e3))?;

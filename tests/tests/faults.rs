@@ -285,7 +285,7 @@ fn a_diverging_plant_ends_the_run_as_diverged_with_its_time() {
     let o = run_hil(&[
         "run",
         "--scenario",
-        "high_alpha_40",
+        "high_alpha_40_hold",
         "--out",
         &out,
         "--ipc-base",

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 /// `hil run`.
 pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
-    let mut s = resolve_scenario(&a.scenario, a.nn)?;
+    let mut s = resolve_scenario(&a.scenario, a.nn, &a.weights)?;
     if let Some(m) = a.mode {
         s.pipeline.mode = m.into();
     }

@@ -57,7 +57,7 @@ fn baseline(
 
 /// `hil sim`.
 pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
-    let s = resolve_scenario(&a.scenario, a.nn)?;
+    let s = resolve_scenario(&a.scenario, a.nn, &a.weights)?;
     let dir = out_dir(a.out.as_deref(), &s, "sim");
     prepare_out_dir(&dir)?;
     let config = write_config(&s, &dir)?;
