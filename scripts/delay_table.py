@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
-"""The delay-compensation table of the README: plain vs compensated law, networks on and
-off, at several transport delays, each a `hil sim` of delay_100ms's configuration with the
-delay (and the compensation) changed. Also finds the largest delay at which the issue's
-targets hold (networks on: alpha RMS after damage <= 0.3 deg, phi <= 3 deg, |beta| <= 2
-deg, each surface at its limit <= 10 % of the time).
+"""The delay-compensation table of the README: the plain law, the compensated law with the
+nominal fast model (estimator "none", the law before the estimator) and with the online
+effectiveness estimator (estimator "rls", the default), networks on and off, at several
+transport delays. Each row is a `hil sim` of delay_100ms's configuration with the delay
+(and the compensation) changed. With --search it also finds the delays at which the
+targets hold (networks on: alpha RMS after damage <= 0.25 deg, phi <= 3 deg,
+|beta| <= 2 deg, each surface at its limit <= 10 % of the time).
 
 usage: delay_table.py HIL_BINARY [--search]
 """
@@ -15,12 +17,18 @@ import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BASE = open(os.path.join(HERE, "..", "scenarios", "delay_100ms.toml")).read()
+LAWS = {"plain": None, "compensated": "none", "compensated + estimator": "rls"}
 
 
-def run(hil, delay_ms, comp, nn, tmp):
+def run(hil, delay_ms, law, nn, tmp):
     text = BASE.replace("delay_s = 0.1", f"delay_s = {delay_ms / 1000}")
-    if comp:
-        text += f"\n[controller.delay_compensation]\nenabled = true\ndelay_s = {delay_ms / 1000}\ninclude_actuator = true\n"
+    kind = LAWS[law]
+    if kind is not None and delay_ms > 0:
+        text += (
+            f"\n[controller.delay_compensation]\nenabled = true\ndelay_s = {delay_ms / 1000}\n"
+            f"include_actuator = true\n[controller.delay_compensation.fast_estimator]\n"
+            f'kind = "{kind}"\n'
+        )
     cfg = os.path.join(tmp, "c.toml")
     open(cfg, "w").write(text)
     out = os.path.join(tmp, "o")
@@ -41,7 +49,7 @@ def row(v):
 
 def meets(r):
     a, p, b, sat, _ = r
-    return a is not None and p is not None and a <= 0.3 and p <= 3.0 and b <= 2.0 and max(sat) <= 10.0
+    return a is not None and p is not None and a <= 0.25 and p <= 3.0 and b <= 2.0 and max(sat) <= 10.0
 
 
 def main():
@@ -49,18 +57,17 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         print("| delay | law | networks | alpha rms post | beta rms post | phi rms post | beta max | elev / ail / rud at limit [%] | ail / rud rms command rate [deg/s] | end |")
         print("|---|---|---|---|---|---|---|---|---|---|")
-        for d in (0, 50, 100, 150):
-            for comp in (False, True):
+        for d in (0, 50, 100, 150, 200):
+            for law in LAWS:
+                if d == 0 and law != "plain":
+                    continue  # at 0 ms every law is the plain one
                 for nn in ("on", "off"):
-                    r = run(hil, d, comp and d > 0, nn, tmp)
-                    law = "compensated" if comp else "plain"
-                    if comp and d == 0:
-                        law = "compensated (= plain at 0 ms)"
-                    print(f"| {d} ms | {law} | {nn} | {row(r)[4]} |")
+                    print(f"| {d} ms | {law} | {nn} | {row(run(hil, d, law, nn, tmp))[4]} |")
         if "--search" in sys.argv:
-            for nn in ("on", "off"):
-                ok = [d for d in range(0, 201, 10) if meets(row(run(hil, d, d > 0, nn, tmp)))]
-                print(f"networks {nn}: targets hold at delays {ok} ms")
+            for law in ("compensated", "compensated + estimator"):
+                for nn in ("on", "off"):
+                    ok = [d for d in range(0, 201, 10) if meets(row(run(hil, d, law, nn, tmp)))]
+                    print(f"{law}, networks {nn}: targets hold at delays {ok} ms")
 
 
 if __name__ == "__main__":

@@ -1,12 +1,13 @@
 //! The control law of `controller.md` sections 3-6, one call per controller step.
 
+use crate::estimator::Effectiveness;
 use crate::filter::CommandFilter;
 use crate::network::Network;
 use crate::nominal::{Affine, NominalModel};
 use f16_model::{CONTROL_LIMITS, Control, RAD_TO_DEG, StateVector, idx};
 use nalgebra::{Matrix3, Vector3};
 use scenario::seeding::{Rng, Stream};
-use scenario::{Channel, InputRange, NnMode, Scenario};
+use scenario::{Channel, EstimatorKind, InputRange, NnMode, Scenario};
 
 pub use frame::ControlOutput;
 
@@ -49,6 +50,10 @@ pub struct Controller {
     in_flight: Vec<Vector3<f64>>,
     /// The controller's copy of the actuators, when the compensation includes them.
     actuator: Option<ActuatorModel>,
+    /// The fast subsystem's effectiveness, estimated online (delay compensation).
+    estimator: Option<Effectiveness>,
+    /// Use the estimate in the law's G2 and F2 too.
+    estimator_in_law: bool,
     /// The networks run (on or frozen).
     nn: bool,
     /// The networks learn (on, not frozen).
@@ -149,6 +154,10 @@ impl Controller {
             actuator: (scenario.compensation_steps() > 0
                 && scenario.controller.delay_compensation.include_actuator)
                 .then(|| ActuatorModel::new(scenario, &trim.control)),
+            estimator: (scenario.compensation_steps() > 0
+                && c.delay_compensation.fast_estimator.kind == EstimatorKind::Rls)
+                .then(|| Effectiveness::new(&c.delay_compensation.fast_estimator)),
+            estimator_in_law: c.delay_compensation.fast_estimator.use_in_law,
             nn: c.nn != NnMode::Off,
             learn: c.nn == NnMode::On,
             nn1: Network::new(&c.nn1, &input_scale1(&c.input_range), &mut r1),
@@ -236,7 +245,10 @@ impl Controller {
                 Vector3::zeros()
             };
             let x1n = a.f1 + a.g1 * x2 + correction;
-            let x2n = a.f2 + a.g2 * u;
+            let x2n = match &self.estimator {
+                Some(e) => a.f2 + a.g2 * e.eta().component_mul(&u) + e.bias(),
+                None => a.f2 + a.g2 * u,
+            };
             for (xi, d) in x.iter_mut().zip(xdot) {
                 *xi += self.period_s * d;
             }
@@ -270,6 +282,11 @@ impl Controller {
 
         let Affine { f1, g1, f2, g2 } = self.nominal.affine(y, self.period_s);
         out.condition = [cond(&g1), cond(&g2)];
+        if let Some(e) = &mut self.estimator
+            && y.iter().all(|v| v.is_finite())
+        {
+            e.learn(&x2);
+        }
         let finite_input = y.iter().all(|v| v.is_finite());
         if !finite_input || out.condition.iter().any(|c| *c > self.condition_limit) {
             return self.hold(out);
@@ -304,6 +321,13 @@ impl Controller {
         } else {
             let a = self.nominal.affine(&law_y, self.period_s);
             (a.f1, a.g1, a.f2, a.g2)
+        };
+        // The law's own fast model: nominal, or corrected by the estimate.
+        let (lf2, lg2) = match &self.estimator {
+            Some(e) if self.estimator_in_law => {
+                (lf2 + e.bias(), lg2 * Matrix3::from_diagonal(&e.eta()))
+            }
+            _ => (lf2, lg2),
         };
         let (r0, r1, r2) = (self.refs[d], self.refs[d + 1], self.refs[d + 2]);
         let inverses = if d == 0
@@ -388,6 +412,10 @@ impl Controller {
         // actually acts on the aircraft during this step (the one sent d steps ago).
         let applied = if d == 0 { u_sat } else { applied_now };
         let (nominal1, nominal2) = (f1 + g1 * x2, f2 + g2 * applied - x2d);
+        if let Some(e) = &mut self.estimator {
+            e.remember(&f2, &g2, &applied);
+            out.effectiveness = e.eta().into();
+        }
         let m = Memory {
             pred1: nominal1 + o1,
             pred2: nominal2 + o2,

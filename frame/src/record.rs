@@ -41,6 +41,9 @@ pub struct ControlOutput {
     pub hidden_sd_steps: [f64; 2],
     /// Relative change of `[W1, V1, W2, V2]` from their initial draws so far.
     pub weight_change: [f64; 4],
+    /// The fast-subsystem estimator's effectiveness `[elevator, aileron, rudder]` relative
+    /// to the nominal model (0 when no estimator runs).
+    pub effectiveness: [f64; 3],
     /// G1 or G2 was too ill-conditioned (or the law gave a non-finite command): the last
     /// command was held.
     pub held: bool,

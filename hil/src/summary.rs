@@ -6,7 +6,7 @@ use crate::launcher::{RunResult, Status};
 use crate::recording::RecordingSummary;
 use latency::Percentiles;
 use monitor::Miss;
-use report::metrics::{Ame, FlightSummary, LawFigures, NnFigures, SurfaceSet, TrackingSet};
+use report::metrics::{Ame, ControllerFigures, FlightSummary, NnFigures, SurfaceSet, TrackingSet};
 use runtime::report::{Report, StageReport};
 use scenario::{Mode, Process, Scenario};
 use serde::{Deserialize, Serialize};
@@ -65,8 +65,8 @@ pub struct FlightFields {
     pub ame: Ame,
     /// Networks.
     pub nn: NnFigures,
-    /// The law itself (conditioning).
-    pub law: LawFigures,
+    /// The control law itself (conditioning, the fast-subsystem estimator).
+    pub controller: ControllerFigures,
 }
 
 impl From<&FlightSummary> for FlightFields {
@@ -76,7 +76,7 @@ impl From<&FlightSummary> for FlightFields {
             surfaces: f.surfaces,
             ame: f.ame,
             nn: f.nn,
-            law: f.law,
+            controller: f.controller,
         }
     }
 }

@@ -88,12 +88,21 @@ pub fn flight_table(f: &FlightFields, baseline: Option<&Baseline>) -> String {
         "NN norms max: W1 {:.4} V1 {:.4} W2 {:.4} V2 {:.4}; held steps {}",
         n.w1_norm_max, n.v1_norm_max, n.w2_norm_max, n.v2_norm_max, n.held_steps
     );
-    let l = &f.law;
+    let l = &f.controller;
     let _ = writeln!(
         o,
         "law: cond(G1) max {:.1}, cond(G2) max {:.1}, theta max {:.1} deg",
         l.condition_max_g1, l.condition_max_g2, l.theta_max_deg
     );
+    if let Some(e) = &l.fast_estimator {
+        let _ = writeln!(
+            o,
+            "fast estimator: effectiveness elevator {:.3} aileron {:.3} rudder {:.3} (of the nominal model's)",
+            e.elevator_effectiveness_final,
+            e.aileron_effectiveness_final,
+            e.rudder_effectiveness_final
+        );
+    }
     if n.enabled {
         for (name, f) in [("nn1", &n.nn1), ("nn2", &n.nn2)] {
             let _ = writeln!(

@@ -268,6 +268,7 @@ fn delay_compensation_disabled_is_bit_identical_and_zero_delay_is_the_plain_law(
         enabled: false,
         delay_s: 0.1,
         include_actuator: true,
+        ..Default::default()
     };
     off.validate().unwrap();
     assert_eq!(
@@ -279,6 +280,7 @@ fn delay_compensation_disabled_is_bit_identical_and_zero_delay_is_the_plain_law(
         enabled: true,
         delay_s: 0.0,
         include_actuator: false,
+        ..Default::default()
     };
     zero.validate().unwrap();
     let (z, _) = run(&zero);
@@ -308,9 +310,10 @@ fn at_100_ms_the_compensated_law_beats_the_plain_one_on_every_tracking_figure() 
                 "{nn:?} {name}: compensated {c} not better than plain {p}"
             );
         }
-        // controller.md's prototype, networks off: alpha 0.45 deg, phi 2.9 deg, surfaces
-        // at a limit <= 3 % of the time.
+        // controller.md's prototype, networks off, nominal fast model: alpha 0.45 deg,
+        // phi 2.9 deg, surfaces at a limit <= 3 % of the time.
         if nn == NnMode::Off {
+            let (comp, _) = run(&with_nn(delayed(0.1, scenario::EstimatorKind::None), nn));
             let [a, _, p] = post(&comp.flight);
             assert!(a < 0.5 && p < 3.2, "alpha {a} phi {p}");
             let s = &comp.flight.surfaces;
@@ -319,4 +322,74 @@ fn at_100_ms_the_compensated_law_beats_the_plain_one_on_every_tracking_figure() 
             }
         }
     }
+}
+
+fn delayed(delay_s: f64, kind: scenario::EstimatorKind) -> Scenario {
+    let mut s = scenario::builtin("delay_100ms_comp").unwrap();
+    s.actuator.delay_s = delay_s;
+    s.controller.delay_compensation.delay_s = delay_s;
+    s.controller.delay_compensation.fast_estimator.kind = kind;
+    s.validate().unwrap();
+    s
+}
+
+#[test]
+fn the_effectiveness_estimator_holds_the_delay_targets_to_120_ms() {
+    // Networks on: alpha RMS after damage <= 0.25 deg, phi <= 3 deg, |beta| <= 2 deg, every
+    // surface at its limit <= 10 % of the time; the nominal fast model misses them at 100 ms.
+    for delay in [0.1, 0.12] {
+        let (out, commands) = run(&delayed(delay, scenario::EstimatorKind::Rls));
+        assert!(out.diverged.is_none() && commands.iter().all(within_limits));
+        let [a, _, p] = post(&out.flight);
+        let b = out.flight.tracking.beta.max_deg;
+        let s = &out.flight.surfaces;
+        let worst = [s.elevator, s.aileron, s.rudder]
+            .map(|u| u.saturated_fraction)
+            .into_iter()
+            .fold(0.0, f64::max);
+        assert!(
+            a <= 0.25 && p <= 3.0 && b <= 2.0 && worst <= 0.10,
+            "{delay} s: alpha {a} phi {p} beta {b} saturated {worst}"
+        );
+    }
+    let (nominal, _) = run(&delayed(0.1, scenario::EstimatorKind::None));
+    let [a, _, _] = post(&nominal.flight);
+    assert!(a > 0.25, "the nominal fast model at 100 ms: alpha {a}");
+}
+
+#[test]
+fn the_estimator_sees_the_damage() {
+    // Relative to the nominal model (whose control derivatives are 20 % too strong): before
+    // the damage at 5 s the estimate is near 1/1.2; the damage (elevator and aileron to 0.5,
+    // rudder to 0.7) takes every surface's estimate down.
+    let s = delayed(0.1, scenario::EstimatorKind::Rls);
+    let mut before = [0.0; 3];
+    let out = simulate(&s, |r| {
+        if let Some(c) = &r.controller
+            && r.frame == 4900
+        {
+            before = c.effectiveness;
+        }
+        Ok(())
+    })
+    .unwrap();
+    let e = out.flight.controller.fast_estimator.expect("estimator on");
+    let after = [
+        e.elevator_effectiveness_final,
+        e.aileron_effectiveness_final,
+        e.rudder_effectiveness_final,
+    ];
+    assert!(
+        (0.75..0.95).contains(&before[0]),
+        "elevator before: {before:?}"
+    );
+    for i in 0..3 {
+        assert!(
+            after[i] < 0.85 * before[i],
+            "surface {i}: {before:?} -> {after:?}"
+        );
+    }
+    // Without delay compensation there is no estimator, and case1 is the seed's law.
+    let (c1, _) = run(&scenario::builtin("case1").unwrap());
+    assert!(c1.flight.controller.fast_estimator.is_none());
 }

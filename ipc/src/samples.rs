@@ -138,6 +138,8 @@ pub struct Command {
     pub hidden_sd_steps: [f64; 2],
     /// Relative change of `[W1, V1, W2, V2]` from their initial draws.
     pub weight_change: [f64; 4],
+    /// Estimated effectiveness `[elevator, aileron, rudder]` (0: no estimator).
+    pub effectiveness: [f64; 3],
     /// sensor -> controller hop [ns].
     pub hop_in_ns: u64,
     /// Controller compute time [ns].
@@ -173,6 +175,7 @@ impl From<&frame::ControlOutput> for Command {
             hidden_sd_units: o.hidden_sd_units,
             hidden_sd_steps: o.hidden_sd_steps,
             weight_change: o.weight_change,
+            effectiveness: o.effectiveness,
             flags: flags::FRESH | if o.held { flags::HELD } else { 0 },
             saturated: o
                 .saturated
@@ -205,6 +208,7 @@ impl Command {
             hidden_sd_units: self.hidden_sd_units,
             hidden_sd_steps: self.hidden_sd_steps,
             weight_change: self.weight_change,
+            effectiveness: self.effectiveness,
             held: self.flags & flags::HELD != 0,
             saturated: [0, 1, 2].map(|i| self.saturated & (1 << i) != 0),
         }

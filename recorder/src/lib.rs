@@ -112,6 +112,10 @@ pub const ENTITIES: &[(&str, &str)] = &[
         "relative change of each layer from its initial draw (controller frames)",
     ),
     (
+        "controller/fast_estimator/{elevator,aileron,rudder}_effectiveness",
+        "the delay compensation's estimate of each surface's effectiveness (controller frames; 0 without it)",
+    ),
+    (
         "config",
         "the run's resolved scenario (text document, static)",
     ),
@@ -143,7 +147,7 @@ const SERIES_FRAME: [&str; 23] = [
     "flight/power_pct",
 ];
 
-const SERIES_CTRL: [&str; 27] = [
+const SERIES_CTRL: [&str; 30] = [
     "rates/p_deg_s/virtual",
     "rates/q_deg_s/virtual",
     "rates/r_deg_s/virtual",
@@ -171,6 +175,9 @@ const SERIES_CTRL: [&str; 27] = [
     "nn/change_rel/v1",
     "nn/change_rel/w2",
     "nn/change_rel/v2",
+    "controller/fast_estimator/elevator_effectiveness",
+    "controller/fast_estimator/aileron_effectiveness",
+    "controller/fast_estimator/rudder_effectiveness",
 ];
 
 /// Column buffers flushed with one `send_columns` per entity.
@@ -514,6 +521,9 @@ impl Observer for Writer {
                 c.weight_change[1],
                 c.weight_change[2],
                 c.weight_change[3],
+                c.effectiveness[0],
+                c.effectiveness[1],
+                c.effectiveness[2],
             ];
             cols.ctrl_t.push(t);
             cols.ctrl_k.push(k as i64);

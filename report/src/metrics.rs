@@ -147,13 +147,24 @@ pub struct FlightSummary {
     pub ame: Ame,
     /// Networks.
     pub nn: NnFigures,
-    /// The law itself.
-    pub law: LawFigures,
+    /// The control law itself.
+    pub controller: ControllerFigures,
+}
+
+/// The fast-subsystem estimator at the end of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct EstimatorFigures {
+    /// Elevator effectiveness relative to the nominal model.
+    pub elevator_effectiveness_final: f64,
+    /// Aileron effectiveness relative to the nominal model.
+    pub aileron_effectiveness_final: f64,
+    /// Rudder effectiveness relative to the nominal model.
+    pub rudder_effectiveness_final: f64,
 }
 
 /// What the control law met on its way.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-pub struct LawFigures {
+pub struct ControllerFigures {
     /// Largest condition number of G1 = T g1 over the run (the law divides by G1; its
     /// third row grows with tan theta, singular at theta = 90 deg).
     pub condition_max_g1: f64,
@@ -163,6 +174,9 @@ pub struct LawFigures {
     pub held_steps: u64,
     /// Largest pitch angle theta reached [deg].
     pub theta_max_deg: f64,
+    /// The fast-subsystem estimator's final estimate (delay compensation with `kind =
+    /// "rls"`; none otherwise).
+    pub fast_estimator: Option<EstimatorFigures>,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -262,6 +276,8 @@ pub struct FlightMetrics {
     held: u64,
     condition_max: [f64; 2],
     theta_max_deg: f64,
+    estimating: bool,
+    effectiveness: [f64; 3],
     /// The previous controller step's output, for the residual of the next.
     prev: Option<frame::ControlOutput>,
     r2: [R2; 2],
@@ -322,6 +338,10 @@ impl FlightMetrics {
             held: 0,
             condition_max: [0.0; 2],
             theta_max_deg: f64::NEG_INFINITY,
+            estimating: scenario.compensation_steps() > 0
+                && scenario.controller.delay_compensation.fast_estimator.kind
+                    == scenario::EstimatorKind::Rls,
+            effectiveness: [1.0; 3],
             prev: None,
             r2: [R2::default(); 2],
             sd_units_sum: [0.0; 2],
@@ -385,6 +405,9 @@ impl FlightMetrics {
         self.held += u64::from(c.held);
         for i in 0..2 {
             self.condition_max[i] = self.condition_max[i].max(c.condition[i]);
+        }
+        if self.estimating && !c.held {
+            self.effectiveness = c.effectiveness;
         }
         self.networks(r, c);
     }
@@ -480,11 +503,16 @@ impl FlightMetrics {
                 nn1,
                 nn2,
             },
-            law: LawFigures {
+            controller: ControllerFigures {
                 condition_max_g1: self.condition_max[0],
                 condition_max_g2: self.condition_max[1],
                 held_steps: self.held,
                 theta_max_deg: self.theta_max_deg,
+                fast_estimator: self.estimating.then(|| EstimatorFigures {
+                    elevator_effectiveness_final: self.effectiveness[0],
+                    aileron_effectiveness_final: self.effectiveness[1],
+                    rudder_effectiveness_final: self.effectiveness[2],
+                }),
             },
         }
     }

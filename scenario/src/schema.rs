@@ -531,6 +531,75 @@ pub struct DelayCompensation {
     /// (`[actuator]` dynamics), so the prediction sees the surfaces' lag.
     #[serde(default)]
     pub include_actuator: bool,
+    /// The online estimate of the fast subsystem's control effectiveness the prediction
+    /// (and optionally the law) uses.
+    #[serde(default)]
+    pub fast_estimator: FastEstimator,
+}
+
+/// Which estimator of the fast subsystem the compensation uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    /// The nominal model as it is (the compensated law before the estimator, bit for bit).
+    None,
+    /// Recursive least squares with forgetting on the measured rate increments.
+    #[default]
+    Rls,
+}
+
+/// Per-surface effectiveness and per-axis bias of the fast subsystem,
+/// `x2(k+1) - F2(k) = G2(k) (eta .* u(k)) + b`, fitted online by recursive least squares
+/// with forgetting on the surface positions actually applied (the controller's copy of the
+/// actuators when `include_actuator`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FastEstimator {
+    /// `"rls"` (default) or `"none"`.
+    #[serde(default)]
+    pub kind: EstimatorKind,
+    /// Forgetting factor, (0.9, 1]: 0.995 is a memory of ~200 controller steps (2 s).
+    #[serde(default = "default_forgetting")]
+    pub forgetting: f64,
+    /// Initial covariance (times the identity) of the 6 parameters, (0, 1e6].
+    #[serde(default = "default_p0")]
+    pub initial_covariance: f64,
+    /// Bound on the covariance's trace, [initial_covariance * 6, 1e9]: when a surface is not
+    /// excited, forgetting would let its covariance grow without limit (wind-up).
+    #[serde(default = "default_pmax")]
+    pub max_covariance_trace: f64,
+    /// Effectiveness values the estimate is clamped to before use, `[lo, hi]` within (0, 10].
+    #[serde(default = "default_eta_range")]
+    pub effectiveness_range: [f64; 2],
+    /// Also use the estimate in the law's G2 (and its bias in F2), not only in the prediction.
+    #[serde(default)]
+    pub use_in_law: bool,
+}
+
+fn default_forgetting() -> f64 {
+    0.995
+}
+fn default_p0() -> f64 {
+    1.0
+}
+fn default_pmax() -> f64 {
+    100.0
+}
+fn default_eta_range() -> [f64; 2] {
+    [0.1, 2.0]
+}
+
+impl Default for FastEstimator {
+    fn default() -> Self {
+        Self {
+            kind: EstimatorKind::Rls,
+            forgetting: default_forgetting(),
+            initial_covariance: default_p0(),
+            max_covariance_trace: default_pmax(),
+            effectiveness_range: default_eta_range(),
+            use_in_law: false,
+        }
+    }
 }
 
 fn default_k1() -> [f64; 3] {

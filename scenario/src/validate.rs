@@ -264,6 +264,34 @@ impl Scenario {
             "controller periods",
             0,
         )?;
+        let fe = &c.delay_compensation.fast_estimator;
+        let p = "controller.delay_compensation.fast_estimator";
+        num(
+            &format!("{p}.forgetting"),
+            fe.forgetting,
+            left_open(0.9, 1.0),
+        )?;
+        num(
+            &format!("{p}.initial_covariance"),
+            fe.initial_covariance,
+            left_open(0.0, 1e6),
+        )?;
+        num(
+            &format!("{p}.max_covariance_trace"),
+            fe.max_covariance_trace,
+            closed(6.0 * fe.initial_covariance, 1e9),
+        )?;
+        let [lo, hi] = fe.effectiveness_range;
+        num(
+            &format!("{p}.effectiveness_range[0]"),
+            lo,
+            left_open(0.0, 10.0),
+        )?;
+        num(
+            &format!("{p}.effectiveness_range[1]"),
+            hi,
+            left_open(lo, 10.0),
+        )?;
         num(
             "controller.input_range.angle_rad",
             c.input_range.angle_rad,
