@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
-# The project's test command. Sets up the pinned Python tools the read-back tests use
-# (rerun-sdk of the same version as the Rust crate, the hdrhistogram decoder) in a venv
-# outside the clone, then runs every test of the workspace in the release profile.
+# The project's test command. Sets up the pinned Python tools the tests use (rerun-sdk of
+# the same version as the Rust crate, the hdrhistogram decoder, iceoryx2's Python package
+# and this repository's hil_client) in a venv outside the clone, then runs every test of
+# the workspace in the release profile.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${HIL_VENV:-$HOME/.cache/hil-venv}"
-if ! "$VENV/bin/python" -c 'import sys, rerun, hdrh; sys.exit(rerun.__version__ != "0.36.3")' 2>/dev/null; then
-  echo "setting up $VENV (rerun-sdk 0.36.3, hdrhistogram) ..." >&2
+if ! "$VENV/bin/python" -c 'import sys, rerun, hdrh, iceoryx2; sys.exit(rerun.__version__ != "0.36.3")' 2>/dev/null; then
+  echo "setting up $VENV (rerun-sdk 0.36.3, hdrhistogram, iceoryx2 0.10.0) ..." >&2
   python3 -m venv "$VENV"
   "$VENV/bin/pip" install --quiet --disable-pip-version-check -r scripts/requirements.txt
 fi
+# The client is part of this repository: install the checkout's own, every time.
+"$VENV/bin/pip" install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./python
 "$VENV/bin/rerun" analytics disable >/dev/null 2>&1 || true
 export HIL_PYTHON="$VENV/bin/python"
 exec cargo test --release --workspace "$@"

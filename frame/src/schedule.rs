@@ -2,7 +2,7 @@
 //! in-process chain, the process loops and the monitor that rebuilds frames all ask here.
 
 use crate::Process;
-use scenario::{Mode, Scenario};
+use scenario::{ControllerSlot, Mode, Scenario};
 
 /// The frame schedule of one run.
 ///
@@ -16,6 +16,9 @@ use scenario::{Mode, Scenario};
 ///   actuator waits for a command on those frames only. The frames between depend on nothing
 ///   newer than the last command, so the actuator steps them at once and the plant finds
 ///   their positions already queued.
+///
+/// An external controller answers controller frames only, in both modes, so with one the
+/// real-time chain runs like lockstep's between controller frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Schedule {
     /// Base frames per controller period.
@@ -29,6 +32,8 @@ pub struct Schedule {
     /// Time from the plant's publish of x(t_k) to the deadline of frame k's positions [ns]:
     /// the period minus the plant's own integration budget.
     pub deadline_budget_ns: u64,
+    /// Who fills the controller slot.
+    pub controller: ControllerSlot,
 }
 
 impl Schedule {
@@ -42,6 +47,7 @@ impl Schedule {
             period_ns: (period_s * 1e9).round() as u64,
             deadline_budget_ns: ((period_s * 1e9) - scenario.pipeline.plant_budget_us * 1e3)
                 .max(0.0) as u64,
+            controller: scenario.pipeline.controller,
         }
     }
 
@@ -50,12 +56,12 @@ impl Schedule {
         k.is_multiple_of(self.decimation)
     }
 
-    /// Frames between two samples on the command topic: 1 in real time, the decimation in
-    /// lockstep.
+    /// Frames between two samples on the command topic: 1 in real time with the built-in
+    /// controller, the decimation otherwise.
     pub fn command_step(&self) -> u64 {
-        match self.mode {
-            Mode::Realtime => 1,
-            Mode::Lockstep => self.decimation,
+        match (self.mode, self.controller) {
+            (Mode::Realtime, ControllerSlot::Builtin) => 1,
+            _ => self.decimation,
         }
     }
 
@@ -122,5 +128,12 @@ mod tests {
         }
         // Past the end only the FINAL marker is left to wait for.
         assert!(ls.consumes(Process::Actuator, 15_001));
+        // An external controller answers controller frames only, in real time too.
+        let ext = Schedule {
+            controller: ControllerSlot::External,
+            ..rt
+        };
+        assert_eq!(ext.command_step(), 10);
+        assert!(ext.consumes(Process::Actuator, 20) && !ext.consumes(Process::Actuator, 21));
     }
 }

@@ -26,6 +26,28 @@ pub enum Command {
     Run(RunArgs),
     /// Benchmarks of the process set and of the transport.
     Bench(BenchArgs),
+    /// The wire contract: sample layouts for bindings in other languages.
+    #[command(subcommand)]
+    Ipc(IpcCommand),
+}
+
+/// `hil ipc ...`
+#[derive(Debug, Subcommand)]
+pub enum IpcCommand {
+    /// Each sample type's size, alignment, iceoryx2 type name and field offsets, from the
+    /// Rust types (see docs/wire.md).
+    Layout(LayoutArgs),
+}
+
+/// `hil ipc layout`
+#[derive(Debug, Args)]
+pub struct LayoutArgs {
+    /// One JSON object (types, flags, quality of service).
+    #[arg(long, conflicts_with = "c_header")]
+    pub json: bool,
+    /// A C header with the structs and static asserts on their sizes and offsets.
+    #[arg(long)]
+    pub c_header: bool,
 }
 
 /// `hil bench`
@@ -146,6 +168,12 @@ pub struct RunArgs {
     /// Override the scenario's `controller.nn`.
     #[arg(long, value_enum)]
     pub nn: Option<NnArg>,
+    /// Who fills the controller slot (default: the scenario's `pipeline.controller`).
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerArg>,
+    /// How long to wait for an external controller to attach [s].
+    #[arg(long, value_name = "S")]
+    pub attach_timeout: Option<f64>,
     /// Saved network weights.
     #[command(flatten)]
     pub weights: WeightsArgs,
@@ -155,6 +183,15 @@ pub struct RunArgs {
     /// Base directory of iceoryx2's per-run files.
     #[arg(long, value_name = "DIR", default_value = ipc::run::DEFAULT_BASE, hide = true)]
     pub ipc_base: std::path::PathBuf,
+}
+
+/// Who fills the controller slot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerArg {
+    /// The built-in Shin & Kim law.
+    Builtin,
+    /// A process of your own that attaches over iceoryx2 (`DIR/attach.json`, docs/wire.md).
+    External,
 }
 
 /// Which scenario to run.

@@ -1,6 +1,6 @@
 //! Run a parsed command line and map its outcome to an exit code.
 
-use crate::args::{BenchCommand, Cli, Command, ModelCommand};
+use crate::args::{BenchCommand, Cli, Command, IpcCommand, ModelCommand};
 use crate::cmd;
 use crate::error::CliError;
 use std::process::ExitCode;
@@ -17,6 +17,7 @@ pub fn run(cli: Cli) -> ExitCode {
             BenchCommand::Transport(t) => cmd::transport::transport(t),
             BenchCommand::Pong(p) => cmd::transport::pong(p),
         },
+        Command::Ipc(IpcCommand::Layout(a)) => cmd::wire::layout(&a),
     };
     match result {
         Ok(code) => code,

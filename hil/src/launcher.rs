@@ -13,7 +13,7 @@ use crate::watch::send_control;
 use frame::Process;
 use ipc::{Delivery, Endpoint, RunControl, RunDomain};
 use runtime::report::Report;
-use scenario::{Mode, Scenario};
+use scenario::{ControllerSlot, Mode, Scenario};
 use std::path::Path;
 use std::time::Duration;
 
@@ -47,8 +47,11 @@ pub fn launch(
             ipc_base,
             run_id,
         };
-        let mut kids = start_children(&args, recording)?;
+        let mut kids = start_children(&args, scenario, recording)?;
         keep_off_the_chain(scenario);
+        if scenario.pipeline.controller == ControllerSlot::External {
+            crate::attach::write(&domain, scenario, config, dir)?;
+        }
         let outcome = crate::watch::supervise(&mut watch, &mut kids, &domain);
         // Whatever happened, no child outlives the run.
         send_control(&watch.control, run_id, RunControl::STOP, 0);
@@ -72,9 +75,17 @@ pub fn delivery(mode: Mode) -> Delivery {
     }
 }
 
-fn start_children(args: &ChildArgs<'_>, recording: &Recording) -> Result<Children, LaunchError> {
+fn start_children(
+    args: &ChildArgs<'_>,
+    scenario: &Scenario,
+    recording: &Recording,
+) -> Result<Children, LaunchError> {
     let mut kids = Children(Vec::new());
+    let external = scenario.pipeline.controller == ControllerSlot::External;
     for p in Process::CHAIN {
+        if p == Process::Controller && external {
+            continue;
+        }
         kids.0.push(crate::children::spawn_child(args, p, &[])?);
     }
     if recording.enabled() {

@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod attach;
 pub mod children;
 pub mod cmd;
 pub mod dispatch;

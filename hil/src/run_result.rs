@@ -63,6 +63,10 @@ pub struct RunResult {
     pub miss_list: Vec<Miss>,
     /// Output files that could not be written completely.
     pub file_errors: Vec<String>,
+    /// An external controller's name for itself (its iceoryx2 node).
+    pub controller_name: Option<String>,
+    /// The external controller never attached (bad input: exit code 2).
+    pub attach_failed: bool,
 }
 
 /// Misses listed one by one in the summary (all are counted by cause).

@@ -76,7 +76,7 @@ impl From<&FlightSummary> for FlightFields {
             surfaces: f.surfaces,
             ame: f.ame,
             nn: f.nn,
-            controller: f.controller,
+            controller: f.controller.clone(),
         }
     }
 }

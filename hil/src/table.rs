@@ -91,8 +91,10 @@ pub fn flight_table(f: &FlightFields, baseline: Option<&Baseline>) -> String {
     let l = &f.controller;
     let _ = writeln!(
         o,
-        "law: cond(G1) max {:.1}, cond(G2) max {:.1}, theta max {:.1} deg",
-        l.condition_max_g1, l.condition_max_g2, l.theta_max_deg
+        "law: cond(G1) max {:.1}, cond(G2) max {:.1}, theta max {} deg",
+        l.condition_max_g1,
+        l.condition_max_g2,
+        opt(l.theta_max_deg, 1)
     );
     if let Some(e) = &l.fast_estimator {
         let _ = writeln!(

@@ -28,6 +28,13 @@ pub(crate) struct Watch {
     recording: bool,
     connect_timeout_s: f64,
     watchdog_s: f64,
+    /// The controller slot is left to a process of the user's.
+    external: bool,
+    attach_timeout_s: f64,
+    /// Its node's name, once it attached.
+    external_name: Option<String>,
+    /// When the launcher last looked for dead peers.
+    last_reap: Instant,
     sink: Sink,
 }
 
@@ -121,6 +128,10 @@ impl Watch {
             recording,
             connect_timeout_s: scenario.pipeline.connect_timeout_s,
             watchdog_s: scenario.pipeline.watchdog_s,
+            external: scenario.pipeline.controller == scenario::ControllerSlot::External,
+            attach_timeout_s: scenario.pipeline.attach_timeout_s,
+            external_name: None,
+            last_reap: Instant::now(),
             sink: Sink {
                 realtime: scenario.pipeline.mode == Mode::Realtime,
                 latency,
@@ -159,23 +170,30 @@ impl Watch {
         let mut missing = Vec::new();
         let want = if self.recording { 3 } else { 2 };
         let chain = Process::CHAIN;
+        let name = |p: Process| {
+            if p == Process::Controller && self.external {
+                "the external controller"
+            } else {
+                p.binary()
+            }
+        };
         for (i, (p, s)) in self.monitor.connections().into_iter().enumerate() {
             let (publisher, next) = (chain[i], chain[(i + 1) % 4]);
             if p < 1 {
-                missing.push(format!("{} publisher of {}", publisher.binary(), TOPICS[i]));
+                missing.push(format!("{} publisher of {}", name(publisher), TOPICS[i]));
             }
             if s < want {
                 missing.push(format!(
                     "{} of {want} subscribers of {} ({}, launcher{})",
                     want - s,
                     TOPICS[i],
-                    next.binary(),
+                    name(next),
                     if self.recording { ", recorder" } else { "" }
                 ));
             }
         }
         let (_, subs) = self.control.connections();
-        let procs = chain.len() + usize::from(self.recording);
+        let procs = chain.len() - usize::from(self.external) + usize::from(self.recording);
         if subs < procs {
             missing.push(format!("{} of {procs} control subscribers", procs - subs));
         }
@@ -229,6 +247,8 @@ impl Watch {
             miss_causes: s.miss_causes,
             miss_list: s.miss_list,
             file_errors,
+            controller_name: self.external_name,
+            attach_failed: end.attach_failed,
         }
     }
 }
@@ -247,6 +267,8 @@ pub(crate) fn send_control(control: &Pub<RunControl>, run_id: u64, command: u32,
 pub(crate) struct Ending {
     status: Status,
     reason: Option<String>,
+    /// An external controller never attached.
+    attach_failed: bool,
 }
 
 impl Ending {
@@ -254,6 +276,7 @@ impl Ending {
         Self {
             status: Status::Aborted,
             reason: Some(reason),
+            attach_failed: false,
         }
     }
 }
@@ -268,9 +291,25 @@ fn interrupted() -> String {
 /// Connect, start, watch. Children are aborted here when the run goes wrong; the caller
 /// stops the rest.
 pub(crate) fn supervise(w: &mut Watch, kids: &mut Children, domain: &RunDomain) -> Ending {
-    if let Err(reason) = wait_connected(w, kids) {
+    if let Err((reason, attach_failed)) = wait_connected(w, kids) {
         kids.abort_all(Duration::from_millis(500));
-        return Ending::aborted(reason);
+        return Ending {
+            attach_failed,
+            ..Ending::aborted(reason)
+        };
+    }
+    if w.external {
+        let ours = [
+            "plant-proc",
+            "sensor-proc",
+            "actuator-proc",
+            "recorder",
+            "hil-launcher",
+        ];
+        w.external_name = domain
+            .alive_node_names()
+            .into_iter()
+            .find(|n| !ours.contains(&n.as_str()));
     }
     // Every port exists now: shut other users out of the run's shared memory.
     domain.restrict_permissions();
@@ -281,9 +320,15 @@ pub(crate) fn supervise(w: &mut Watch, kids: &mut Children, domain: &RunDomain) 
     watch(w, kids, domain)
 }
 
-/// Wait until every port is connected, or say why not.
-fn wait_connected(w: &Watch, kids: &mut Children) -> Result<(), String> {
-    let connect = Duration::from_secs_f64(w.connect_timeout_s);
+/// Wait until every port is connected, or say why not (and whether it is an external
+/// controller that never attached).
+fn wait_connected(w: &Watch, kids: &mut Children) -> Result<(), (String, bool)> {
+    let limit = if w.external {
+        w.attach_timeout_s
+    } else {
+        w.connect_timeout_s
+    };
+    let connect = Duration::from_secs_f64(limit);
     let started = Instant::now();
     loop {
         let missing = w.missing_ports();
@@ -292,20 +337,35 @@ fn wait_connected(w: &Watch, kids: &mut Children) -> Result<(), String> {
         }
         if let Some((name, e)) = kids.check() {
             let detail = kids.detail(name);
-            return Err(format!(
-                "{} {} before the run started{detail}",
-                name.binary(),
-                e.describe()
+            return Err((
+                format!(
+                    "{} {} before the run started{detail}",
+                    name.binary(),
+                    e.describe()
+                ),
+                false,
             ));
         }
         if runtime::signals::stop_requested() {
-            return Err(interrupted());
+            return Err((interrupted(), false));
         }
         if started.elapsed() > connect {
-            return Err(format!(
-                "not every port connected within {:.1} s: missing {}",
-                connect.as_secs_f64(),
-                missing.join(", ")
+            let external_missing = w.external
+                && missing
+                    .iter()
+                    .all(|m| m.contains("the external controller"));
+            let what = if external_missing {
+                "no external controller attached"
+            } else {
+                "not every port connected"
+            };
+            return Err((
+                format!(
+                    "{what} within {:.1} s: missing {}",
+                    connect.as_secs_f64(),
+                    missing.join(", ")
+                ),
+                external_missing,
             ));
         }
         std::thread::sleep(Duration::from_millis(2));
@@ -353,7 +413,26 @@ fn check_end(
         return Some(Ending {
             status: Status::Completed,
             reason: None,
+            attach_failed: false,
         });
+    }
+    if w.external && w.last_reap.elapsed() > Duration::from_millis(100) {
+        // Nobody supervises an external controller's process: its node going dead, or its
+        // command publisher going away, is how the launcher learns that it left.
+        w.last_reap = Instant::now();
+        domain.remove_dead_nodes();
+        if w.monitor.connections()[2].0 == 0 && !w.monitor.seen()[2].fin {
+            let reason = format!(
+                "the external controller{} left at frame {} (its command publisher is gone)",
+                w.external_name
+                    .as_ref()
+                    .map(|n| format!(" {n}"))
+                    .unwrap_or_default(),
+                w.monitor.next_frame()
+            );
+            kids.abort_all(Duration::from_millis(500));
+            return Some(Ending::aborted(reason));
+        }
     }
     if let Some((name, e)) = kids.check() {
         let what = format!(
@@ -382,11 +461,14 @@ fn check_end(
         return Some(Ending::aborted(interrupted()));
     }
     if last_progress.elapsed() > Duration::from_secs_f64(w.watchdog_s) {
+        let stuck = match w.stuck_stage() {
+            Process::Controller if w.external => "the external controller",
+            p => p.binary(),
+        };
         let reason = format!(
-            "no progress for {:.1} s at frame {} (watchdog): {} is not answering",
+            "no progress for {:.1} s at frame {} (watchdog): {stuck} is not answering",
             w.watchdog_s,
             w.monitor.next_frame(),
-            w.stuck_stage().binary()
         );
         kids.abort_all(Duration::from_millis(500));
         return Some(Ending::aborted(reason));

@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod clock;
+pub mod layout;
 mod ports;
 pub mod run;
 mod samples;

@@ -105,6 +105,23 @@ impl RunDomain {
         dead
     }
 
+    /// The names of the run's nodes that are alive (each process is one node, named after
+    /// it; an external client names its own).
+    pub fn alive_node_names(&self) -> Vec<String> {
+        use iceoryx2::node::NodeView;
+        let mut names = Vec::new();
+        let _ =
+            iceoryx2::node::Node::<iceoryx2::service::ipc::Service>::list(&self.config, |state| {
+                if let iceoryx2::node::NodeState::Alive(view) = state
+                    && let Some(d) = view.details()
+                {
+                    names.push(d.name().as_str().to_string());
+                }
+                CallbackProgression::Continue
+            });
+        names
+    }
+
     /// Files of this run still present: iceoryx2's directory entries and shared memory.
     pub fn leftovers(&self) -> Vec<PathBuf> {
         let mut out = Vec::new();

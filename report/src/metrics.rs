@@ -162,9 +162,13 @@ pub struct EstimatorFigures {
     pub rudder_effectiveness_final: f64,
 }
 
-/// What the control law met on its way.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+/// The controller of a run, and what its law met on its way.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct ControllerFigures {
+    /// Who filled the controller slot.
+    pub kind: scenario::ControllerSlot,
+    /// An external controller's own name for itself (its iceoryx2 node name).
+    pub name: Option<String>,
     /// Largest condition number of G1 = T g1 over the run (the law divides by G1; its
     /// third row grows with tan theta, singular at theta = 90 deg).
     pub condition_max_g1: f64,
@@ -172,8 +176,8 @@ pub struct ControllerFigures {
     pub condition_max_g2: f64,
     /// Controller steps that held the last command (`controller.condition_limit`).
     pub held_steps: u64,
-    /// Largest pitch angle theta reached [deg].
-    pub theta_max_deg: f64,
+    /// Largest pitch angle theta reached [deg] (none before the first frame).
+    pub theta_max_deg: Option<f64>,
     /// The fast-subsystem estimator's final estimate (delay compensation with `kind =
     /// "rls"`; none otherwise).
     pub fast_estimator: Option<EstimatorFigures>,
@@ -278,6 +282,7 @@ pub struct FlightMetrics {
     theta_max_deg: f64,
     estimating: bool,
     effectiveness: [f64; 3],
+    slot: scenario::ControllerSlot,
     /// The previous controller step's output, for the residual of the next.
     prev: Option<frame::ControlOutput>,
     r2: [R2; 2],
@@ -342,6 +347,7 @@ impl FlightMetrics {
                 && scenario.controller.delay_compensation.fast_estimator.kind
                     == scenario::EstimatorKind::Rls,
             effectiveness: [1.0; 3],
+            slot: scenario.pipeline.controller,
             prev: None,
             r2: [R2::default(); 2],
             sd_units_sum: [0.0; 2],
@@ -504,10 +510,12 @@ impl FlightMetrics {
                 nn2,
             },
             controller: ControllerFigures {
+                kind: self.slot,
+                name: None,
                 condition_max_g1: self.condition_max[0],
                 condition_max_g2: self.condition_max[1],
                 held_steps: self.held,
-                theta_max_deg: self.theta_max_deg,
+                theta_max_deg: (self.frames > 0).then_some(self.theta_max_deg),
                 fast_estimator: self.estimating.then(|| EstimatorFigures {
                     elevator_effectiveness_final: self.effectiveness[0],
                     aileron_effectiveness_final: self.effectiveness[1],

@@ -124,7 +124,14 @@ impl Ctx {
 
     /// Wait for the launcher's START; returns its t0 [ns].
     pub fn wait_start(&self) -> Result<u64, ProcessError> {
-        let timeout = Duration::from_secs_f64(self.scenario.pipeline.connect_timeout_s * 2.0);
+        // The launcher starts the run once every port is connected: within its connect
+        // timeout, or the attach timeout when an external controller is awaited.
+        let p = &self.scenario.pipeline;
+        let wait_s = match p.controller {
+            scenario::ControllerSlot::Builtin => p.connect_timeout_s,
+            scenario::ControllerSlot::External => p.connect_timeout_s + p.attach_timeout_s,
+        };
+        let timeout = Duration::from_secs_f64(wait_s * 2.0);
         let until = std::time::Instant::now() + timeout;
         loop {
             while let Some(c) = self.control.try_recv()? {

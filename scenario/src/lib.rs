@@ -115,17 +115,6 @@ impl Scenario {
         (self.rates.controller_period_s * self.rates.base_rate_hz).round() as u64
     }
 
-    /// Base frames between the controller's samples on the command topic: every frame in
-    /// real time (the command in force, so each frame's chain runs through all four
-    /// stages), every controller frame in lockstep (fresh commands only; the actuator steps
-    /// the frames between without waiting).
-    pub fn command_step(&self) -> u64 {
-        match self.pipeline.mode {
-            Mode::Realtime => 1,
-            Mode::Lockstep => self.decimation(),
-        }
-    }
-
     /// Number of base frames in the run.
     pub fn frames(&self) -> u64 {
         (self.duration_s * self.rates.base_rate_hz).round() as u64

@@ -208,6 +208,29 @@ pub struct Pipeline {
     /// Real-time scheduling.
     #[serde(default)]
     pub realtime: RealtimeSettings,
+    /// Who fills the controller slot: the built-in law, or a process of the user's
+    /// (`hil run --controller external`; `docs/wire.md`).
+    #[serde(default)]
+    pub controller: ControllerSlot,
+    /// How long `hil run` waits for an external controller to attach [s], (0, 3600].
+    #[serde(default = "default_attach")]
+    pub attach_timeout_s: f64,
+}
+
+/// Who fills the controller slot of the chain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerSlot {
+    /// The built-in Shin & Kim law (`controller-proc`).
+    #[default]
+    Builtin,
+    /// A process the user starts, attaching to the run over iceoryx2: it answers controller
+    /// frames only, and the actuator holds the command in force between them.
+    External,
+}
+
+fn default_attach() -> f64 {
+    60.0
 }
 
 fn default_abort_misses() -> u64 {
@@ -234,6 +257,8 @@ impl Default for Pipeline {
             watchdog_s: default_watchdog(),
             connect_timeout_s: default_connect(),
             realtime: RealtimeSettings::default(),
+            controller: ControllerSlot::Builtin,
+            attach_timeout_s: default_attach(),
         }
     }
 }

@@ -419,6 +419,11 @@ impl Scenario {
                 "allowed range [1, 2^64)",
             ));
         }
+        num(
+            "pipeline.attach_timeout_s",
+            p.attach_timeout_s,
+            left_open(0.0, 3600.0),
+        )?;
         let rt = &p.realtime;
         num("pipeline.realtime.spin_us", rt.spin_us, below_frame)?;
         if rt.timer_slack_ns == 0 {

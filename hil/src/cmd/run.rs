@@ -1,11 +1,12 @@
 //! `hil run`: the scenario through the real process set, with `summary.json`,
 //! `trajectory.csv`, per-process reports and logs, and the deadline verdict.
 
-use crate::args::RunArgs;
+use crate::args::{ControllerArg, RunArgs};
 use crate::error::CliError;
 use crate::launcher::launch;
 use crate::rundir::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
 use crate::summary::{RunMode, RunSummary};
+use scenario::ControllerSlot;
 use std::process::ExitCode;
 
 /// `hil run`.
@@ -20,6 +21,15 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     if let Some(n) = a.max_misses {
         s.pipeline.max_misses = n;
     }
+    if let Some(c) = a.controller {
+        s.pipeline.controller = match c {
+            ControllerArg::Builtin => ControllerSlot::Builtin,
+            ControllerArg::External => ControllerSlot::External,
+        };
+    }
+    if let Some(t) = a.attach_timeout {
+        s.pipeline.attach_timeout_s = t;
+    }
     s.validate()
         .map_err(|e| CliError::usage(format!("after the command-line overrides: {e}")))?;
     let mode = RunMode::from(s.pipeline.mode);
@@ -32,6 +42,7 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     let recording = a.record.recording(&dir);
     let r = launch(&s, &config, &dir, &a.ipc_base, &recording).map_err(anyhow::Error::from)?;
     let mut summary = RunSummary::new(&s, &r);
+    summary.flight.controller.name = r.controller_name.clone();
     if let Err(e) = write_json(&dir.join("summary.json"), &summary) {
         summary.file_errors.push(format!("{e:#}"));
     }
@@ -41,6 +52,9 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     }
     Ok(if summary.passed() {
         ExitCode::SUCCESS
+    } else if r.attach_failed {
+        // Nobody attached: the run could not be what was asked for (bad input).
+        ExitCode::from(2)
     } else {
         ExitCode::from(1)
     })
