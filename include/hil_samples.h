@@ -229,4 +229,40 @@ static_assert(offsetof(hil_ProcessStats, late_discarded) == 64, "hil_ProcessStat
 static_assert(offsetof(hil_ProcessStats, rejected) == 72, "hil_ProcessStats.rejected");
 static_assert(offsetof(hil_ProcessStats, lines) == 80, "hil_ProcessStats.lines");
 
+/* LinkTiming: type name "hil::LinkTimingV1", service "hil/link", event "hil/link/evt" */
+typedef struct hil_LinkTiming {
+    uint64_t header_run_id;
+    uint64_t header_frame;
+    double header_sim_time_s;
+    uint64_t header_publish_ns;
+    uint64_t rtt_ns;
+    uint64_t far_ns;
+    uint64_t far_hop_in_ns;
+    uint64_t far_compute_ns;
+    uint64_t far_hop_out_ns;
+    uint64_t hop_sensor_link_ns;
+    uint64_t sent;
+    uint64_t received;
+    uint64_t gaps;
+    uint32_t flags;
+    uint32_t reserved;
+} hil_LinkTiming;
+static_assert(sizeof(hil_LinkTiming) == 112, "hil_LinkTiming size");
+static_assert(_Alignof(hil_LinkTiming) == 8, "hil_LinkTiming alignment");
+static_assert(offsetof(hil_LinkTiming, header_run_id) == 0, "hil_LinkTiming.header.run_id");
+static_assert(offsetof(hil_LinkTiming, header_frame) == 8, "hil_LinkTiming.header.frame");
+static_assert(offsetof(hil_LinkTiming, header_sim_time_s) == 16, "hil_LinkTiming.header.sim_time_s");
+static_assert(offsetof(hil_LinkTiming, header_publish_ns) == 24, "hil_LinkTiming.header.publish_ns");
+static_assert(offsetof(hil_LinkTiming, rtt_ns) == 32, "hil_LinkTiming.rtt_ns");
+static_assert(offsetof(hil_LinkTiming, far_ns) == 40, "hil_LinkTiming.far_ns");
+static_assert(offsetof(hil_LinkTiming, far_hop_in_ns) == 48, "hil_LinkTiming.far_hop_in_ns");
+static_assert(offsetof(hil_LinkTiming, far_compute_ns) == 56, "hil_LinkTiming.far_compute_ns");
+static_assert(offsetof(hil_LinkTiming, far_hop_out_ns) == 64, "hil_LinkTiming.far_hop_out_ns");
+static_assert(offsetof(hil_LinkTiming, hop_sensor_link_ns) == 72, "hil_LinkTiming.hop_sensor_link_ns");
+static_assert(offsetof(hil_LinkTiming, sent) == 80, "hil_LinkTiming.sent");
+static_assert(offsetof(hil_LinkTiming, received) == 88, "hil_LinkTiming.received");
+static_assert(offsetof(hil_LinkTiming, gaps) == 96, "hil_LinkTiming.gaps");
+static_assert(offsetof(hil_LinkTiming, flags) == 104, "hil_LinkTiming.flags");
+static_assert(offsetof(hil_LinkTiming, reserved) == 108, "hil_LinkTiming.reserved");
+
 #endif /* HIL_SAMPLES_H */

@@ -11,6 +11,16 @@ if ! "$VENV/bin/python" -c 'import sys, rerun, hdrh, iceoryx2; sys.exit(rerun.__
   python3 -m venv "$VENV"
   "$VENV/bin/pip" install --quiet --disable-pip-version-check -r scripts/requirements.txt
 fi
+# The TLS test of the cross-host link makes its certificates with openssl's CLI.
+if ! command -v openssl >/dev/null 2>&1; then
+  echo "installing openssl (the link's TLS test makes certificates with it) ..." >&2
+  if [ "$(id -u)" = 0 ]; then
+    (apt-get update -qq && apt-get install -y -qq openssl) >&2
+  else
+    echo "openssl is missing and this is not root: install it (apt-get install openssl)" >&2
+    exit 2
+  fi
+fi
 # The client is part of this repository: install the checkout's own, every time.
 "$VENV/bin/pip" install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./python
 "$VENV/bin/rerun" analytics disable >/dev/null 2>&1 || true

@@ -21,7 +21,7 @@ mod schedule;
 pub use chain::Chain;
 pub use digest::TrajectoryDigest;
 pub use record::{ControlOutput, FrameRecord};
-pub use scenario::{Mode, Process};
+pub use scenario::{ControllerSlot, Mode, Process};
 pub use schedule::Schedule;
 
 /// One stage of the frame chain: a pure step from its input to its output for frame k.

@@ -18,7 +18,9 @@ use scenario::{ControllerSlot, Mode, Scenario};
 ///   their positions already queued.
 ///
 /// An external controller answers controller frames only, in both modes, so with one the
-/// real-time chain runs like lockstep's between controller frames.
+/// real-time chain runs like lockstep's between controller frames. A remote one (on another
+/// host, over the link) also receives the measurements of controller frames only: the
+/// others would cross the network for nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Schedule {
     /// Base frames per controller period.
@@ -83,8 +85,17 @@ impl Schedule {
     pub fn consumes(&self, stage: Process, k: u64) -> bool {
         match stage {
             Process::Actuator => k.is_multiple_of(self.command_step()) || k >= self.frames,
+            Process::Controller if self.controller == ControllerSlot::Remote => {
+                self.is_controller_frame(k) || k >= self.frames
+            }
             _ => true,
         }
+    }
+
+    /// Whether frame `k`'s measurement goes to the controller (every frame, except to a
+    /// remote controller: controller frames only).
+    pub fn measurement_to_controller(&self, k: u64) -> bool {
+        self.consumes(Process::Controller, k)
     }
 
     /// Whether `stage` publishes a sample for frame `k`.
@@ -135,5 +146,18 @@ mod tests {
         };
         assert_eq!(ext.command_step(), 10);
         assert!(ext.consumes(Process::Actuator, 20) && !ext.consumes(Process::Actuator, 21));
+        assert!(ext.consumes(Process::Controller, 21));
+        // A remote one gets the measurements of controller frames only.
+        let remote = Schedule {
+            controller: ControllerSlot::Remote,
+            ..ls
+        };
+        assert_eq!(remote.command_step(), 10);
+        assert!(remote.consumes(Process::Controller, 20));
+        assert!(!remote.consumes(Process::Controller, 21));
+        assert!(
+            remote.consumes(Process::Controller, 15_000),
+            "the FINAL marker"
+        );
     }
 }

@@ -24,6 +24,9 @@ pub enum Command {
     Sim(SimArgs),
     /// Run a scenario through the process set (plant, sensor, controller, actuator) over iceoryx2.
     Run(RunArgs),
+    /// The controller host of a run whose controller is on another computer: join the
+    /// plant host's `hil run --controller remote` over the link and fly its controller.
+    Controller(ControllerHostArgs),
     /// Benchmarks of the process set and of the transport.
     Bench(BenchArgs),
     /// The wire contract: sample layouts for bindings in other languages.
@@ -171,9 +174,27 @@ pub struct RunArgs {
     /// Who fills the controller slot (default: the scenario's `pipeline.controller`).
     #[arg(long, value_enum)]
     pub controller: Option<ControllerArg>,
-    /// How long to wait for an external controller to attach [s].
+    /// How long to wait for an external controller to attach, or a controller host to
+    /// connect [s].
     #[arg(long, value_name = "S")]
     pub attach_timeout: Option<f64>,
+    /// With `--controller remote`: where this host listens for the controller host,
+    /// `tcp/ADDR:PORT` (default: the scenario's `pipeline.link.endpoint`, loopback).
+    #[arg(long, value_name = "tcp/ADDR:PORT")]
+    pub link: Option<String>,
+    /// Allow `--link` beyond loopback: anyone who reaches the port can join the run.
+    #[arg(long)]
+    pub link_expose: bool,
+    /// TLS on the link: this host's certificate (PEM); the controller host verifies it
+    /// with `hil controller --tls-ca`.
+    #[arg(long, value_name = "FILE.pem", requires = "link_key")]
+    pub link_cert: Option<std::path::PathBuf>,
+    /// TLS on the link: this host's private key (PEM).
+    #[arg(long, value_name = "FILE.pem", requires = "link_cert")]
+    pub link_key: Option<std::path::PathBuf>,
+    /// Mutual TLS: admit only controller hosts whose certificate this CA signed.
+    #[arg(long, value_name = "FILE.pem", requires = "link_cert")]
+    pub link_client_ca: Option<std::path::PathBuf>,
     /// Saved network weights.
     #[command(flatten)]
     pub weights: WeightsArgs,
@@ -192,6 +213,47 @@ pub enum ControllerArg {
     Builtin,
     /// A process of your own that attaches over iceoryx2 (`DIR/attach.json`, docs/wire.md).
     External,
+    /// A controller on another host, over the link (`hil controller` there).
+    Remote,
+}
+
+/// `hil controller`
+#[derive(Debug, Args)]
+pub struct ControllerHostArgs {
+    /// The plant host's link, `tcp/ADDR:PORT`.
+    #[arg(long, value_name = "tcp/ADDR:PORT")]
+    pub link: String,
+    /// Leave the controller slot on this host to a process of your own (attach.json in
+    /// the output directory, as with `hil run --controller external`).
+    #[arg(long)]
+    pub external: bool,
+    /// Refuse to fly unless the plant host's scenario matches this one (the run's
+    /// pipeline, duration and name may differ). Default: fly the plant host's.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output directory (default: out/controller-host).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// How long to wait for the plant host [s].
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub connect_timeout: f64,
+    /// CA that signs the plant host's certificate: the link uses TLS.
+    #[arg(long, value_name = "FILE.pem")]
+    pub tls_ca: Option<std::path::PathBuf>,
+    /// This host's certificate, for mutual TLS.
+    #[arg(
+        long,
+        value_name = "FILE.pem",
+        requires = "tls_key",
+        requires = "tls_ca"
+    )]
+    pub tls_cert: Option<std::path::PathBuf>,
+    /// This host's private key, for mutual TLS.
+    #[arg(long, value_name = "FILE.pem", requires = "tls_cert")]
+    pub tls_key: Option<std::path::PathBuf>,
+    /// Base directory of iceoryx2's per-run files.
+    #[arg(long, value_name = "DIR", default_value = ipc::run::DEFAULT_BASE, hide = true)]
+    pub ipc_base: std::path::PathBuf,
 }
 
 /// Which scenario to run.

@@ -96,7 +96,7 @@ pub fn write(
         }
         .into(),
         root_path: domain.root().display().to_string(),
-        prefix: ipc::run::shm_prefix(domain.run_id()),
+        prefix: domain.prefix(),
         delivery: match s.pipeline.mode {
             Mode::Lockstep => "lossless",
             Mode::Realtime => "drop_oldest",

@@ -115,7 +115,10 @@ pub fn binary_dir() -> Result<PathBuf, FindError> {
             exe.parent().map(Path::to_owned).unwrap_or_default()
         }
     };
-    for p in Process::CHAIN.iter().chain(&[Process::Recorder]) {
+    for p in Process::CHAIN
+        .iter()
+        .chain(&[Process::Recorder, Process::Link])
+    {
         if !dir.join(p.binary()).is_file() {
             return Err(FindError::Missing {
                 binary: p.binary(),

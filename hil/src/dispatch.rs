@@ -12,6 +12,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Model(ModelCommand::Trim(a)) => cmd::model::trim(&a),
         Command::Sim(a) => cmd::sim::sim(&a),
         Command::Run(a) => cmd::run::run(&a),
+        Command::Controller(a) => cmd::controller::controller(&a),
         Command::Bench(a) => match &a.command {
             BenchCommand::Pipeline(p) => cmd::bench::pipeline(p),
             BenchCommand::Transport(t) => cmd::transport::transport(t),

@@ -49,8 +49,15 @@ pub fn launch(
         };
         let mut kids = start_children(&args, scenario, recording)?;
         keep_off_the_chain(scenario);
-        if scenario.pipeline.controller == ControllerSlot::External {
-            crate::attach::write(&domain, scenario, config, dir)?;
+        match scenario.pipeline.controller {
+            ControllerSlot::External => crate::attach::write(&domain, scenario, config, dir)?,
+            ControllerSlot::Remote => runtime::say!(
+                "waiting for the controller host: run `hil controller --link {}` there \
+                 (the plant host listens on {})",
+                scenario.pipeline.link.endpoint,
+                scenario.pipeline.link.endpoint
+            ),
+            ControllerSlot::Builtin => {}
         }
         let outcome = crate::watch::supervise(&mut watch, &mut kids, &domain);
         // Whatever happened, no child outlives the run.
@@ -81,12 +88,17 @@ fn start_children(
     recording: &Recording,
 ) -> Result<Children, LaunchError> {
     let mut kids = Children(Vec::new());
-    let external = scenario.pipeline.controller == ControllerSlot::External;
+    let slot = scenario.pipeline.controller;
     for p in Process::CHAIN {
-        if p == Process::Controller && external {
+        if p == Process::Controller && slot != ControllerSlot::Builtin {
             continue;
         }
         kids.0.push(crate::children::spawn_child(args, p, &[])?);
+    }
+    if slot == ControllerSlot::Remote {
+        // The link stands in the controller's place.
+        kids.0
+            .push(crate::children::spawn_child(args, Process::Link, &[])?);
     }
     if recording.enabled() {
         let extra = recording.args();

@@ -229,6 +229,9 @@ pub struct RunSummary {
     pub recording: Option<RecordingSummary>,
     /// Each process: exit and report.
     pub processes: BTreeMap<Process, ProcessInfo>,
+    /// The link to the controller host (runs with `controller = "remote"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<LinkSummary>,
     /// Scheduling warnings of the processes (deduplicated).
     pub warnings: Vec<String>,
     /// Stale runs cleaned up before this one started.
@@ -237,6 +240,45 @@ pub struct RunSummary {
     pub leftover_files: Vec<String>,
     /// Output files that could not be written completely (e.g. a full disk).
     pub file_errors: Vec<String>,
+}
+
+/// The link to a controller on another host, as the plant host's link reported it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinkSummary {
+    /// The Zenoh endpoint the plant host listened on.
+    pub endpoint: String,
+    /// TLS was on.
+    pub tls: bool,
+    /// The controller host's name, as it said hello.
+    pub peer: Option<String>,
+    /// Messages sent to the controller host (measurements and run control).
+    pub sent: u64,
+    /// Messages received from it (commands).
+    pub received: u64,
+    /// Messages missing between received ones.
+    pub gaps: u64,
+    /// Which clock each latency figure is on.
+    pub measured_on: String,
+}
+
+impl LinkSummary {
+    fn of(r: &RunResult) -> Option<Self> {
+        match r.reports.get(&Process::Link).map(|v| &v.extra) {
+            Some(StageReport::Link(l)) => Some(Self {
+                endpoint: l.endpoint.clone(),
+                tls: l.tls,
+                peer: l.peer.clone(),
+                sent: l.sent,
+                received: l.received,
+                gaps: l.gaps,
+                measured_on: "link_rtt, link_network and the plant host's hops on the plant \
+                              host's clock; hop_link_controller, compute_controller and \
+                              hop_controller_link on the controller host's, as durations"
+                    .into(),
+            }),
+            _ => None,
+        }
+    }
 }
 
 impl RunSummary {
@@ -307,6 +349,7 @@ impl RunSummary {
                 .get(&Process::Recorder)
                 .map(|exit| RecordingSummary::new(exit, r.reports.get(&Process::Recorder))),
             processes: processes(r),
+            link: LinkSummary::of(r),
             warnings: warnings(r),
             stale_runs_removed: r.stale_removed,
             leftover_files: r
@@ -343,6 +386,11 @@ fn processes(r: &RunResult) -> BTreeMap<Process, ProcessInfo> {
         .iter()
         .copied()
         .chain(r.recorded.then_some(Process::Recorder))
+        .chain(
+            r.exits
+                .contains_key(&Process::Link)
+                .then_some(Process::Link),
+        )
         .map(|p| {
             let info = ProcessInfo {
                 exit: r.exits.get(&p).cloned(),

@@ -173,6 +173,17 @@ pub fn print_run(s: &RunSummary, dir: &Path) {
     );
     runtime::say_inline!("{}", flight_table(&s.flight, None));
     runtime::say_inline!("{}", latency::table(&s.latency_ns));
+    if let Some(l) = &s.link {
+        runtime::say!(
+            "link {}{}: controller host {}, {} sent, {} received, {} missing",
+            l.endpoint,
+            if l.tls { " (TLS)" } else { "" },
+            l.peer.as_deref().unwrap_or("(unknown)"),
+            l.sent,
+            l.received,
+            l.gaps
+        );
+    }
     for w in &s.warnings {
         runtime::say!("warning: {w}");
     }

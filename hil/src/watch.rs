@@ -30,6 +30,8 @@ pub(crate) struct Watch {
     watchdog_s: f64,
     /// The controller slot is left to a process of the user's.
     external: bool,
+    /// The controller is on another host, behind the link.
+    remote: bool,
     attach_timeout_s: f64,
     /// Its node's name, once it attached.
     external_name: Option<String>,
@@ -41,6 +43,8 @@ pub(crate) struct Watch {
 /// What the monitor's frames and samples go into.
 struct Sink {
     realtime: bool,
+    /// The controller is on another host (the command comes from the link).
+    remote: bool,
     latency: Latency,
     metrics: FlightMetrics,
     csv: Option<TrajectoryWriter<BufWriter<std::fs::File>>>,
@@ -55,6 +59,8 @@ struct Sink {
     /// When the frames started, and when the last one was rebuilt.
     started: Instant,
     wall_time_s: f64,
+    /// The newest link timing (its counters are the link's totals).
+    link: Option<ipc::LinkTiming>,
 }
 
 impl Observer for Sink {
@@ -68,10 +74,14 @@ impl Observer for Sink {
         monitor::timing::sensor(&mut self.latency, m);
     }
     fn command(&mut self, c: &Command) {
-        monitor::timing::controller(&mut self.latency, c);
+        monitor::timing::controller(&mut self.latency, c, self.remote);
     }
     fn surfaces(&mut self, s: &Surfaces) {
-        monitor::timing::actuator(&mut self.latency, s);
+        monitor::timing::actuator(&mut self.latency, s, self.remote);
+    }
+    fn link(&mut self, t: &ipc::LinkTiming) {
+        monitor::timing::link(&mut self.latency, t);
+        self.link = Some(*t);
     }
     fn stats(&mut self, s: &ProcessStats) {
         self.status.update(s);
@@ -129,11 +139,13 @@ impl Watch {
             connect_timeout_s: scenario.pipeline.connect_timeout_s,
             watchdog_s: scenario.pipeline.watchdog_s,
             external: scenario.pipeline.controller == scenario::ControllerSlot::External,
+            remote: scenario.pipeline.controller == scenario::ControllerSlot::Remote,
             attach_timeout_s: scenario.pipeline.attach_timeout_s,
             external_name: None,
             last_reap: Instant::now(),
             sink: Sink {
                 realtime: scenario.pipeline.mode == Mode::Realtime,
+                remote: scenario.pipeline.controller == scenario::ControllerSlot::Remote,
                 latency,
                 metrics: FlightMetrics::new(scenario, trim.control.throttle),
                 csv: Some(csv),
@@ -147,6 +159,7 @@ impl Watch {
                 file_errors: Vec::new(),
                 started: Instant::now(),
                 wall_time_s: 0.0,
+                link: None,
             },
         })
     }
@@ -173,6 +186,8 @@ impl Watch {
         let name = |p: Process| {
             if p == Process::Controller && self.external {
                 "the external controller"
+            } else if p == Process::Controller && self.remote {
+                "link-proc (for the controller host)"
             } else {
                 p.binary()
             }
@@ -323,8 +338,12 @@ pub(crate) fn supervise(w: &mut Watch, kids: &mut Children, domain: &RunDomain) 
 /// Wait until every port is connected, or say why not (and whether it is an external
 /// controller that never attached).
 fn wait_connected(w: &Watch, kids: &mut Children) -> Result<(), (String, bool)> {
+    // The link waits for the controller host itself, up to the attach timeout, and says
+    // so more precisely than the launcher could: give it the time to.
     let limit = if w.external {
         w.attach_timeout_s
+    } else if w.remote {
+        w.attach_timeout_s + w.connect_timeout_s
     } else {
         w.connect_timeout_s
     };
@@ -337,13 +356,15 @@ fn wait_connected(w: &Watch, kids: &mut Children) -> Result<(), (String, bool)> 
         }
         if let Some((name, e)) = kids.check() {
             let detail = kids.detail(name);
+            // The link exits 2 when nobody came: the run could not be what was asked.
+            let nobody = name == Process::Link && e.exit_code == Some(2);
             return Err((
                 format!(
                     "{} {} before the run started{detail}",
                     name.binary(),
                     e.describe()
                 ),
-                false,
+                nobody,
             ));
         }
         if runtime::signals::stop_requested() {

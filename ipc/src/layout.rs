@@ -183,6 +183,24 @@ pub fn layouts() -> Vec<TypeLayout> {
                 "lines" => lines: StatLine x 4,
             ),
         ),
+        layout::<LinkTiming>(
+            "LinkTiming",
+            Some(Topic::Link),
+            header_fields!(LinkTiming),
+            fields!(LinkTiming;
+                "rtt_ns" => rtt_ns: u64 x 1,
+                "far_ns" => far_ns: u64 x 1,
+                "far_hop_in_ns" => far_hop_in_ns: u64 x 1,
+                "far_compute_ns" => far_compute_ns: u64 x 1,
+                "far_hop_out_ns" => far_hop_out_ns: u64 x 1,
+                "hop_sensor_link_ns" => hop_sensor_link_ns: u64 x 1,
+                "sent" => sent: u64 x 1,
+                "received" => received: u64 x 1,
+                "gaps" => gaps: u64 x 1,
+                "flags" => flags: u32 x 1,
+                "reserved" => reserved: u32 x 1,
+            ),
+        ),
         layout::<StatLine>(
             "StatLine",
             None,
@@ -238,5 +256,22 @@ mod tests {
                 assert!(t.type_name.starts_with("hil::"), "{}", t.type_name);
             }
         }
+    }
+
+    #[test]
+    fn plain_samples_round_trip_through_their_bytes() {
+        let c = Command {
+            command: [0.5, -2.0, 3.0, 1.0],
+            flags: flags::FRESH,
+            ..Command::default()
+        };
+        assert_eq!(Command::from_bytes(c.as_bytes()), Some(c));
+        assert_eq!(c.as_bytes().len(), size_of::<Command>());
+        assert_eq!(Command::from_bytes(&c.as_bytes()[1..]), None);
+        let l = LinkTiming {
+            rtt_ns: 7,
+            ..LinkTiming::default()
+        };
+        assert_eq!(LinkTiming::from_bytes(l.as_bytes()), Some(l));
     }
 }

@@ -53,6 +53,9 @@ pub enum Topic {
     Control,
     /// every process -> launcher and recorder, once per simulated second: [`crate::ProcessStats`].
     Stats,
+    /// plant host's link -> launcher and recorder, per command that crossed the link:
+    /// [`crate::LinkTiming`] (runs with the controller on another host only).
+    Link,
     /// Transport benchmark, ping direction.
     BenchPing,
     /// Transport benchmark, pong direction.
@@ -69,6 +72,7 @@ impl Topic {
             Topic::Surfaces => "hil/surfaces",
             Topic::Control => "hil/control",
             Topic::Stats => "hil/stats",
+            Topic::Link => "hil/link",
             Topic::BenchPing => "hil/bench/ping",
             Topic::BenchPong => "hil/bench/pong",
         }
@@ -83,6 +87,7 @@ impl Topic {
             Topic::Surfaces => "hil/surfaces/evt",
             Topic::Control => "hil/control/evt",
             Topic::Stats => "hil/stats/evt",
+            Topic::Link => "hil/link/evt",
             Topic::BenchPing => "hil/bench/ping/evt",
             Topic::BenchPong => "hil/bench/pong/evt",
         }

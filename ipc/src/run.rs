@@ -7,6 +7,10 @@
 //! `<base>/<run id>.lock` for the run's lifetime: a run whose lock can be taken is dead,
 //! and [`remove_stale_runs`] deletes what it left. A held `flock` is released by the
 //! kernel when its holder dies, even by SIGKILL, so this needs no pid bookkeeping.
+//!
+//! A run that spans two hosts (the controller on another computer, over the link) has one
+//! domain on each. The controller host's is named apart (`<base>/r<run id>/`,
+//! `/dev/shm/hilr<run id>_*`), so both sides can also share one machine, as the tests do.
 
 use crate::{IpcError, detail};
 use iceoryx2::config::Config;
@@ -20,11 +24,40 @@ pub const DEFAULT_BASE: &str = "/tmp/iceoryx2/hil";
 /// Where shared memory segments live on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
 
+/// Which side of a run a domain belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Site {
+    /// The plant host: the launcher, the plant and everything but a remote controller.
+    #[default]
+    Plant,
+    /// The controller host of a run whose controller is on another computer.
+    Controller,
+}
+
+impl Site {
+    /// What names this site's files: `""` for the plant host, `"r"` for the controller host.
+    fn tag(self) -> &'static str {
+        match self {
+            Site::Plant => "",
+            Site::Controller => "r",
+        }
+    }
+}
+
+/// The longest Unix socket path Linux accepts (`sun_path` less its terminating NUL).
+const MAX_SOCKET_PATH: usize = 107;
+
+/// What iceoryx2 0.10 adds to a run's root for its longest socket path, beyond the
+/// prefix's length difference between sites (found by trying: a longer base fails to open
+/// its event services).
+const SOCKET_SUFFIX: usize = 56;
+
 /// The iceoryx2 domain of one run.
 #[derive(Clone)]
 pub struct RunDomain {
     run_id: u64,
     base: PathBuf,
+    site: Site,
     config: Config,
 }
 
@@ -39,22 +72,39 @@ impl std::fmt::Debug for RunDomain {
     }
 }
 
-/// File prefix of a run's shared memory.
+/// File prefix of a run's shared memory on the plant host.
 pub fn shm_prefix(run_id: u64) -> String {
     format!("hil{run_id:016x}_")
 }
 
 impl RunDomain {
-    /// The domain of `run_id` under `base` (usually [`DEFAULT_BASE`]).
+    /// The plant host's domain of `run_id` under `base` (usually [`DEFAULT_BASE`]).
     pub fn new(run_id: u64, base: &StdPath) -> Result<Self, IpcError> {
+        Self::at(run_id, base, Site::Plant)
+    }
+
+    /// The domain of `run_id` under `base` on `site`.
+    pub fn at(run_id: u64, base: &StdPath, site: Site) -> Result<Self, IpcError> {
         let mut config = Config::default();
-        let prefix = shm_prefix(run_id);
+        let prefix = format!("hil{}{run_id:016x}_", site.tag());
         config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Name {
             what: "file prefix",
             name: prefix.clone(),
             detail: detail(e),
         })?;
-        let root = base.join(format!("{run_id:016x}"));
+        let root = base.join(format!("{}{run_id:016x}", site.tag()));
+        // The socket file names carry the prefix too: the controller site's tag counts
+        // again (found by trying: bases of 34 and 31 characters work, 35 and 32 fail).
+        if root.as_os_str().len() + SOCKET_SUFFIX + 2 * site.tag().len() > MAX_SOCKET_PATH {
+            return Err(IpcError::Name {
+                what: "base directory (too long for iceoryx2's Unix sockets)",
+                name: base.display().to_string(),
+                detail: format!(
+                    "at most {} characters",
+                    MAX_SOCKET_PATH - SOCKET_SUFFIX - 17 - 3 * site.tag().len()
+                ),
+            });
+        }
         let root_str = root.to_str().ok_or_else(|| IpcError::Name {
             what: "root path (not UTF-8)",
             name: root.display().to_string(),
@@ -69,8 +119,14 @@ impl RunDomain {
         Ok(Self {
             run_id,
             base: base.to_owned(),
+            site,
             config,
         })
+    }
+
+    /// The file prefix of this domain's shared memory (iceoryx2's `global.prefix`).
+    pub fn prefix(&self) -> String {
+        format!("hil{}{:016x}_", self.site.tag(), self.run_id)
     }
 
     /// The run id.
@@ -85,7 +141,8 @@ impl RunDomain {
 
     /// The run's iceoryx2 directory.
     pub fn root(&self) -> PathBuf {
-        self.base.join(format!("{:016x}", self.run_id))
+        self.base
+            .join(format!("{}{:016x}", self.site.tag(), self.run_id))
     }
 
     /// Remove what dead processes of this run left in iceoryx2 (their ports), so live
@@ -130,7 +187,7 @@ impl RunDomain {
             collect_files(&root, &mut out);
             out.push(root);
         }
-        let prefix = shm_prefix(self.run_id);
+        let prefix = self.prefix();
         if let Ok(rd) = std::fs::read_dir(SHM_DIR) {
             for e in rd.flatten() {
                 if e.file_name().to_string_lossy().starts_with(&prefix) {
@@ -148,7 +205,7 @@ impl RunDomain {
     /// Returns the files changed.
     pub fn restrict_permissions(&self) -> usize {
         use std::os::unix::fs::PermissionsExt;
-        let prefix = shm_prefix(self.run_id);
+        let prefix = self.prefix();
         let mut changed = 0;
         if let Ok(rd) = std::fs::read_dir(SHM_DIR) {
             for e in rd.flatten() {
@@ -180,7 +237,8 @@ impl RunDomain {
     }
 
     fn lock_path(&self) -> PathBuf {
-        self.base.join(format!("{:016x}.lock", self.run_id))
+        self.base
+            .join(format!("{}{:016x}.lock", self.site.tag(), self.run_id))
     }
 
     /// Take the run's liveness lock (held until the returned guard is dropped). Created
@@ -276,15 +334,20 @@ pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             let stem = name.strip_suffix(".lock").unwrap_or(&name);
-            if stem.len() == 16
-                && let Ok(id) = u64::from_str_radix(stem, 16)
+            let (site, hex) = match stem.strip_prefix('r') {
+                Some(h) => (Site::Controller, h),
+                None => (Site::Plant, stem),
+            };
+            if hex.len() == 16
+                && let Ok(id) = u64::from_str_radix(hex, 16)
             {
-                ids.insert(id);
+                ids.insert((id, site == Site::Controller));
             }
         }
     }
-    for id in ids {
-        let Ok(domain) = RunDomain::new(id, base) else {
+    for (id, far) in ids {
+        let site = if far { Site::Controller } else { Site::Plant };
+        let Ok(domain) = RunDomain::at(id, base, site) else {
             continue;
         };
         let alive = match File::options().write(true).open(domain.lock_path()) {
@@ -297,4 +360,18 @@ pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
         }
     }
     report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_base_too_long_for_the_sockets_is_refused_with_the_limit() {
+        let ok = |n: usize, site| RunDomain::at(1, StdPath::new(&"x".repeat(n)), site).is_ok();
+        assert!(ok(34, Site::Plant) && !ok(35, Site::Plant));
+        assert!(ok(31, Site::Controller) && !ok(32, Site::Controller));
+        let e = RunDomain::at(1, StdPath::new(&"x".repeat(40)), Site::Plant).unwrap_err();
+        assert!(e.to_string().contains("at most 34 characters"), "{e}");
+    }
 }

@@ -265,6 +265,96 @@ impl RunControl {
     pub const STOP: u32 = 2;
 }
 
+/// The link's own timing of one command that crossed it (plant host's link -> launcher and
+/// recorder). Durations on the controller host are measured on its clock and travel as
+/// durations: no time of one host is ever subtracted from the other's.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("hil::LinkTimingV1")]
+#[repr(C)]
+pub struct LinkTiming {
+    /// Header; `frame` = the command's frame, `publish_ns` on the plant host's clock.
+    pub header: Header,
+    /// Plant host: the link sent frame k's measurement -> it received frame k's command
+    /// [ns] (the network both ways and everything on the controller host).
+    pub rtt_ns: u64,
+    /// Controller host: its link received the measurement -> it sent the command [ns].
+    pub far_ns: u64,
+    /// Controller host: its link -> the controller hop [ns].
+    pub far_hop_in_ns: u64,
+    /// Controller host: the controller's compute [ns].
+    pub far_compute_ns: u64,
+    /// Controller host: the controller -> its link hop [ns].
+    pub far_hop_out_ns: u64,
+    /// Plant host: the sensor -> link hop of the measurement [ns].
+    pub hop_sensor_link_ns: u64,
+    /// Messages the plant host's link has sent so far.
+    pub sent: u64,
+    /// Messages it has received so far.
+    pub received: u64,
+    /// Messages missing between consecutive received ones so far (sequence gaps).
+    pub gaps: u64,
+    /// Bits of [`flags`] (FRESH when the command is a controller frame's).
+    pub flags: u32,
+    /// Padding to 8 bytes.
+    pub reserved: u32,
+}
+
+impl Sample for LinkTiming {
+    const TOPIC: crate::Topic = crate::Topic::Link;
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn header_mut(&mut self) -> &mut Header {
+        &mut self.header
+    }
+    fn flags(&self) -> u32 {
+        self.flags
+    }
+    fn is_finite(&self) -> bool {
+        self.header.sim_time_s.is_finite()
+    }
+}
+
+/// Sample types that are plain bytes: `#[repr(C)]`, every field a number or an array of
+/// numbers, no padding the compiler inserts (each layout pads by hand to 8 bytes), so any
+/// bit pattern of the right size is a valid value. The link sends them as their bytes.
+///
+/// # Safety
+/// Implement only for such types (the layout tests check size and offsets).
+pub unsafe trait Plain: Copy + Default + 'static {
+    /// The value's bytes.
+    fn as_bytes(&self) -> &[u8] {
+        // SAFETY: Plain types have no padding bytes, so every byte is initialised.
+        unsafe { std::slice::from_raw_parts((self as *const Self).cast::<u8>(), size_of::<Self>()) }
+    }
+    /// A value from exactly `size_of::<Self>()` bytes; `None` for any other length.
+    fn from_bytes(bytes: &[u8]) -> Option<Self> {
+        if bytes.len() != size_of::<Self>() {
+            return None;
+        }
+        let mut v = Self::default();
+        // SAFETY: any bit pattern is a valid Plain value; lengths are equal; the regions
+        // cannot overlap (v is a fresh local).
+        unsafe {
+            std::ptr::copy_nonoverlapping(
+                bytes.as_ptr(),
+                (&mut v as *mut Self).cast::<u8>(),
+                bytes.len(),
+            );
+        }
+        Some(v)
+    }
+}
+
+// SAFETY: all four are repr(C), of u64/f64/u32 fields padded by hand to 8 bytes.
+unsafe impl Plain for Measurement {}
+// SAFETY: as above.
+unsafe impl Plain for Command {}
+// SAFETY: as above.
+unsafe impl Plain for RunControl {}
+// SAFETY: as above.
+unsafe impl Plain for LinkTiming {}
+
 /// A sample type carried on one topic.
 pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
     /// The topic it travels on.

@@ -28,7 +28,7 @@ pub fn histogram() -> Histogram<u64> {
 
 /// The latency measurements of a run, `(name, what)`; their index is the measurement's id
 /// (see [`id`]), as carried in the processes' stats samples.
-pub const MEASUREMENTS: [(&str, &str); 10] = [
+pub const MEASUREMENTS: [(&str, &str); 16] = [
     (
         "hop_plant_sensor",
         "plant -> sensor: receive minus publish time",
@@ -51,7 +51,32 @@ pub const MEASUREMENTS: [(&str, &str); 10] = [
         "wake_late_plant",
         "plant: wake-up lateness against t0 + k dt (real-time mode)",
     ),
+    (
+        "hop_sensor_link",
+        "plant host: sensor -> link (controller on another host)",
+    ),
+    (
+        "link_rtt",
+        "plant host's clock: link sends frame k's measurement -> receives its command",
+    ),
+    (
+        "link_network",
+        "link_rtt minus the controller host's own time: the network, both ways",
+    ),
+    ("hop_link_controller", "controller host: link -> controller"),
+    ("hop_controller_link", "controller host: controller -> link"),
+    ("hop_link_actuator", "plant host: link -> actuator"),
 ];
+
+/// Where a measurement is taken when the controller is on another host: `plant host`,
+/// `controller host`, or `both` (a round trip on the plant host's clock).
+pub fn host_of(name: &str) -> &'static str {
+    match name {
+        "hop_link_controller" | "hop_controller_link" | "compute_controller" => "controller host",
+        "link_rtt" | "link_network" => "both",
+        _ => "plant host",
+    }
+}
 
 /// Ids of [`MEASUREMENTS`].
 pub mod id {
@@ -75,6 +100,18 @@ pub mod id {
     pub const COMPUTE_ACTUATOR: u32 = 8;
     /// Plant wake-up lateness.
     pub const WAKE_LATE_PLANT: u32 = 9;
+    /// sensor -> plant host's link hop.
+    pub const HOP_SENSOR_LINK: u32 = 10;
+    /// Link round trip, on the plant host's clock.
+    pub const LINK_RTT: u32 = 11;
+    /// Link round trip less the controller host's own time.
+    pub const LINK_NETWORK: u32 = 12;
+    /// controller host: link -> controller hop.
+    pub const HOP_LINK_CONTROLLER: u32 = 13;
+    /// controller host: controller -> link hop.
+    pub const HOP_CONTROLLER_LINK: u32 = 14;
+    /// plant host: link -> actuator hop.
+    pub const HOP_LINK_ACTUATOR: u32 = 15;
 }
 
 /// Percentiles of one measurement [ns].
@@ -265,19 +302,22 @@ impl IntervalLogs {
     }
 }
 
-/// The latency table `hil run` prints: a row a measurement, in microseconds.
+/// The latency table `hil run` prints: a row a measurement, in microseconds. With the
+/// controller on another host, a last column says where each was measured.
 pub fn table(summary: &BTreeMap<String, Percentiles>) -> String {
     use std::fmt::Write as _;
+    let remote = summary.contains_key("link_rtt");
     let mut o = String::new();
-    let _ = writeln!(
+    let _ = write!(
         o,
         "{:<24} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
         "latency [us]", "p50", "p90", "p99", "p99.9", "p99.99", "max", "count"
     );
+    let _ = writeln!(o, "{}", if remote { "  where" } else { "" });
     let us = |v: u64| format!("{:.1}", v as f64 / 1e3);
     for (name, _) in MEASUREMENTS {
         if let Some(p) = summary.get(name) {
-            let _ = writeln!(
+            let _ = write!(
                 o,
                 "{name:<24} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
                 us(p.p50),
@@ -288,6 +328,12 @@ pub fn table(summary: &BTreeMap<String, Percentiles>) -> String {
                 us(p.max),
                 p.count
             );
+            let where_ = if remote {
+                format!("  {}", host_of(name))
+            } else {
+                String::new()
+            };
+            let _ = writeln!(o, "{where_}");
         }
     }
     o

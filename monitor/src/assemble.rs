@@ -52,6 +52,7 @@ pub fn attribute(
     c: Option<&Command>,
     s: Option<&Surfaces>,
     budget_ns: u64,
+    remote: bool,
 ) -> Miss {
     let us = |v: u64| v as f64 / 1e3;
     let hops = [
@@ -67,7 +68,7 @@ pub fn attribute(
     let wake = state.wake_late_ns;
     let deadline_ns = state.header.publish_ns.saturating_sub(wake) + budget_ns;
     let ahead = s.map(|s| deadline_ns as i64 - s.header.publish_ns as i64);
-    let names = [
+    let local = [
         ("hop_plant_sensor", "the plant -> sensor hop"),
         ("compute_sensor", "the sensor's compute"),
         ("hop_sensor_controller", "the sensor -> controller hop"),
@@ -75,6 +76,20 @@ pub fn attribute(
         ("hop_controller_actuator", "the controller -> actuator hop"),
         ("compute_actuator", "the actuator's compute"),
     ];
+    // Across the link the plant host's command comes from its link: its hop is sensor ->
+    // link and its "compute" the round trip to the controller host and back.
+    let across = [
+        local[0],
+        local[1],
+        ("hop_sensor_link", "the sensor -> link hop"),
+        (
+            "link",
+            "the link's round trip (the network both ways and the controller host)",
+        ),
+        ("hop_link_actuator", "the link -> actuator hop"),
+        local[5],
+    ];
+    let names = if remote { across } else { local };
     let parts = [hops[0], comp[0], hops[1], comp[1], hops[2], comp[2]];
     let slowest = parts
         .iter()
@@ -145,13 +160,20 @@ pub struct Assembler {
     last_command: Option<Command>,
     /// The run is over: nothing more will arrive, so nothing is waited for.
     closed: bool,
+    /// The controller is on another host: the command's timing is the link's.
+    remote: bool,
+    /// The last miss explained, to tell a frame queued behind it.
+    last_miss: Option<Miss>,
 }
 
 impl Assembler {
     /// An assembler for a run of `schedule`: commands every `command_step` frames, misses
     /// explained against the frame's deadline budget.
     pub fn new(schedule: &Schedule) -> Self {
-        Self::with(schedule.deadline_budget_ns, schedule.command_step())
+        Self {
+            remote: schedule.controller == frame::ControllerSlot::Remote,
+            ..Self::with(schedule.deadline_budget_ns, schedule.command_step())
+        }
     }
 
     /// An assembler that explains misses against a frame budget (publish to deadline) of
@@ -279,15 +301,20 @@ impl Assembler {
         };
         let mut r = record(k, &s, &c, n.applied_prev);
         r.measured = self.measurements.get(&k).map(|m| m.measured);
+        // A command only took part in the chain of its own frame: between controller
+        // frames the actuator did not wait for it.
+        let own = received.filter(|_| ck == k);
         let miss = missed.then(|| {
-            attribute(
+            let m = attribute(
                 k,
                 &s,
                 self.measurements.get(&k),
-                received.as_ref(),
+                own.as_ref(),
                 late.as_ref(),
                 self.budget_ns,
-            )
+                self.remote,
+            );
+            self.queued_behind(m)
         });
         self.last_command = Some(c);
         self.states.remove(&k);
@@ -305,6 +332,38 @@ impl Assembler {
         )
     }
 
+    /// A miss right after a missed frame whose own chain took less than half the budget
+    /// everywhere was not made by this frame: its positions queued behind the previous
+    /// frame's late ones. It takes that frame's cause, saying so.
+    fn queued_behind(&mut self, mut m: Miss) -> Miss {
+        let own_max = m
+            .hops_ns
+            .iter()
+            .chain(&m.compute_ns)
+            .flatten()
+            .copied()
+            .chain([m.wake_late_ns])
+            .max()
+            .unwrap_or(0);
+        if let Some(prev) = &self.last_miss
+            && prev.frame + 1 == m.frame
+            && own_max < self.budget_ns / 2
+            && m.cause != "hop_actuator_plant"
+        {
+            m.cause = prev.cause.clone();
+            m.explanation = if prev.explanation.starts_with("its positions queued") {
+                prev.explanation.clone()
+            } else {
+                format!(
+                    "its positions queued behind frame {}'s: {}",
+                    prev.frame, prev.explanation
+                )
+            };
+        }
+        self.last_miss = Some(m.clone());
+        m
+    }
+
     /// Frame `k` cannot be rebuilt (a sample was lost). It can still have missed its
     /// deadline (state k+1 says so): count and explain it like the others.
     fn drop_frame(&mut self, k: u64) {
@@ -317,9 +376,10 @@ impl Assembler {
                     k,
                     s,
                     self.measurements.get(&k),
-                    self.commands.get(&ck),
+                    self.commands.get(&ck).filter(|_| ck == k),
                     self.surfaces.get(&k),
                     self.budget_ns,
+                    self.remote,
                 ),
                 None => Miss {
                     frame: k,
@@ -363,204 +423,5 @@ pub fn record(k: u64, s: &PlantState, c: &Command, applied: [f64; 4]) -> FrameRe
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn state(k: u64) -> PlantState {
-        let mut s = PlantState::default();
-        s.header.frame = k;
-        s.applied_prev = [0.5, k as f64, 0.0, 0.0];
-        s
-    }
-
-    fn command(k: u64) -> Command {
-        let mut c = Command::default();
-        c.header.frame = k;
-        c.flags = if k.is_multiple_of(10) {
-            flags::FRESH
-        } else {
-            0
-        };
-        c
-    }
-
-    #[test]
-    fn frames_come_out_in_order_with_the_next_frames_applied_positions() {
-        let mut a = Assembler::default();
-        a.push_command(command(0));
-        a.push_state(state(0));
-        assert!(a.pop().is_none(), "needs state 1 first");
-        a.push_state(state(1));
-        let (r, miss) = a.pop().unwrap();
-        assert!(miss.is_none());
-        assert_eq!((r.record.frame, r.record.surfaces.elevator_deg), (0, 1.0));
-        assert!(r.record.controller.is_some());
-        assert!(a.pop().is_none());
-    }
-
-    #[test]
-    fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
-        let budget = 900_000;
-        let mut a = Assembler::with(budget, 1);
-        let mut late_wake = state(0);
-        late_wake.wake_late_ns = 2_000_000;
-        a.push_state(late_wake);
-        a.push_command(command(0));
-        let mut s1 = state(1);
-        s1.flags = flags::PREV_MISSED;
-        a.push_state(s1);
-        assert!(a.pop().is_none(), "waits for frame 0's late positions");
-        let mut p0 = Surfaces::default();
-        p0.header.frame = 0;
-        p0.hop_in_ns = 15_000;
-        a.push_surfaces(p0);
-        let (_, miss) = a.pop().unwrap();
-        let miss = miss.unwrap();
-        assert_eq!(miss.cause, "plant_woke_late", "{miss:?}");
-
-        // Frame 1: the plant woke on time, the controller's compute took 1.2 ms.
-        a.push_command(command(1));
-        let mut m1 = Measurement::default();
-        m1.header.frame = 1;
-        m1.hop_in_ns = 20_000;
-        a.push_measurement(m1);
-        let mut c1 = command(1);
-        c1.compute_ns = 1_200_000;
-        a.push_command(c1);
-        let mut s2 = state(2);
-        s2.flags = flags::PREV_MISSED;
-        a.push_state(s2);
-        let mut p1 = Surfaces::default();
-        p1.header.frame = 1;
-        p1.header.publish_ns = 1_250_000;
-        a.push_surfaces(p1);
-        let (r, miss) = a.pop().unwrap();
-        assert_eq!(r.record.frame, 1);
-        let miss = miss.unwrap();
-        assert_eq!(miss.cause, "compute_controller", "{miss:?}");
-        assert!(miss.explanation.contains("1200 us"), "{}", miss.explanation);
-        assert_eq!(miss.published_before_deadline_ns, Some(-350_000));
-
-        // Frame 2: every stage was quick and the actuator published 700 us before the
-        // deadline, yet the positions came late: the actuator -> plant hop.
-        a.push_command(command(2));
-        let mut s3 = state(3);
-        s3.flags = flags::PREV_MISSED;
-        a.push_state(s3);
-        let mut p2 = Surfaces::default();
-        p2.header.frame = 2;
-        p2.header.publish_ns = 200_000;
-        a.push_surfaces(p2);
-        let miss = a.pop().unwrap().1.unwrap();
-        assert_eq!(miss.cause, "hop_actuator_plant", "{miss:?}");
-        assert!(miss.explanation.contains("700 us"), "{}", miss.explanation);
-    }
-
-    #[test]
-    fn with_commands_on_controller_frames_only_the_command_stays_in_force() {
-        let mut a = Assembler::with(0, 10);
-        for k in 0..=25 {
-            a.push_state(state(k));
-        }
-        let mut c0 = command(0);
-        c0.command = [0.1, 1.0, 0.0, 0.0];
-        a.push_command(c0);
-        let out: Vec<_> = std::iter::from_fn(|| a.pop()).collect();
-        // Frames 0..9 use command 0; frame 10 needs command 10, not here yet.
-        assert_eq!(out.len(), 10);
-        assert!(out[0].0.record.controller.is_some());
-        assert!(out[1..].iter().all(|(r, _)| r.record.controller.is_none()));
-        assert!(
-            out.iter()
-                .all(|(r, _)| r.record.command.elevator_deg == 1.0)
-        );
-        let mut c10 = command(10);
-        c10.command = [0.1, 2.0, 0.0, 0.0];
-        a.push_command(c10);
-        a.push_command(command(20));
-        let out: Vec<_> = std::iter::from_fn(|| a.pop())
-            .map(|(r, _)| r.record)
-            .collect();
-        assert_eq!(out.len(), 15, "frames 10..24 (25 needs state 26)");
-        assert_eq!(out[0].command.elevator_deg, 2.0);
-        assert_eq!(out[9].command.elevator_deg, 2.0);
-        assert!(
-            out[10].controller.is_some(),
-            "frame 20 is a controller frame"
-        );
-        assert_eq!(a.dropped(), 0);
-    }
-
-    #[test]
-    fn a_lost_sample_drops_its_frame_and_the_rest_goes_on() {
-        let mut a = Assembler::default();
-        for k in 0..6 {
-            if k != 2 {
-                a.push_state(state(k));
-            }
-            a.push_command(command(k));
-        }
-        let frames: Vec<u64> = std::iter::from_fn(|| a.pop())
-            .map(|(r, _)| r.record.frame)
-            .collect();
-        // State 2 is missing: frames 1 (needs state 2) and 2 (needs state 2) cannot be built.
-        assert_eq!(frames, vec![0, 3, 4]);
-        assert_eq!(a.take_unrecorded_misses().count(), 0, "no frame missed");
-        assert_eq!(a.dropped(), 2);
-    }
-
-    #[test]
-    fn a_missed_frame_that_cannot_be_rebuilt_is_still_explained() {
-        let mut a = Assembler::with(900_000, 1);
-        let mut s0 = state(0);
-        s0.wake_late_ns = 3_000_000;
-        a.push_state(s0);
-        let mut s1 = state(1);
-        s1.flags = flags::PREV_MISSED;
-        a.push_state(s1);
-        a.push_state(state(2));
-        // Command 0 never came (the controller skipped the frame); command 1 did.
-        a.push_command(command(1));
-        assert_eq!(a.pop().map(|(r, _)| r.record.frame), Some(1));
-        let misses: Vec<Miss> = a.take_unrecorded_misses().collect();
-        assert_eq!(misses.len(), 1);
-        assert_eq!(
-            (misses[0].frame, misses[0].cause.as_str()),
-            (0, "plant_woke_late")
-        );
-        assert_eq!(a.dropped(), 1);
-    }
-
-    #[test]
-    fn missed_frames_without_a_command_hold_the_last_one() {
-        // The sensor stopped after frame 1: no commands from frame 2 on, the plant misses.
-        let mut a = Assembler::with(900_000, 1);
-        let mut c0 = command(0);
-        c0.command = [0.1, 3.0, 0.0, 0.0];
-        a.push_command(c0);
-        a.push_command(command(1));
-        for k in 0..=70 {
-            let mut s = state(k);
-            if k >= 3 {
-                s.flags = flags::PREV_MISSED;
-            }
-            a.push_state(s);
-        }
-        let out: Vec<_> = std::iter::from_fn(|| a.pop()).collect();
-        // Frames 0..=1 as sent; 2.. are missed and held once 50 newer frames are here.
-        assert_eq!(out.len(), 70 - LATE_WAIT_FRAMES as usize + 1);
-        let missed: Vec<_> = out.iter().filter_map(|(_, m)| m.as_ref()).collect();
-        assert_eq!(missed.len(), out.len() - 2);
-        assert!(
-            missed.iter().all(|m| m.cause == "no_positions"),
-            "{missed:?}"
-        );
-        assert!(out[2..].iter().all(|(r, _)| r.record.controller.is_none()));
-        // The rest comes out once the run is closed; the last state has no successor.
-        a.close();
-        let rest: Vec<_> = std::iter::from_fn(|| a.pop()).collect();
-        assert_eq!(out.len() + rest.len(), 70);
-        assert_eq!(a.dropped(), 0);
-        assert!(a.pop().is_none());
-    }
-}
+#[path = "assemble_tests.rs"]
+mod tests;

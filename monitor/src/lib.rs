@@ -12,8 +12,8 @@ pub use assemble::{Assembler, Miss, Rebuilt};
 
 use frame::Schedule;
 use ipc::{
-    Command, Endpoint, IpcError, Measurement, PlantState, ProcessStats, Sample, Sub, Surfaces,
-    Topic, flags, qos,
+    Command, Endpoint, IpcError, LinkTiming, Measurement, PlantState, ProcessStats, Sample, Sub,
+    Surfaces, Topic, flags, qos,
 };
 
 /// What a monitor hands on, in arrival order per topic; every method has a default that
@@ -29,6 +29,8 @@ pub trait Observer {
     fn surfaces(&mut self, _s: &Surfaces) {}
     /// A process's stats.
     fn stats(&mut self, _s: &ProcessStats) {}
+    /// The link's timing of a command that crossed it (controller on another host).
+    fn link(&mut self, _t: &LinkTiming) {}
     /// A deadline miss, explained (in frame order, before or with its frame).
     fn miss(&mut self, _m: &Miss) {}
     /// A rebuilt frame, in order.
@@ -72,6 +74,8 @@ pub struct Monitor {
     command: Sub<Command>,
     surfaces: Sub<Surfaces>,
     stats: Sub<ProcessStats>,
+    /// The link's timing, when the controller is on another host.
+    link: Option<Sub<LinkTiming>>,
     asm: Assembler,
     seen: [TopicSeen; 4],
     command_step: u64,
@@ -86,6 +90,12 @@ impl Monitor {
             command: endpoint.polling_subscriber(Topic::Command, qos::MAX_BUFFER)?,
             surfaces: endpoint.polling_subscriber(Topic::Surfaces, qos::MAX_BUFFER)?,
             stats: endpoint.polling_subscriber(Topic::Stats, 256)?,
+            link: match schedule.controller {
+                frame::ControllerSlot::Remote => {
+                    Some(endpoint.polling_subscriber(Topic::Link, qos::MAX_BUFFER)?)
+                }
+                _ => None,
+            },
             asm: Assembler::new(schedule),
             seen: Default::default(),
             command_step: schedule.command_step(),
@@ -139,6 +149,12 @@ impl Monitor {
         while let Some(st) = self.stats.try_recv()? {
             got = true;
             obs.stats(&st);
+        }
+        if let Some(link) = &self.link {
+            while let Some(t) = link.try_recv()? {
+                got = true;
+                obs.link(&t);
+            }
         }
         while let Some((frame, miss)) = self.asm.pop() {
             for m in self.asm.take_unrecorded_misses() {

@@ -171,6 +171,30 @@ class ProcessStats(ctypes.Structure):
         return "hil::ProcessStatsV1"
 
 
+class LinkTiming(ctypes.Structure):
+    """plant host's link -> launcher and recorder: the timing of one command that crossed
+    the link (controller-host figures are durations on its own clock)."""
+
+    _fields_ = [
+        ("header", Header),
+        ("rtt_ns", u64),
+        ("far_ns", u64),
+        ("far_hop_in_ns", u64),
+        ("far_compute_ns", u64),
+        ("far_hop_out_ns", u64),
+        ("hop_sensor_link_ns", u64),
+        ("sent", u64),
+        ("received", u64),
+        ("gaps", u64),
+        ("flags", u32),
+        ("reserved", u32),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "hil::LinkTimingV1"
+
+
 # The Rust type name (as `hil ipc layout` gives it) of each class.
 TYPES = {
     "PlantState": PlantState,
@@ -180,6 +204,7 @@ TYPES = {
     "RunControl": RunControl,
     "StatLine": StatLine,
     "ProcessStats": ProcessStats,
+    "LinkTiming": LinkTiming,
 }
 
 

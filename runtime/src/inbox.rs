@@ -113,6 +113,11 @@ impl<T: Sample> Inbox<T> {
         }
     }
 
+    /// Publishers and subscribers of its topic right now.
+    pub fn connections(&self) -> (usize, usize) {
+        self.sub.connections()
+    }
+
     /// The next valid sample of frame `expected` (or later, in real-time mode; or a FINAL
     /// marker), waiting at most until `deadline_ns` (CLOCK_MONOTONIC) if given, else until
     /// the watchdog fires. `Ok(None)` means the deadline passed.

@@ -40,6 +40,28 @@ pub struct ProcessArgs {
     /// Base directory of the runs' iceoryx2 files.
     #[arg(long, default_value = ipc::run::DEFAULT_BASE)]
     pub ipc_base: PathBuf,
+    /// Which host's domain of the run to join: `plant` (the launcher's) or `controller`
+    /// (a controller host's, `hil controller`).
+    #[arg(long, value_enum, default_value = "plant")]
+    pub site: SiteArg,
+}
+
+/// The `--site` of a process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SiteArg {
+    /// The plant host.
+    Plant,
+    /// The controller host of a run over the link.
+    Controller,
+}
+
+impl From<SiteArg> for ipc::run::Site {
+    fn from(s: SiteArg) -> Self {
+        match s {
+            SiteArg::Plant => ipc::run::Site::Plant,
+            SiteArg::Controller => ipc::run::Site::Controller,
+        }
+    }
 }
 
 fn parse_run_id(s: &str) -> Result<u64, String> {
@@ -61,13 +83,21 @@ pub enum ProcessError {
     /// The model refused to go on.
     #[error("{0}")]
     Model(String),
+    /// The link to the other host failed (lost, refused).
+    #[error("{0}")]
+    Link(String),
+    /// Nobody came to the other end of the link in time: the run could not be what was
+    /// asked for.
+    #[error("{0}")]
+    NoPeer(String),
 }
 
 impl ProcessError {
-    /// Exit code: 2 for configuration, 3 when stopped by a signal, 1 otherwise.
+    /// Exit code: 2 for configuration or a peer that never came, 3 when stopped by a
+    /// signal, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
-            ProcessError::Config(_) => 2,
+            ProcessError::Config(_) | ProcessError::NoPeer(_) => 2,
             ProcessError::Wait(WaitError::Stopped) => 3,
             _ => 1,
         }
@@ -129,7 +159,9 @@ impl Ctx {
         let p = &self.scenario.pipeline;
         let wait_s = match p.controller {
             scenario::ControllerSlot::Builtin => p.connect_timeout_s,
-            scenario::ControllerSlot::External => p.connect_timeout_s + p.attach_timeout_s,
+            scenario::ControllerSlot::External | scenario::ControllerSlot::Remote => {
+                p.connect_timeout_s + p.attach_timeout_s
+            }
         };
         let timeout = Duration::from_secs_f64(wait_s * 2.0);
         let until = std::time::Instant::now() + timeout;
@@ -316,7 +348,7 @@ pub fn wakeup(s: &Scenario) -> ipc::Wakeup {
 
 fn setup(name: Process, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
     let scenario = scenario::load(&args.config).map_err(|e| ProcessError::Config(e.to_string()))?;
-    let domain = RunDomain::new(args.run_id, &args.ipc_base)?;
+    let domain = RunDomain::at(args.run_id, &args.ipc_base, args.site.into())?;
     let delivery = match scenario.pipeline.mode {
         Mode::Lockstep => Delivery::Lossless,
         Mode::Realtime => Delivery::DropOldest,

@@ -47,9 +47,30 @@ pub enum StageReport {
     Actuator(ActuatorReport),
     /// The recorder.
     Recorder(RecorderReport),
+    /// The link to the controller host (either side).
+    Link(LinkReport),
     /// Nothing beyond the common fields (the sensor, or a process that failed early).
     #[default]
     None,
+}
+
+/// The link's own figures.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct LinkReport {
+    /// `plant` (the listening side) or `controller`.
+    pub side: String,
+    /// The Zenoh endpoint.
+    pub endpoint: String,
+    /// The far side's name (its host and process), once it said hello.
+    pub peer: Option<String>,
+    /// Messages sent over the link.
+    pub sent: u64,
+    /// Messages received.
+    pub received: u64,
+    /// Messages missing between received ones (sequence gaps).
+    pub gaps: u64,
+    /// The link ran over TLS.
+    pub tls: bool,
 }
 
 /// The plant's own figures.

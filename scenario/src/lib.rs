@@ -6,11 +6,13 @@
 //! error that names the file, the field path and the allowed range, and never mid-run.
 #![warn(missing_docs)]
 
+mod controller;
 mod pipeline;
 mod schema;
 pub mod seeding;
 mod validate;
 
+pub use controller::*;
 pub use pipeline::*;
 pub use schema::*;
 pub use validate::FieldError;
@@ -192,6 +194,44 @@ impl Scenario {
                 turn_rate_rad_s: 0.0,
             },
         )
+    }
+
+    /// The dotted paths where `other` differs from this scenario (`controller.k1`,
+    /// `damage`), leaving out the top-level sections or keys named in `skip`. Arrays
+    /// compare whole. Empty when they agree.
+    pub fn differences(&self, other: &Scenario, skip: &[&str]) -> Vec<String> {
+        fn walk(path: &str, a: &toml::Value, b: &toml::Value, out: &mut Vec<String>) {
+            match (a, b) {
+                (toml::Value::Table(x), toml::Value::Table(y)) => {
+                    let keys: std::collections::BTreeSet<&String> =
+                        x.keys().chain(y.keys()).collect();
+                    for k in keys {
+                        let p = if path.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{path}.{k}")
+                        };
+                        match (x.get(k), y.get(k)) {
+                            (Some(u), Some(v)) => walk(&p, u, v, out),
+                            _ => out.push(p),
+                        }
+                    }
+                }
+                _ if a != b => out.push(path.to_string()),
+                _ => {}
+            }
+        }
+        let (Ok(a), Ok(b)) = (toml::Value::try_from(self), toml::Value::try_from(other)) else {
+            return vec!["(not comparable)".into()];
+        };
+        let mut out = Vec::new();
+        walk("", &a, &b, &mut out);
+        out.retain(|p| {
+            !skip
+                .iter()
+                .any(|s| p == s || p.starts_with(&format!("{s}.")))
+        });
+        out
     }
 
     /// The scenario as TOML text (defaults filled in): what a run records as its config.

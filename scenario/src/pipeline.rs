@@ -42,6 +42,9 @@ pub struct PerProcess<T> {
     /// actuator-proc.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actuator: Option<T>,
+    /// link-proc (runs with the controller on another host).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<T>,
 }
 
 impl<T: Copy> PerProcess<T> {
@@ -52,6 +55,7 @@ impl<T: Copy> PerProcess<T> {
             Process::Sensor => self.sensor,
             Process::Controller => self.controller,
             Process::Actuator => self.actuator,
+            Process::Link => self.link,
             Process::Recorder => None,
         }
     }
@@ -71,6 +75,9 @@ pub enum Process {
     Actuator,
     /// The rerun recorder (not real time, not in the chain).
     Recorder,
+    /// The bridge to the controller on another host (in the controller's place on the
+    /// plant host; beside the controller on its host).
+    Link,
 }
 
 impl Process {
@@ -90,6 +97,7 @@ impl Process {
             Process::Controller => "controller",
             Process::Actuator => "actuator",
             Process::Recorder => "recorder",
+            Process::Link => "link",
         }
     }
 
@@ -101,11 +109,12 @@ impl Process {
             Process::Controller => "controller-proc",
             Process::Actuator => "actuator-proc",
             Process::Recorder => "recorder",
+            Process::Link => "link-proc",
         }
     }
 
-    /// Position in the chain (0 plant .. 3 actuator; 4 the recorder), the process number of
-    /// its stats samples.
+    /// Position in the chain (0 plant .. 3 actuator; 4 the recorder, 5 the link), the
+    /// process number of its stats samples.
     pub fn index(self) -> usize {
         self as usize
     }
@@ -156,6 +165,10 @@ fn default_cores() -> PerProcess<usize> {
         sensor: Some(0),
         controller: Some(0),
         actuator: Some(0),
+        // With the chain, below its priorities (so it never preempts a stage): measured on
+        // a 2-vCPU VM, waking a thread on the idle other core costs more than sharing one
+        // (link on core 1: link_rtt p99 3.8-5.2 ms; on core 0: 1.5-1.8 ms).
+        link: Some(0),
     }
 }
 fn default_priorities() -> PerProcess<u8> {
@@ -164,6 +177,7 @@ fn default_priorities() -> PerProcess<u8> {
         sensor: Some(77),
         controller: Some(78),
         actuator: Some(79),
+        link: Some(70),
     }
 }
 
@@ -215,6 +229,114 @@ pub struct Pipeline {
     /// How long `hil run` waits for an external controller to attach [s], (0, 3600].
     #[serde(default = "default_attach")]
     pub attach_timeout_s: f64,
+    /// The link to a controller on another host (`controller = "remote"`).
+    #[serde(default)]
+    pub link: LinkSettings,
+}
+
+/// The link to the controller host, over Zenoh (`hil run --controller remote`). The plant
+/// host listens, the controller host connects.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkSettings {
+    /// Where the plant host listens: `tcp/ADDR:PORT` (Zenoh's endpoint syntax).
+    #[serde(default = "default_endpoint")]
+    pub endpoint: String,
+    /// Allow listening beyond loopback. Anyone who reaches the port can join the run, so
+    /// this is an explicit choice (`--link-expose`); see the README on security.
+    #[serde(default)]
+    pub expose: bool,
+    /// Zenoh's session lease [ms], [100, 60000]: how long a silent peer (a stopped
+    /// process, a cut cable) counts as alive.
+    #[serde(default = "default_lease")]
+    pub lease_ms: u64,
+    /// TLS for the link (Zenoh's own), absent = plain TCP.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tls: Option<TlsSettings>,
+}
+
+/// Zenoh TLS on the plant host's listener.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TlsSettings {
+    /// The listener's certificate (PEM).
+    pub certificate: std::path::PathBuf,
+    /// Its private key (PEM).
+    pub private_key: std::path::PathBuf,
+    /// Require a client certificate signed by `root_ca` (mutual TLS).
+    #[serde(default)]
+    pub mutual: bool,
+    /// CA that signs client certificates (mutual TLS only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub root_ca: Option<std::path::PathBuf>,
+}
+
+fn default_endpoint() -> String {
+    "tcp/127.0.0.1:7447".into()
+}
+fn default_lease() -> u64 {
+    1000
+}
+
+impl Default for LinkSettings {
+    fn default() -> Self {
+        Self {
+            endpoint: default_endpoint(),
+            expose: false,
+            lease_ms: default_lease(),
+            tls: None,
+        }
+    }
+}
+
+/// A parsed `tcp/HOST:PORT` endpoint.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LinkEndpoint {
+    /// Host name or address (IPv6 without brackets).
+    pub host: String,
+    /// TCP port.
+    pub port: u16,
+}
+
+impl LinkEndpoint {
+    /// Parse `tcp/HOST:PORT` (`tcp/[::1]:7447` for IPv6); the error says what is allowed.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let want = "expected tcp/HOST:PORT, e.g. tcp/127.0.0.1:7447";
+        let rest = s.strip_prefix("tcp/").ok_or_else(|| want.to_string())?;
+        let (host, port) = rest.rsplit_once(':').ok_or_else(|| want.to_string())?;
+        let host = host.trim_start_matches('[').trim_end_matches(']');
+        let port: u16 = port
+            .parse()
+            .ok()
+            .filter(|p| *p > 0)
+            .ok_or_else(|| format!("port {port:?}: allowed range [1, 65535]"))?;
+        if host.is_empty() || host.contains(|c: char| c.is_whitespace() || c == '/') {
+            return Err(want.into());
+        }
+        Ok(Self {
+            host: host.into(),
+            port,
+        })
+    }
+
+    /// Whether the host is this machine only (127.0.0.0/8, ::1, localhost).
+    pub fn is_loopback(&self) -> bool {
+        self.host == "localhost"
+            || self
+                .host
+                .parse::<std::net::IpAddr>()
+                .is_ok_and(|a| a.is_loopback())
+    }
+
+    /// Zenoh's endpoint string, `tcp/...` or with TLS `tls/...`.
+    pub fn zenoh(&self, tls: bool) -> String {
+        let host = if self.host.contains(':') {
+            format!("[{}]", self.host)
+        } else {
+            self.host.clone()
+        };
+        format!("{}/{host}:{}", if tls { "tls" } else { "tcp" }, self.port)
+    }
 }
 
 /// Who fills the controller slot of the chain.
@@ -227,6 +349,9 @@ pub enum ControllerSlot {
     /// A process the user starts, attaching to the run over iceoryx2: it answers controller
     /// frames only, and the actuator holds the command in force between them.
     External,
+    /// A controller on another host, over the link (`hil run --controller remote` here,
+    /// `hil controller` there): like an external one, it answers controller frames only.
+    Remote,
 }
 
 fn default_attach() -> f64 {
@@ -259,6 +384,7 @@ impl Default for Pipeline {
             realtime: RealtimeSettings::default(),
             controller: ControllerSlot::Builtin,
             attach_timeout_s: default_attach(),
+            link: LinkSettings::default(),
         }
     }
 }

@@ -201,3 +201,40 @@ fn the_reference_file_documents_the_real_defaults() {
     c.description = r.description.clone();
     assert_eq!(r, c);
 }
+
+#[test]
+fn the_link_endpoint_is_parsed_and_exposure_is_explicit() {
+    use crate::pipeline::LinkEndpoint;
+    let e = LinkEndpoint::parse("tcp/127.0.0.1:7447").unwrap();
+    assert!(e.is_loopback() && e.port == 7447);
+    assert_eq!(e.zenoh(true), "tls/127.0.0.1:7447");
+    let v6 = LinkEndpoint::parse("tcp/[::1]:9000").unwrap();
+    assert!(v6.is_loopback());
+    assert_eq!(v6.zenoh(false), "tcp/[::1]:9000");
+    assert!(
+        !LinkEndpoint::parse("tcp/10.0.0.2:7447")
+            .unwrap()
+            .is_loopback()
+    );
+    for bad in ["udp/1.2.3.4:1", "tcp/1.2.3.4", "tcp/1.2.3.4:0", "tcp/:80"] {
+        assert!(LinkEndpoint::parse(bad).is_err(), "{bad}");
+    }
+    let mut s = crate::builtin("case1").unwrap();
+    s.pipeline.controller = crate::ControllerSlot::Remote;
+    s.pipeline.link.endpoint = "tcp/0.0.0.0:7447".into();
+    let e = s.validate().unwrap_err();
+    assert_eq!(e.path, "pipeline.link.endpoint");
+    assert!(e.allowed.contains("--link-expose"), "{e}");
+    s.pipeline.link.expose = true;
+    s.validate().unwrap();
+}
+
+#[test]
+fn differences_name_the_fields() {
+    let a = crate::builtin("case1").unwrap();
+    let mut b = a.clone();
+    assert!(a.differences(&b, &[]).is_empty());
+    b.controller.k1[0] += 0.1;
+    b.duration_s = 3.0;
+    assert_eq!(a.differences(&b, &["duration_s"]), vec!["controller.k1"]);
+}

@@ -1,5 +1,6 @@
 //! Range and consistency checks, run once at load.
 
+use crate::controller::*;
 use crate::pipeline::*;
 use crate::schema::*;
 
@@ -424,6 +425,35 @@ impl Scenario {
             p.attach_timeout_s,
             left_open(0.0, 3600.0),
         )?;
+        let link = &p.link;
+        let ep = LinkEndpoint::parse(&link.endpoint)
+            .map_err(|e| err("pipeline.link.endpoint", format!("{:?}", link.endpoint), e))?;
+        if p.controller == ControllerSlot::Remote && !ep.is_loopback() && !link.expose {
+            return Err(err(
+                "pipeline.link.endpoint",
+                format!("{:?}", link.endpoint),
+                "a loopback address (127.0.0.1, ::1, localhost) unless the link is exposed on \
+                 purpose: anyone who reaches the port can join the run (set \
+                 pipeline.link.expose = true, or pass --link-expose)",
+            ));
+        }
+        if !(100..=60_000).contains(&link.lease_ms) {
+            return Err(err(
+                "pipeline.link.lease_ms",
+                link.lease_ms,
+                "allowed range [100, 60000] ms",
+            ));
+        }
+        if let Some(t) = &link.tls
+            && t.mutual
+            && t.root_ca.is_none()
+        {
+            return Err(err(
+                "pipeline.link.tls.root_ca",
+                "(absent)",
+                "a CA file: mutual TLS verifies the controller host's certificate with it",
+            ));
+        }
         let rt = &p.realtime;
         num("pipeline.realtime.spin_us", rt.spin_us, below_frame)?;
         if rt.timer_slack_ns == 0 {
@@ -433,7 +463,7 @@ impl Scenario {
                 "allowed range [1, 2^64) ns (0 would restore the default slack)",
             ));
         }
-        for process in Process::CHAIN {
+        for process in Process::CHAIN.into_iter().chain([Process::Link]) {
             let name = process.name();
             if let Some(prio) = rt.fifo_priority.get(process)
                 && !(1..=99).contains(&prio)

@@ -22,6 +22,7 @@ pub fn bin_dir() -> PathBuf {
         "sensor-proc",
         "controller-proc",
         "actuator-proc",
+        "link-proc",
     ] {
         assert!(
             dir.join(b).is_file(),
@@ -46,6 +47,9 @@ pub fn run_hil(args: &[&str]) -> Output {
 pub struct Scratch {
     /// The directory.
     pub path: PathBuf,
+    /// The iceoryx2 base: short, whatever the tag (iceoryx2's socket paths limit a base
+    /// to 34 characters, 31 for a controller host's domain).
+    ipc: PathBuf,
 }
 
 impl Scratch {
@@ -54,7 +58,11 @@ impl Scratch {
         let path = std::env::temp_dir().join(format!("hil-it-{tag}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&path);
         std::fs::create_dir_all(&path).expect("scratch dir");
-        Self { path }
+        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let ipc = PathBuf::from(format!("/tmp/hil-i{}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&ipc);
+        Self { path, ipc }
     }
 
     /// A subdirectory path (not created).
@@ -64,13 +72,14 @@ impl Scratch {
 
     /// The iceoryx2 base directory for runs of this test.
     pub fn ipc_base(&self) -> String {
-        self.join("ipc")
+        self.ipc.display().to_string()
     }
 }
 
 impl Drop for Scratch {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.path);
+        let _ = std::fs::remove_dir_all(&self.ipc);
     }
 }
 

@@ -1,6 +1,7 @@
 //! The commands, one module each; each takes its arguments from [`crate::args`].
 
 pub mod bench;
+pub mod controller;
 pub mod model;
 pub mod run;
 pub mod sim;

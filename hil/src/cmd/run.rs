@@ -25,7 +25,33 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
         s.pipeline.controller = match c {
             ControllerArg::Builtin => ControllerSlot::Builtin,
             ControllerArg::External => ControllerSlot::External,
+            ControllerArg::Remote => ControllerSlot::Remote,
         };
+    }
+    if let Some(l) = &a.link {
+        s.pipeline.link.endpoint = l.clone();
+    }
+    if a.link_expose {
+        s.pipeline.link.expose = true;
+    }
+    if let (Some(cert), Some(key)) = (&a.link_cert, &a.link_key) {
+        s.pipeline.link.tls = Some(scenario::TlsSettings {
+            certificate: std::fs::canonicalize(cert).unwrap_or(cert.clone()),
+            private_key: std::fs::canonicalize(key).unwrap_or(key.clone()),
+            mutual: a.link_client_ca.is_some(),
+            root_ca: a
+                .link_client_ca
+                .as_ref()
+                .map(|c| std::fs::canonicalize(c).unwrap_or(c.clone())),
+        });
+    }
+    if s.pipeline.controller == ControllerSlot::Remote
+        && (a.weights.load_weights.is_some() || a.weights.save_weights.is_some())
+    {
+        return Err(CliError::usage(
+            "--load-weights and --save-weights name files on this host; with --controller \
+             remote the networks live on the controller host (not supported yet)",
+        ));
     }
     if let Some(t) = a.attach_timeout {
         s.pipeline.attach_timeout_s = t;
@@ -42,7 +68,10 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     let recording = a.record.recording(&dir);
     let r = launch(&s, &config, &dir, &a.ipc_base, &recording).map_err(anyhow::Error::from)?;
     let mut summary = RunSummary::new(&s, &r);
-    summary.flight.controller.name = r.controller_name.clone();
+    summary.flight.controller.name = match &summary.link {
+        Some(l) => l.peer.as_ref().map(|p| format!("remote: {p}")),
+        None => r.controller_name.clone(),
+    };
     if let Err(e) = write_json(&dir.join("summary.json"), &summary) {
         summary.file_errors.push(format!("{e:#}"));
     }

@@ -1,0 +1,117 @@
+//! What the link's two threads share: per-frame times, counters, and the first fault.
+//! Lock-free on the per-message path (atomics); the fault text is written once.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Frames remembered: more than a run's messages in flight by far.
+const SLOTS: usize = 4096;
+
+/// Per frame: two times [ns], found again by the frame number.
+pub struct FrameTimes {
+    slots: Vec<[AtomicU64; 3]>,
+}
+
+impl Default for FrameTimes {
+    fn default() -> Self {
+        Self {
+            slots: (0..SLOTS)
+                .map(|_| {
+                    [
+                        AtomicU64::new(u64::MAX),
+                        AtomicU64::new(0),
+                        AtomicU64::new(0),
+                    ]
+                })
+                .collect(),
+        }
+    }
+}
+
+impl FrameTimes {
+    /// Remember `(a, b)` for frame `k`.
+    pub fn put(&self, k: u64, a: u64, b: u64) {
+        let s = &self.slots[k as usize % SLOTS];
+        s[0].store(u64::MAX, Ordering::Release);
+        s[1].store(a, Ordering::Relaxed);
+        s[2].store(b, Ordering::Relaxed);
+        s[0].store(k, Ordering::Release);
+    }
+
+    /// What was remembered for frame `k`, if it still is.
+    pub fn get(&self, k: u64) -> Option<(u64, u64)> {
+        let s = &self.slots[k as usize % SLOTS];
+        if s[0].load(Ordering::Acquire) != k {
+            return None;
+        }
+        let v = (s[1].load(Ordering::Relaxed), s[2].load(Ordering::Relaxed));
+        (s[0].load(Ordering::Acquire) == k).then_some(v)
+    }
+}
+
+/// The state both threads of one side see.
+#[derive(Default)]
+pub struct Shared {
+    /// Per-frame times.
+    pub times: FrameTimes,
+    /// Messages sent.
+    pub sent: AtomicU64,
+    /// Messages received.
+    pub received: AtomicU64,
+    /// Messages missing between received ones.
+    pub gaps: AtomicU64,
+    /// The FINAL marker went through the receiving thread.
+    pub done: AtomicBool,
+    /// Leave now (the run is over, or the other thread failed).
+    pub quit: AtomicBool,
+    /// Controller host: this host's controller publishes its commands.
+    pub peer_ready: AtomicBool,
+    faulted: AtomicBool,
+    fault: Mutex<Option<String>>,
+}
+
+impl Shared {
+    /// Record the first fault and tell both threads to leave.
+    pub fn fail(&self, why: String) {
+        if let Ok(mut f) = self.fault.lock()
+            && f.is_none()
+        {
+            *f = Some(why);
+        }
+        self.faulted.store(true, Ordering::Release);
+        self.quit.store(true, Ordering::Release);
+    }
+
+    /// The first fault, if any.
+    pub fn fault(&self) -> Option<String> {
+        if !self.faulted.load(Ordering::Acquire) {
+            return None;
+        }
+        self.fault.lock().ok().and_then(|f| f.clone())
+    }
+
+    /// Whether to leave.
+    pub fn quitting(&self) -> bool {
+        self.quit.load(Ordering::Acquire)
+    }
+
+    /// One more message sent; returns its sequence number.
+    pub fn next_seq(&self) -> u64 {
+        self.sent.fetch_add(1, Ordering::Relaxed) + 1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn times_are_found_by_frame_until_overwritten() {
+        let t = FrameTimes::default();
+        t.put(5, 1, 2);
+        assert_eq!(t.get(5), Some((1, 2)));
+        assert_eq!(t.get(6), None);
+        t.put(5 + SLOTS as u64, 3, 4);
+        assert_eq!(t.get(5), None);
+    }
+}

@@ -1,0 +1,436 @@
+//! The `[controller]` section: the law of `controller.md` (gains, command filters, the two
+//! networks and their update laws, the delay compensation and its fast-subsystem
+//! estimator). Defaults are `controller.md`'s unless the README says a measurement
+//! replaced them.
+
+use serde::{Deserialize, Serialize};
+
+/// Third-order command filter `wn^2 wa / ((s + wa)(s^2 + 2 zeta wn s + wn^2))`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilterSettings {
+    /// Natural frequency [rad/s].
+    pub wn_rad_s: f64,
+    /// Damping ratio.
+    pub zeta: f64,
+    /// Real pole [rad/s].
+    pub wa_rad_s: f64,
+}
+
+/// Filters of the three channels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Filters {
+    /// Alpha filter.
+    #[serde(default = "slow_filter")]
+    pub alpha: FilterSettings,
+    /// Beta filter.
+    #[serde(default = "slow_filter")]
+    pub beta: FilterSettings,
+    /// Phi filter.
+    #[serde(default = "phi_filter")]
+    pub phi: FilterSettings,
+}
+
+fn slow_filter() -> FilterSettings {
+    FilterSettings {
+        wn_rad_s: 3.0,
+        zeta: 0.9,
+        wa_rad_s: 6.0,
+    }
+}
+fn phi_filter() -> FilterSettings {
+    FilterSettings {
+        wn_rad_s: 4.0,
+        zeta: 0.9,
+        wa_rad_s: 8.0,
+    }
+}
+
+impl Default for Filters {
+    fn default() -> Self {
+        Self {
+            alpha: slow_filter(),
+            beta: slow_filter(),
+            phi: phi_filter(),
+        }
+    }
+}
+
+/// One two-layer network and its update law.
+///
+/// The defaults come from measurement (README, "What the networks do"), not from the
+/// seed: inputs normalised by physical ranges, a random-feature first layer (V uniform in
+/// [-1, 1]) with W starting at 0, and network 1 smoothed by a low-pass on its output. The
+/// seed's values (inputs unscaled, every weight uniform in +-1e-4, no low-pass) are the
+/// scenario `case1_spec_defaults`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkSettings {
+    /// Hidden sigmoid units.
+    pub neurons: usize,
+    /// Per-input scaling of the network input; empty: by `controller.input_range`
+    /// (angles divided by `angle_rad`, rates by `rate_rad_s`, the bias by 1).
+    pub input_scale: Vec<f64>,
+    /// Output-layer gain g_w, in (0, 2).
+    pub gain_w: f64,
+    /// Output-layer normalisation offset c_w.
+    pub offset_w: f64,
+    /// Output-layer leakage r_w.
+    pub leakage_w: f64,
+    /// Hidden-layer gain g_v, in (0, 2).
+    pub gain_v: f64,
+    /// Hidden-layer normalisation offset c_v.
+    pub offset_v: f64,
+    /// Hidden-layer leakage r_v.
+    pub leakage_v: f64,
+    /// Initial V (input -> hidden) uniform in [-init_v_range, init_v_range].
+    pub init_v_range: f64,
+    /// Initial W (hidden -> output) uniform in [-init_w_range, init_w_range] (0: W = 0).
+    pub init_w_range: f64,
+    /// First-order low-pass on the output the law uses, `y += a (raw - y)` per step, a in
+    /// (0, 1]; 1 = none. The network still learns from its raw output.
+    pub output_lowpass: f64,
+    /// Optional bound on |W|_F (projection); 0 = none.
+    pub max_norm_w: f64,
+    /// Optional bound on |V|_F (projection); 0 = none.
+    pub max_norm_v: f64,
+    /// No update while |eps| is below this; 0 = off. Units of the prediction error (rad or rad/s).
+    pub dead_zone: f64,
+}
+
+impl NetworkSettings {
+    /// Network 2's defaults (and the base of network 1's).
+    pub fn network2() -> Self {
+        Self {
+            neurons: 100,
+            input_scale: Vec::new(),
+            gain_w: 0.5,
+            offset_w: 1.0,
+            leakage_w: 1e-4,
+            gain_v: 0.5,
+            offset_v: 1.0,
+            // No leakage on the random-feature layer: V learns next to nothing (its step
+            // scales with W eps), so leakage would only erase the features (1e-4 per step
+            // took 45 % of V in 60 s of case1).
+            leakage_v: 0.0,
+            init_v_range: 1.0,
+            init_w_range: 0.0,
+            output_lowpass: 1.0,
+            max_norm_w: 0.0,
+            max_norm_v: 0.0,
+            dead_zone: 0.0,
+        }
+    }
+
+    /// Network 1's defaults: network 2's, with its output smoothed (angle noise would
+    /// otherwise reach the virtual control multiplied by (T g1)^-1, ~100).
+    pub fn network1() -> Self {
+        Self {
+            output_lowpass: 0.1,
+            ..Self::network2()
+        }
+    }
+
+    /// The seed's values (`controller.md` section 6): inputs unscaled, every weight uniform
+    /// in +-1e-4, no smoothing.
+    pub fn spec() -> Self {
+        Self {
+            input_scale: Vec::new(),
+            leakage_v: 1e-4,
+            init_v_range: 1e-4,
+            init_w_range: 1e-4,
+            output_lowpass: 1.0,
+            ..Self::network2()
+        }
+    }
+}
+
+/// A network section as written: every field optional, filled from the network's own
+/// defaults (network 1's differ from network 2's).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialNetwork {
+    neurons: Option<usize>,
+    input_scale: Option<Vec<f64>>,
+    gain_w: Option<f64>,
+    offset_w: Option<f64>,
+    leakage_w: Option<f64>,
+    gain_v: Option<f64>,
+    offset_v: Option<f64>,
+    leakage_v: Option<f64>,
+    init_v_range: Option<f64>,
+    init_w_range: Option<f64>,
+    output_lowpass: Option<f64>,
+    max_norm_w: Option<f64>,
+    max_norm_v: Option<f64>,
+    dead_zone: Option<f64>,
+}
+
+impl PartialNetwork {
+    fn over(self, d: NetworkSettings) -> NetworkSettings {
+        NetworkSettings {
+            neurons: self.neurons.unwrap_or(d.neurons),
+            input_scale: self.input_scale.unwrap_or(d.input_scale),
+            gain_w: self.gain_w.unwrap_or(d.gain_w),
+            offset_w: self.offset_w.unwrap_or(d.offset_w),
+            leakage_w: self.leakage_w.unwrap_or(d.leakage_w),
+            gain_v: self.gain_v.unwrap_or(d.gain_v),
+            offset_v: self.offset_v.unwrap_or(d.offset_v),
+            leakage_v: self.leakage_v.unwrap_or(d.leakage_v),
+            init_v_range: self.init_v_range.unwrap_or(d.init_v_range),
+            init_w_range: self.init_w_range.unwrap_or(d.init_w_range),
+            output_lowpass: self.output_lowpass.unwrap_or(d.output_lowpass),
+            max_norm_w: self.max_norm_w.unwrap_or(d.max_norm_w),
+            max_norm_v: self.max_norm_v.unwrap_or(d.max_norm_v),
+            dead_zone: self.dead_zone.unwrap_or(d.dead_zone),
+        }
+    }
+}
+
+fn network1_settings<'de, D: serde::Deserializer<'de>>(d: D) -> Result<NetworkSettings, D::Error> {
+    Ok(PartialNetwork::deserialize(d)?.over(NetworkSettings::network1()))
+}
+
+fn network2_settings<'de, D: serde::Deserializer<'de>>(d: D) -> Result<NetworkSettings, D::Error> {
+    Ok(PartialNetwork::deserialize(d)?.over(NetworkSettings::network2()))
+}
+
+/// Physical ranges the networks' inputs are normalised by when a network gives no
+/// `input_scale`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputRange {
+    /// Angles (alpha, beta, phi and their references) are divided by this [rad].
+    #[serde(default = "default_angle_range")]
+    pub angle_rad: f64,
+    /// Rates (p, q, r and the virtual control) are divided by this [rad/s].
+    #[serde(default = "default_rate_range")]
+    pub rate_rad_s: f64,
+}
+
+fn default_angle_range() -> f64 {
+    0.5
+}
+fn default_rate_range() -> f64 {
+    1.0
+}
+
+impl Default for InputRange {
+    fn default() -> Self {
+        Self {
+            angle_rad: default_angle_range(),
+            rate_rad_s: default_rate_range(),
+        }
+    }
+}
+
+/// What the controller does with the throttle (not a controlled channel in the seed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ThrottleMode {
+    /// Held at the initial trim (the seed).
+    #[default]
+    Trim,
+    /// Full throttle (maximum afterburner) from the start, so long high-alpha holds keep
+    /// their speed.
+    Max,
+}
+
+/// Whether the networks run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum NnMode {
+    /// Both networks adapt online.
+    #[default]
+    On,
+    /// Nominal backstepping only: the baseline.
+    Off,
+    /// The networks are applied with fixed weights (the initial draw, or `load_weights`)
+    /// and never updated.
+    Frozen,
+}
+
+/// The controller of `controller.md`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSettings {
+    /// Networks on or off.
+    #[serde(default)]
+    pub nn: NnMode,
+    /// Diagonal of K1 (slow error gain), each in (-1, 1).
+    #[serde(default = "default_k1")]
+    pub k1: [f64; 3],
+    /// Diagonal of K2 (fast error gain), each in (-1, 1).
+    #[serde(default = "default_k2")]
+    pub k2: [f64; 3],
+    /// Coupling-correction gain Kc (0 = off).
+    #[serde(default)]
+    pub kc: f64,
+    /// Largest condition number of G1 and G2 the law divides by; beyond it the last command
+    /// is held and a flag raised (default 100: see README, "High alpha").
+    #[serde(default = "default_condition_limit")]
+    pub condition_limit: f64,
+    /// Command filters.
+    #[serde(default)]
+    pub filter: Filters,
+    /// Physical ranges that normalise the networks' inputs (when they give no
+    /// `input_scale`).
+    #[serde(default)]
+    pub input_range: InputRange,
+    /// Network 1 (slow subsystem), 10 inputs.
+    #[serde(
+        default = "NetworkSettings::network1",
+        deserialize_with = "network1_settings"
+    )]
+    pub nn1: NetworkSettings,
+    /// Network 2 (fast subsystem), 16 inputs.
+    #[serde(
+        default = "NetworkSettings::network2",
+        deserialize_with = "network2_settings"
+    )]
+    pub nn2: NetworkSettings,
+    /// Start the networks from weights saved by an earlier run (`--save-weights`); refused
+    /// when their shapes or input scaling differ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load_weights: Option<std::path::PathBuf>,
+    /// Write the networks' final weights here at the end of the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub save_weights: Option<std::path::PathBuf>,
+    /// Throttle: held at trim, or full.
+    #[serde(default)]
+    pub throttle: ThrottleMode,
+    /// Prediction over the transport delay (beyond the seed's law).
+    #[serde(default)]
+    pub delay_compensation: DelayCompensation,
+}
+
+impl ControllerSettings {
+    /// The throttle the controller commands, given the trim's.
+    pub fn throttle_for(&self, trim_throttle: f64) -> f64 {
+        match self.throttle {
+            ThrottleMode::Trim => trim_throttle,
+            ThrottleMode::Max => f16_model::CONTROL_LIMITS.range[0].1,
+        }
+    }
+}
+
+/// Delay-compensated variant of the law: the state is predicted over the transport delay
+/// with the nominal model, network 1's correction and the commands already in flight, and
+/// the law runs on the prediction against the reference advanced by the same delay.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct DelayCompensation {
+    /// On or off (off: the seed's law, bit for bit).
+    #[serde(default)]
+    pub enabled: bool,
+    /// The delay to predict over [s], a whole number of controller periods.
+    #[serde(default)]
+    pub delay_s: f64,
+    /// Also pass the commands in flight through the controller's model of the actuators
+    /// (`[actuator]` dynamics), so the prediction sees the surfaces' lag.
+    #[serde(default)]
+    pub include_actuator: bool,
+    /// The online estimate of the fast subsystem's control effectiveness the prediction
+    /// (and optionally the law) uses.
+    #[serde(default)]
+    pub fast_estimator: FastEstimator,
+}
+
+/// Which estimator of the fast subsystem the compensation uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EstimatorKind {
+    /// The nominal model as it is (the compensated law before the estimator, bit for bit).
+    None,
+    /// Recursive least squares with forgetting on the measured rate increments.
+    #[default]
+    Rls,
+}
+
+/// Per-surface effectiveness and per-axis bias of the fast subsystem,
+/// `x2(k+1) - F2(k) = G2(k) (eta .* u(k)) + b`, fitted online by recursive least squares
+/// with forgetting on the surface positions actually applied (the controller's copy of the
+/// actuators when `include_actuator`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FastEstimator {
+    /// `"rls"` (default) or `"none"`.
+    #[serde(default)]
+    pub kind: EstimatorKind,
+    /// Forgetting factor, (0.9, 1]: 0.995 is a memory of ~200 controller steps (2 s).
+    #[serde(default = "default_forgetting")]
+    pub forgetting: f64,
+    /// Initial covariance (times the identity) of the 6 parameters, (0, 1e6].
+    #[serde(default = "default_p0")]
+    pub initial_covariance: f64,
+    /// Bound on the covariance's trace, [initial_covariance * 6, 1e9]: when a surface is not
+    /// excited, forgetting would let its covariance grow without limit (wind-up).
+    #[serde(default = "default_pmax")]
+    pub max_covariance_trace: f64,
+    /// Effectiveness values the estimate is clamped to before use, `[lo, hi]` within (0, 10].
+    #[serde(default = "default_eta_range")]
+    pub effectiveness_range: [f64; 2],
+    /// Also use the estimate in the law's G2 (and its bias in F2), not only in the prediction.
+    #[serde(default)]
+    pub use_in_law: bool,
+}
+
+fn default_forgetting() -> f64 {
+    0.995
+}
+fn default_p0() -> f64 {
+    1.0
+}
+fn default_pmax() -> f64 {
+    100.0
+}
+fn default_eta_range() -> [f64; 2] {
+    [0.1, 2.0]
+}
+
+impl Default for FastEstimator {
+    fn default() -> Self {
+        Self {
+            kind: EstimatorKind::Rls,
+            forgetting: default_forgetting(),
+            initial_covariance: default_p0(),
+            max_covariance_trace: default_pmax(),
+            effectiveness_range: default_eta_range(),
+            use_in_law: false,
+        }
+    }
+}
+
+fn default_k1() -> [f64; 3] {
+    [0.9; 3]
+}
+fn default_k2() -> [f64; 3] {
+    [0.8; 3]
+}
+/// cond(G1) grows with tan theta (the Euler bank angle is singular at theta = 90 deg): 100
+/// trips within ~0.6 deg of the vertical, where phi's kinematics stop meaning anything, and
+/// nowhere else in the built-in scenarios (their largest is 55, high_alpha_40_hold).
+fn default_condition_limit() -> f64 {
+    100.0
+}
+
+impl Default for ControllerSettings {
+    fn default() -> Self {
+        Self {
+            nn: NnMode::On,
+            k1: default_k1(),
+            k2: default_k2(),
+            kc: 0.0,
+            condition_limit: default_condition_limit(),
+            filter: Filters::default(),
+            input_range: InputRange::default(),
+            nn1: NetworkSettings::network1(),
+            nn2: NetworkSettings::network2(),
+            load_weights: None,
+            save_weights: None,
+            throttle: ThrottleMode::Trim,
+            delay_compensation: DelayCompensation::default(),
+        }
+    }
+}
