@@ -123,7 +123,7 @@ pub fn run(ctx: &mut Ctx, endpoint: &str, tls: Option<Tls>) -> Result<Outcome, P
         .declare_token(zcfg::ALIVE_CONTROLLER)
         .wait()
         .map_err(link_err)?;
-    let result = receive(ctx, &shared, &down, &alive, &measurements, &control);
+    let result = receive(&shared, &down, &alive, &measurements, &control);
     if result.is_err() {
         // The controller here must not wait for a STOP that will never cross.
         let _ = control.send_raw(RunControl {
@@ -157,7 +157,6 @@ pub fn run(ctx: &mut Ctx, endpoint: &str, tls: Option<Tls>) -> Result<Outcome, P
 /// Measurements and run control from the plant host, published here until its STOP.
 /// Returns the frames received.
 fn receive(
-    ctx: &Ctx,
     shared: &Shared,
     down: &zcfg::FifoSub,
     alive: &zcfg::FifoSub,
@@ -223,7 +222,6 @@ fn receive(
                 return Err(ProcessError::Link("a command from the plant host".into()));
             }
         }
-        let _ = ctx;
     }
 }
 

@@ -36,6 +36,9 @@ struct LinkArgs {
 }
 
 fn main() -> ExitCode {
+    // Zenoh's own diagnostics, when asked for (`RUST_LOG=zenoh=debug`): to stderr, which
+    // the launcher keeps in `DIR/logs/link-proc.log`.
+    zenoh::try_init_log_from_env();
     let mut argv = std::env::args_os();
     if argv.nth(1).is_some_and(|a| a == "hello") {
         let args = std::env::args_os().skip(1);

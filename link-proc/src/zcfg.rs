@@ -65,9 +65,8 @@ pub fn config_text(side: Side, ep: &LinkEndpoint, tls: Option<&Tls>, lease_ms: u
         if let Some(k) = &t.private_key {
             tls_keys.push(format!("{key}: {}", json_path(k)));
         }
-        if side == Side::Plant {
-            tls_keys.push(format!("enable_mtls: {}", t.mutual));
-        }
+        // Both ends must say so: the connecting side sends its certificate only then.
+        tls_keys.push(format!("enable_mtls: {}", t.mutual));
     }
     format!(
         "{{ mode: \"peer\",

@@ -45,6 +45,10 @@ fn a_dying_peer_aborts_the_run_cleanly_and_names_itself() {
                     .unwrap();
                 let bin = format!("{child}-proc");
                 let pid = wait_for_process(&mut h, &bin, &out);
+                // Count from the first frames, not from the process start: under load the
+                // set can take longer than an early kill's wait to connect, and a run killed
+                // before its first frame has nothing to read back.
+                wait_until_flying(&mut h, &out);
                 let wait = if late { 1500 } else { 250 };
                 std::thread::sleep(Duration::from_millis(wait));
                 // SAFETY: signalling a process of our own run by pid.

@@ -377,3 +377,61 @@ fn tls_flies_with_the_right_ca_and_refuses_another() {
     );
     both_sides_clean(&v);
 }
+
+#[test]
+fn mutual_tls_admits_only_a_controller_host_with_a_client_certificate() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rmt");
+    let (ca, cert, key) = pki(&s.path, "m");
+    let ep = link(free_port());
+    let out = s.join("p");
+    let args = [
+        "--scenario",
+        "case3",
+        "--duration",
+        "1",
+        "--attach-timeout",
+        "4",
+        "--link-cert",
+        cert.as_str(),
+        "--link-key",
+        key.as_str(),
+        "--link-client-ca",
+        ca.as_str(),
+    ];
+    // Without a client certificate: never joins.
+    let mut p = plant(&s, &out, &ep, &args);
+    let o = run_hil(&[
+        "controller",
+        "--link",
+        &ep,
+        "--tls-ca",
+        &ca,
+        "--connect-timeout",
+        "2",
+        "--out",
+        &s.join("c0"),
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let (st, _) = wait_exit(&mut p, Duration::from_secs(30));
+    assert_eq!(st.code(), Some(2));
+    // With one signed by the CA: flies.
+    let mut p = plant(&s, &out, &ep, &args);
+    let c = far(
+        &s,
+        &s.join("c1"),
+        &ep,
+        &["--tls-ca", &ca, "--tls-cert", &cert, "--tls-key", &key],
+    );
+    let (st, _) = wait_exit(&mut p, Duration::from_secs(60));
+    let (cs, err) = stderr_of(c);
+    assert!(st.success() && cs.success(), "{err}");
+    both_sides_clean(&summary(&out));
+}
