@@ -70,8 +70,9 @@ pub enum SpawnError {
 pub enum FindError {
     /// A binary is in none of the places looked in.
     #[error(
-        "cannot find {binary} beside the hil executable{}; build every binary with `cargo build --release`",
-        if dir.as_os_str().is_empty() { String::new() } else { format!(" ({})", dir.display()) }
+        "cannot find {binary} beside the hil executable{}; build it with `cargo build --release{}`",
+        if dir.as_os_str().is_empty() { String::new() } else { format!(" ({})", dir.display()) },
+        if *binary == "link-proc" { " -p link-proc" } else { "" }
     )]
     Missing {
         /// The binary's name.
@@ -115,18 +116,21 @@ pub fn binary_dir() -> Result<PathBuf, FindError> {
             exe.parent().map(Path::to_owned).unwrap_or_default()
         }
     };
-    for p in Process::CHAIN
-        .iter()
-        .chain(&[Process::Recorder, Process::Link])
-    {
-        if !dir.join(p.binary()).is_file() {
-            return Err(FindError::Missing {
-                binary: p.binary(),
-                dir,
-            });
-        }
+    for p in Process::CHAIN.iter().chain(&[Process::Recorder]) {
+        require(&dir, *p)?;
     }
     Ok(dir)
+}
+
+/// Check that `p`'s binary is in `dir` (the link's is built only on request).
+pub fn require(dir: &Path, p: Process) -> Result<(), FindError> {
+    if dir.join(p.binary()).is_file() {
+        return Ok(());
+    }
+    Err(FindError::Missing {
+        binary: p.binary(),
+        dir: dir.to_owned(),
+    })
 }
 
 /// What every child of a run gets on its command line.

@@ -27,6 +27,9 @@ pub fn launch(
     recording: &Recording,
 ) -> Result<RunResult, LaunchError> {
     let bins = crate::children::binary_dir()?;
+    if scenario.pipeline.controller == ControllerSlot::Remote {
+        crate::children::require(&bins, Process::Link)?;
+    }
     let stale = ipc::remove_stale_runs(ipc_base);
     let run_id = crate::children::random_run_id();
     let domain = RunDomain::new(run_id, ipc_base)?;

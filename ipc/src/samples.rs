@@ -299,22 +299,6 @@ pub struct LinkTiming {
     pub reserved: u32,
 }
 
-impl Sample for LinkTiming {
-    const TOPIC: crate::Topic = crate::Topic::Link;
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
-    }
-    fn flags(&self) -> u32 {
-        self.flags
-    }
-    fn is_finite(&self) -> bool {
-        self.header.sim_time_s.is_finite()
-    }
-}
-
 /// Sample types that are plain bytes: `#[repr(C)]`, every field a number or an array of
 /// numbers, no padding the compiler inserts (each layout pads by hand to 8 bytes), so any
 /// bit pattern of the right size is a valid value. The link sends them as their bytes.
@@ -370,10 +354,13 @@ pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
 }
 
 macro_rules! sample {
-    ($t:ty, $topic:expr, $($field:ident),+) => {
+    ($t:ty, $topic:expr) => {
+        sample!($t, $topic,);
+    };
+    ($t:ty, $topic:expr, $($field:ident),*) => {
         impl Sample for $t {
             fn is_finite(&self) -> bool {
-                self.header.sim_time_s.is_finite() $(&& self.$field.iter().all(|v| v.is_finite()))+
+                self.header.sim_time_s.is_finite() $(&& self.$field.iter().all(|v| v.is_finite()))*
             }
             const TOPIC: crate::Topic = $topic;
             fn header(&self) -> &Header {
@@ -399,6 +386,7 @@ sample!(
 sample!(Measurement, crate::Topic::Measurement, measured);
 sample!(Command, crate::Topic::Command, command, reference_rad);
 sample!(Surfaces, crate::Topic::Surfaces, positions);
+sample!(LinkTiming, crate::Topic::Link);
 
 /// One measurement's figures in a [`ProcessStats`] sample [ns].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
@@ -452,18 +440,4 @@ pub struct ProcessStats {
     pub lines: [StatLine; 4],
 }
 
-impl Sample for ProcessStats {
-    const TOPIC: crate::Topic = crate::Topic::Stats;
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
-    }
-    fn flags(&self) -> u32 {
-        self.flags
-    }
-    fn is_finite(&self) -> bool {
-        true
-    }
-}
+sample!(ProcessStats, crate::Topic::Stats);

@@ -6,7 +6,7 @@
 use crate::envelope::{self, Envelope, Kind, Sequence};
 use crate::shared::Shared;
 use crate::zcfg::{self, Side, Tls};
-use ipc::{Command, Endpoint, Measurement, RunControl, Topic};
+use ipc::{Command, Measurement, RunControl, Topic};
 use runtime::report::LinkReport;
 use runtime::{Ctx, Outcome, ProcessError, StageReport, WaitError};
 use scenario::{LinkEndpoint, Mode};
@@ -58,7 +58,6 @@ pub fn run(ctx: &mut Ctx, endpoint: &str, tls: Option<Tls>) -> Result<Outcome, P
         .map_err(link_err)?;
     let shared = Arc::new(Shared::default());
     let step = s.decimation().max(1);
-    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
     let tx_shared = shared.clone();
     let domain = ctx.endpoint.domain().clone();
     let delivery = if lockstep {
@@ -66,38 +65,20 @@ pub fn run(ctx: &mut Ctx, endpoint: &str, tls: Option<Tls>) -> Result<Outcome, P
     } else {
         ipc::Delivery::DropOldest
     };
-    let wakeup = runtime::wakeup(&s);
     let poll = s.pipeline.wait == scenario::WaitStrategy::Poll;
     let watchdog = ctx.watchdog();
     let run_id = domain.run_id();
-    let sender = std::thread::Builder::new()
-        .name("link-up".into())
-        .spawn(move || {
-            let ports = Endpoint::open(&domain, "link-proc-up", delivery, wakeup).and_then(|e| {
-                Ok((
-                    e.subscriber::<Command>(Topic::Command, ipc::qos::CHAIN_BUFFER)?,
-                    e,
-                ))
-            });
-            let (sub, _endpoint) = match ports {
-                Ok(p) => {
-                    let _ = ready_tx.send(Ok(()));
-                    p
-                }
-                Err(e) => {
-                    let _ = ready_tx.send(Err(e.to_string()));
-                    return;
-                }
-            };
+    let sender = crate::shared::spawn_with_ports(
+        domain,
+        delivery,
+        runtime::wakeup(&s),
+        |e| e.subscriber::<Command>(Topic::Command, ipc::qos::CHAIN_BUFFER),
+        move |sub| {
             let mut inbox = runtime::Inbox::new(sub, run_id, lockstep, poll, "command");
             send_commands(&tx_shared, &mut inbox, &up, step, watchdog);
-        })
-        .map_err(|e| ProcessError::Link(format!("starting the sending thread: {e}")))?;
-    match ready_rx.recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => return Err(ProcessError::Link(e)),
-        Err(_) => return Err(ProcessError::Link("the sending thread died".into())),
-    }
+        },
+    )
+    .map_err(ProcessError::Link)?;
     // Wait for this host's controller: a subscriber of the measurements and a publisher of
     // the commands (the sending thread sees the latter).
     let wait = crate::attach_wait(ctx);

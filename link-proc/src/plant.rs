@@ -7,7 +7,7 @@ use crate::envelope::{self, Envelope, Kind, Sequence};
 use crate::hello::{FORMAT, Greeting, Hello};
 use crate::shared::Shared;
 use crate::zcfg::{self, Side, Tls};
-use ipc::{Command, Endpoint, LinkTiming, Measurement, RunControl, Topic, flags};
+use ipc::{Command, LinkTiming, Measurement, RunControl, Topic, flags};
 use runtime::report::LinkReport;
 use runtime::{Ctx, Outcome, ProcessError, StageReport, WaitError};
 use scenario::{LinkEndpoint, Mode};
@@ -115,43 +115,25 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         .wait()
         .map_err(link_err)?;
     let shared = Arc::new(Shared::default());
-    // The receiving thread opens its own ports (iceoryx2 ports stay on their thread) and
-    // says when they exist, so the launcher sees every port before it starts the run.
-    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
     let rx_shared = shared.clone();
-    let domain = ctx.endpoint.domain().clone();
     let delivery = if lockstep {
         ipc::Delivery::Lossless
     } else {
         ipc::Delivery::DropOldest
     };
-    let wakeup = runtime::wakeup(&s);
-    let receiver = std::thread::Builder::new()
-        .name("link-up".into())
-        .spawn(move || {
-            let ports = Endpoint::open(&domain, "link-proc-up", delivery, wakeup).and_then(|e| {
-                let c = e.publisher::<Command>(Topic::Command)?;
-                let l = e.publisher::<LinkTiming>(Topic::Link)?;
-                Ok((e, c, l))
-            });
-            let (_endpoint, commands, timing) = match ports {
-                Ok(p) => {
-                    let _ = ready_tx.send(Ok(()));
-                    p
-                }
-                Err(e) => {
-                    let _ = ready_tx.send(Err(e.to_string()));
-                    return;
-                }
-            };
-            receive(&rx_shared, &up, &alive, &commands, &timing);
-        })
-        .map_err(|e| ProcessError::Link(format!("starting the receiving thread: {e}")))?;
-    match ready_rx.recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => return Err(ProcessError::Link(e)),
-        Err(_) => return Err(ProcessError::Link("the receiving thread died".into())),
-    }
+    let receiver = crate::shared::spawn_with_ports(
+        ctx.endpoint.domain().clone(),
+        delivery,
+        runtime::wakeup(&s),
+        |e| {
+            Ok((
+                e.publisher::<Command>(Topic::Command)?,
+                e.publisher::<LinkTiming>(Topic::Link)?,
+            ))
+        },
+        move |(commands, timing)| receive(&rx_shared, &up, &alive, &commands, &timing),
+    )
+    .map_err(ProcessError::Link)?;
     let mut inbox = ctx.input::<Measurement>(Topic::Measurement, "measurement")?;
     let result = forward(ctx, &shared, &down, &mut inbox);
     shared.quit.store(true, Ordering::Release);

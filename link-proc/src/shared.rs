@@ -101,6 +101,41 @@ impl Shared {
     }
 }
 
+/// Start the link's second thread on ports of its own (iceoryx2 ports stay on the thread
+/// that opened them): `open` makes them on a fresh endpoint of `domain`, `body` runs with
+/// them. Returns once the ports exist, so whoever watches the run's connections sees
+/// them before the run starts.
+pub fn spawn_with_ports<P>(
+    domain: ipc::RunDomain,
+    delivery: ipc::Delivery,
+    wakeup: ipc::Wakeup,
+    open: impl FnOnce(&ipc::Endpoint) -> Result<P, ipc::IpcError> + Send + 'static,
+    body: impl FnOnce(P) + Send + 'static,
+) -> Result<std::thread::JoinHandle<()>, String> {
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<Result<(), String>>();
+    let handle = std::thread::Builder::new()
+        .name("link-up".into())
+        .spawn(move || {
+            let ports = ipc::Endpoint::open(&domain, "link-proc-up", delivery, wakeup)
+                .and_then(|e| open(&e).map(|p| (e, p)));
+            match ports {
+                Ok((_endpoint, p)) => {
+                    let _ = ready_tx.send(Ok(()));
+                    body(p);
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e.to_string()));
+                }
+            }
+        })
+        .map_err(|e| format!("starting the link's second thread: {e}"))?;
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok(handle),
+        Ok(Err(e)) => Err(e),
+        Err(_) => Err("the link's second thread died while opening its ports".into()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

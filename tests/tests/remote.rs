@@ -322,16 +322,11 @@ fn pki(dir: &std::path::Path, name: &str) -> (String, String, String) {
     (p("ca.pem"), p("cert.pem"), p("key.pem"))
 }
 
-#[test]
-fn tls_flies_with_the_right_ca_and_refuses_another() {
-    let _g = pipeline_lock();
-    let s = Scratch::new("rtl");
-    let (ca, cert, key) = pki(&s.path, "a");
-    let (other_ca, _, _) = pki(&s.path, "b");
+/// With the plant host's `tls` options: a controller host with `refused` options never
+/// joins (exit 2 on both sides), one with `flies` does. The flown run's summary.
+fn refused_then_flies(s: &Scratch, tls: &[&str], refused: &[&str], flies: &[&str]) -> RunSummary {
     let ep = link(free_port());
-    // Another CA: the controller host cannot verify the plant host and never joins.
     let out = s.join("p");
-    let tls = ["--link-cert", cert.as_str(), "--link-key", key.as_str()];
     let mut args = vec![
         "--scenario",
         "case3",
@@ -341,20 +336,13 @@ fn tls_flies_with_the_right_ca_and_refuses_another() {
         "4",
     ];
     args.extend(tls);
-    let mut p = plant(&s, &out, &ep, &args);
-    let o = run_hil(&[
-        "controller",
-        "--link",
-        &ep,
-        "--tls-ca",
-        &other_ca,
-        "--connect-timeout",
-        "2",
-        "--out",
-        &s.join("c0"),
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
+    let mut p = plant(s, &out, &ep, &args);
+    let mut far_args = vec!["controller", "--link", &ep, "--connect-timeout", "2"];
+    let c0 = s.join("c0");
+    let base = s.ipc_base();
+    far_args.extend(["--out", &c0, "--ipc-base", &base]);
+    far_args.extend(refused);
+    let o = run_hil(&far_args);
     assert_eq!(
         o.status.code(),
         Some(2),
@@ -362,20 +350,31 @@ fn tls_flies_with_the_right_ca_and_refuses_another() {
         String::from_utf8_lossy(&o.stderr)
     );
     let (st, _) = wait_exit(&mut p, Duration::from_secs(30));
-    assert_eq!(st.code(), Some(2));
-    // The right CA flies.
-    let mut p = plant(&s, &out, &ep, &args);
-    let c = far(&s, &s.join("c1"), &ep, &["--tls-ca", &ca]);
+    assert_eq!(st.code(), Some(2), "the plant host waited for nobody");
+    let mut p = plant(s, &out, &ep, &args);
+    let c = far(s, &s.join("c1"), &ep, flies);
     let (st, _) = wait_exit(&mut p, Duration::from_secs(60));
     let (cs, err) = stderr_of(c);
     assert!(st.success() && cs.success(), "{err}");
     let v = summary(&out);
+    both_sides_clean(&v);
+    v
+}
+
+#[test]
+fn tls_flies_with_the_right_ca_and_refuses_another() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rtl");
+    let (ca, cert, key) = pki(&s.path, "a");
+    let (other_ca, _, _) = pki(&s.path, "b");
+    let tls = ["--link-cert", cert.as_str(), "--link-key", key.as_str()];
+    // Another CA: the controller host cannot verify the plant host and never joins.
+    let v = refused_then_flies(&s, &tls, &["--tls-ca", &other_ca], &["--tls-ca", &ca]);
     assert!(
         v.link
             .as_ref()
             .is_some_and(|l| l.tls && l.endpoint.starts_with("tls/"))
     );
-    both_sides_clean(&v);
 }
 
 #[test]
@@ -383,15 +382,7 @@ fn mutual_tls_admits_only_a_controller_host_with_a_client_certificate() {
     let _g = pipeline_lock();
     let s = Scratch::new("rmt");
     let (ca, cert, key) = pki(&s.path, "m");
-    let ep = link(free_port());
-    let out = s.join("p");
-    let args = [
-        "--scenario",
-        "case3",
-        "--duration",
-        "1",
-        "--attach-timeout",
-        "4",
+    let tls = [
         "--link-cert",
         cert.as_str(),
         "--link-key",
@@ -399,39 +390,62 @@ fn mutual_tls_admits_only_a_controller_host_with_a_client_certificate() {
         "--link-client-ca",
         ca.as_str(),
     ];
-    // Without a client certificate: never joins.
-    let mut p = plant(&s, &out, &ep, &args);
-    let o = run_hil(&[
-        "controller",
-        "--link",
-        &ep,
+    let client = [
         "--tls-ca",
-        &ca,
-        "--connect-timeout",
-        "2",
+        ca.as_str(),
+        "--tls-cert",
+        cert.as_str(),
+        "--tls-key",
+        key.as_str(),
+    ];
+    refused_then_flies(&s, &tls, &["--tls-ca", &ca], &client);
+}
+
+#[test]
+fn without_the_link_binary_local_runs_fly_and_remote_ones_say_how_to_build_it() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rnb");
+    // The binaries of a plain `cargo build --release`: everything but link-proc.
+    let bins = s.path.join("bin");
+    std::fs::create_dir_all(&bins).unwrap();
+    for b in [
+        "plant-proc",
+        "sensor-proc",
+        "controller-proc",
+        "actuator-proc",
+        "recorder",
+    ] {
+        std::os::unix::fs::symlink(bin_dir().join(b), bins.join(b)).unwrap();
+    }
+    let run = |args: &[&str]| hil().env("HIL_BIN_DIR", &bins).args(args).output().unwrap();
+    let base = s.ipc_base();
+    let o = run(&[
+        "run",
+        "--scenario",
+        "case3",
+        "--duration",
+        "1",
+        "--no-record",
         "--out",
-        &s.join("c0"),
+        &s.join("l"),
         "--ipc-base",
-        &s.ipc_base(),
+        &base,
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run(&[
+        "run",
+        "--controller",
+        "remote",
+        "--no-record",
+        "--out",
+        &s.join("r"),
+        "--ipc-base",
+        &base,
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("cannot find link-proc") && err.contains("-p link-proc"),
+        "{err}"
     );
-    let (st, _) = wait_exit(&mut p, Duration::from_secs(30));
-    assert_eq!(st.code(), Some(2));
-    // With one signed by the CA: flies.
-    let mut p = plant(&s, &out, &ep, &args);
-    let c = far(
-        &s,
-        &s.join("c1"),
-        &ep,
-        &["--tls-ca", &ca, "--tls-cert", &cert, "--tls-key", &key],
-    );
-    let (st, _) = wait_exit(&mut p, Duration::from_secs(60));
-    let (cs, err) = stderr_of(c);
-    assert!(st.success() && cs.success(), "{err}");
-    both_sides_clean(&summary(&out));
 }

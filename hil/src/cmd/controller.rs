@@ -72,6 +72,7 @@ pub fn controller(a: &ControllerHostArgs) -> Result<ExitCode, CliError> {
     let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
     let _ = std::fs::remove_dir_all(dir.join("proc"));
     let bins = crate::children::binary_dir().map_err(anyhow::Error::from)?;
+    crate::children::require(&bins, Process::Link).map_err(anyhow::Error::from)?;
     runtime::signals::install();
     let mut tls: Vec<OsString> = Vec::new();
     for (flag, v) in [
