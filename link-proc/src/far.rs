@@ -7,7 +7,6 @@ use crate::envelope::{self, Envelope, Kind, Sequence};
 use crate::shared::Shared;
 use crate::zcfg::{self, Side, Tls};
 use ipc::{Command, Measurement, RunControl, Topic};
-use runtime::report::LinkReport;
 use runtime::{Ctx, Outcome, ProcessError, StageReport, WaitError};
 use scenario::{LinkEndpoint, Mode};
 use std::sync::Arc;
@@ -60,17 +59,12 @@ pub fn run(ctx: &mut Ctx, endpoint: &str, tls: Option<Tls>) -> Result<Outcome, P
     let step = s.decimation().max(1);
     let tx_shared = shared.clone();
     let domain = ctx.endpoint.domain().clone();
-    let delivery = if lockstep {
-        ipc::Delivery::Lossless
-    } else {
-        ipc::Delivery::DropOldest
-    };
     let poll = s.pipeline.wait == scenario::WaitStrategy::Poll;
     let watchdog = ctx.watchdog();
     let run_id = domain.run_id();
     let sender = crate::shared::spawn_with_ports(
         domain,
-        delivery,
+        runtime::delivery(&s),
         runtime::wakeup(&s),
         |e| e.subscriber::<Command>(Topic::Command, ipc::qos::CHAIN_BUFFER),
         move |sub| {
@@ -118,15 +112,7 @@ pub fn run(ctx: &mut Ctx, endpoint: &str, tls: Option<Tls>) -> Result<Outcome, P
     let _ = sender.join();
     // Let the last command leave before the session closes.
     let _ = session.close().wait();
-    let report = LinkReport {
-        side: "controller".into(),
-        endpoint: ep.zenoh(tls.is_some()),
-        peer: None,
-        sent: shared.sent.load(Ordering::Relaxed),
-        received: shared.received.load(Ordering::Relaxed),
-        gaps: shared.gaps.load(Ordering::Relaxed),
-        tls: tls.is_some(),
-    };
+    let report = shared.report("controller", ep.zenoh(tls.is_some()), None, tls.is_some());
     let frames = result?;
     Ok(Outcome {
         frames,

@@ -8,7 +8,6 @@ use crate::hello::{FORMAT, Greeting, Hello};
 use crate::shared::Shared;
 use crate::zcfg::{self, Side, Tls};
 use ipc::{Command, LinkTiming, Measurement, RunControl, Topic, flags};
-use runtime::report::LinkReport;
 use runtime::{Ctx, Outcome, ProcessError, StageReport, WaitError};
 use scenario::{LinkEndpoint, Mode};
 use std::sync::atomic::Ordering;
@@ -116,14 +115,9 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         .map_err(link_err)?;
     let shared = Arc::new(Shared::default());
     let rx_shared = shared.clone();
-    let delivery = if lockstep {
-        ipc::Delivery::Lossless
-    } else {
-        ipc::Delivery::DropOldest
-    };
     let receiver = crate::shared::spawn_with_ports(
         ctx.endpoint.domain().clone(),
-        delivery,
+        runtime::delivery(&s),
         runtime::wakeup(&s),
         |e| {
             Ok((
@@ -139,15 +133,8 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     shared.quit.store(true, Ordering::Release);
     let _ = receiver.join();
     let _ = session.close().wait();
-    let report = LinkReport {
-        side: "plant".into(),
-        endpoint: ep.zenoh(tls.is_some()),
-        peer: peer.lock().ok().and_then(|p| p.clone()),
-        sent: shared.sent.load(Ordering::Relaxed),
-        received: shared.received.load(Ordering::Relaxed),
-        gaps: shared.gaps.load(Ordering::Relaxed),
-        tls: tls.is_some(),
-    };
+    let peer = peer.lock().ok().and_then(|p| p.clone());
+    let report = shared.report("plant", ep.zenoh(tls.is_some()), peer, tls.is_some());
     let frames = result?;
     Ok(Outcome {
         frames,

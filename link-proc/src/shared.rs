@@ -1,6 +1,7 @@
 //! What the link's two threads share: per-frame times, counters, and the first fault.
 //! Lock-free on the per-message path (atomics); the fault text is written once.
 
+use runtime::report::LinkReport;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -93,6 +94,25 @@ impl Shared {
     /// Whether to leave.
     pub fn quitting(&self) -> bool {
         self.quit.load(Ordering::Acquire)
+    }
+
+    /// The link's report for `side` ("plant" or "controller").
+    pub fn report(
+        &self,
+        side: &str,
+        endpoint: String,
+        peer: Option<String>,
+        tls: bool,
+    ) -> LinkReport {
+        LinkReport {
+            side: side.into(),
+            endpoint,
+            peer,
+            sent: self.sent.load(Ordering::Relaxed),
+            received: self.received.load(Ordering::Relaxed),
+            gaps: self.gaps.load(Ordering::Relaxed),
+            tls,
+        }
     }
 
     /// One more message sent; returns its sequence number.

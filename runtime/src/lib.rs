@@ -338,6 +338,14 @@ pub fn main_with<A: clap::Args>(
     ExitCode::from(code)
 }
 
+/// The run's loss policy: nothing lost in lockstep, the oldest dropped in real time.
+pub fn delivery(s: &Scenario) -> Delivery {
+    match s.pipeline.mode {
+        Mode::Lockstep => Delivery::Lossless,
+        Mode::Realtime => Delivery::DropOldest,
+    }
+}
+
 /// The run's wake-up policy.
 pub fn wakeup(s: &Scenario) -> ipc::Wakeup {
     match s.pipeline.wait {
@@ -349,11 +357,12 @@ pub fn wakeup(s: &Scenario) -> ipc::Wakeup {
 fn setup(name: Process, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
     let scenario = scenario::load(&args.config).map_err(|e| ProcessError::Config(e.to_string()))?;
     let domain = RunDomain::at(args.run_id, &args.ipc_base, args.site.into())?;
-    let delivery = match scenario.pipeline.mode {
-        Mode::Lockstep => Delivery::Lossless,
-        Mode::Realtime => Delivery::DropOldest,
-    };
-    let endpoint = Endpoint::open(&domain, name.binary(), delivery, wakeup(&scenario))?;
+    let endpoint = Endpoint::open(
+        &domain,
+        name.binary(),
+        delivery(&scenario),
+        wakeup(&scenario),
+    )?;
     let control = endpoint.subscriber::<RunControl>(Topic::Control, 8)?;
     Ok(Ctx {
         name,
