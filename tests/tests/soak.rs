@@ -53,9 +53,15 @@ fn back_to_back_runs_leak_nothing() {
             s.ipc_base()
         );
         fds.push(count_dir("/proc/self/fd"));
+        // Freed memory a thread's malloc arena still holds is not a leak: hand it back
+        // first, so the figure is what the launcher keeps alive. (A run's 16 latency
+        // histograms alone are ~6 MB; which arena last held them varies run to run.)
+        // SAFETY: malloc_trim only releases free pages; no pointer is invalidated.
+        unsafe { libc::malloc_trim(0) };
         rss.push(rss_kib());
         std::fs::remove_dir_all(&dir).unwrap();
     }
+    eprintln!("descriptors per run: {fds:?}\nresident KiB per run: {rss:?}");
     // After a warm-up run, descriptors do not grow and memory stays flat.
     let fd0 = fds[1.min(runs - 1)];
     assert!(
@@ -64,7 +70,7 @@ fn back_to_back_runs_leak_nothing() {
     );
     let (r0, r1) = (rss[1.min(runs - 1)], *rss.last().unwrap());
     assert!(
-        r1 <= r0 + 8 * 1024,
+        r1 <= r0 + 2 * 1024,
         "resident memory grew {r0} -> {r1} KiB over {runs} runs: {rss:?}"
     );
 }
