@@ -32,6 +32,38 @@ pub enum Command {
     /// The wire contract: sample layouts for bindings in other languages.
     #[command(subcommand)]
     Ipc(IpcCommand),
+    /// Figures of a run as files (PNG, SVG) and one self-contained index.html: tracking,
+    /// surfaces, networks, latency; other runs overlaid with --compare.
+    Plot(PlotArgs),
+}
+
+/// `hil plot`
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// A run directory of `hil sim` or `hil run` (config.toml, summary.json,
+    /// trajectory.csv, latency/).
+    #[arg(value_name = "RUN_DIR")]
+    pub run_dir: std::path::PathBuf,
+    /// Where the figures go (default: RUN_DIR/figures).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// File format of the figures.
+    #[arg(long, value_enum, default_value = "both")]
+    pub format: PlotFormat,
+    /// Other run directories to overlay, named in the legends by their path.
+    #[arg(long, value_name = "RUN_DIR", num_args = 1..)]
+    pub compare: Vec<std::path::PathBuf>,
+}
+
+/// Figure file formats of `hil plot`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlotFormat {
+    /// PNG only.
+    Png,
+    /// SVG only.
+    Svg,
+    /// Both.
+    Both,
 }
 
 /// `hil ipc ...`
@@ -168,6 +200,9 @@ pub struct RunArgs {
     /// Deadline misses allowed for a passing verdict (default: the scenario's).
     #[arg(long, value_name = "N")]
     pub max_misses: Option<u64>,
+    /// Draw the figures into DIR/figures at the end (as `hil plot DIR`).
+    #[arg(long)]
+    pub plot: bool,
     /// Override the scenario's `controller.nn`.
     #[arg(long, value_enum)]
     pub nn: Option<NnArg>,
@@ -338,6 +373,10 @@ pub struct SimArgs {
     /// Also run with the networks off and report both.
     #[arg(long)]
     pub compare_baseline: bool,
+    /// Draw the figures into DIR/figures at the end (as `hil plot DIR`; with
+    /// --compare-baseline, the baseline overlaid).
+    #[arg(long)]
+    pub plot: bool,
     /// Saved network weights.
     #[command(flatten)]
     pub weights: WeightsArgs,

@@ -19,6 +19,7 @@ pub fn run(cli: Cli) -> ExitCode {
             BenchCommand::Pong(p) => cmd::transport::pong(p),
         },
         Command::Ipc(IpcCommand::Layout(a)) => cmd::wire::layout(&a),
+        Command::Plot(a) => cmd::plot::plot(&a),
     };
     match result {
         Ok(code) => code,

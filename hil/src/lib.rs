@@ -18,6 +18,7 @@ pub mod dispatch;
 pub mod error;
 pub mod launcher;
 pub mod numfmt;
+pub mod plotting;
 pub mod recording;
 pub mod run_result;
 pub mod rundir;

@@ -101,7 +101,8 @@ fn sim_writes_summary_and_trajectory_with_the_documented_names() {
     assert!(
         header.contains("alpha_ref_rad")
             && header.contains("elevator_cmd_deg")
-            && header.ends_with("rudder_deg")
+            && header.contains(",rudder_deg,")
+            && header.ends_with("eps2_r_rad_s")
     );
     assert_eq!(lines.count(), 15000);
     // The resolved config is a valid scenario that reproduces the run.

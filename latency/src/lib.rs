@@ -338,3 +338,129 @@ pub fn table(summary: &BTreeMap<String, Percentiles>) -> String {
     }
     o
 }
+
+/// One interval of a `DIR/latency/<measurement>.hlog` file, read back.
+#[derive(Debug, Clone)]
+pub struct LoggedInterval {
+    /// Start of the interval, seconds from the run's start.
+    pub start_s: f64,
+    /// Length of the interval [s].
+    pub duration_s: f64,
+    /// Every value recorded in the interval [ns].
+    pub histogram: Histogram<u64>,
+}
+
+/// Why an interval log could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadLogError {
+    /// The file could not be opened or read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The log.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// A line is not an interval log line (a truncated or foreign file).
+    #[error("{path}: line {line}: {what}")]
+    Format {
+        /// The log.
+        path: PathBuf,
+        /// 1-based line of the first bad entry (counted from the file's start).
+        line: usize,
+        /// What is wrong with it.
+        what: String,
+    },
+}
+
+/// Read a whole interval log (as [`Latency::new`] writes it, or any untagged HdrHistogram
+/// V2 log): every interval, in file order.
+pub fn read_log(path: &Path) -> Result<Vec<LoggedInterval>, ReadLogError> {
+    use base64::Engine as _;
+    use hdrhistogram::serialization::Deserializer;
+    use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+    let bytes = std::fs::read(path).map_err(|source| ReadLogError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let format = |line: usize, what: String| ReadLogError::Format {
+        path: path.to_path_buf(),
+        line,
+        what,
+    };
+    // The iterator skips comments; count lines ourselves to name the bad one.
+    let header_lines = bytes
+        .split(|b| *b == b'\n')
+        .take_while(|l| l.starts_with(b"#") || l.starts_with(b"\"StartTimestamp\""))
+        .count();
+    let mut deserializer = Deserializer::new();
+    let mut out = Vec::new();
+    for entry in IntervalLogIterator::new(&bytes) {
+        let line = header_lines + out.len() + 1;
+        let entry = entry.map_err(|e| format(line, format!("not an interval log line ({e:?})")))?;
+        let LogEntry::Interval(i) = entry else {
+            continue;
+        };
+        let raw = base64::engine::general_purpose::STANDARD
+            .decode(i.encoded_histogram())
+            .map_err(|e| format(line, format!("histogram is not base64 ({e})")))?;
+        let histogram: Histogram<u64> = deserializer
+            .deserialize(&mut raw.as_slice())
+            .map_err(|e| format(line, format!("histogram does not decode ({e:?})")))?;
+        out.push(LoggedInterval {
+            start_s: i.start_timestamp().as_secs_f64(),
+            duration_s: i.duration().as_secs_f64(),
+            histogram,
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("latency-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    /// What a run writes, `hil plot` reads back: the same intervals and counts.
+    #[test]
+    fn interval_logs_read_back_as_written() {
+        let dir = scratch("roundtrip");
+        let mut l = Latency::new(Some((&dir, 0.001))).unwrap();
+        // 2.5 s at 1 kHz: intervals 0, 1 and the half second 2.
+        for k in 0..2500u64 {
+            l.record(id::TURNAROUND, 1000 + k, k);
+        }
+        let files = l.finish_logs().unwrap();
+        assert_eq!(files.len(), 1);
+        let got = read_log(&files[0]).unwrap();
+        let starts: Vec<f64> = got.iter().map(|i| i.start_s).collect();
+        let counts: Vec<u64> = got.iter().map(|i| i.histogram.len()).collect();
+        assert_eq!(starts, [0.0, 1.0, 2.0]);
+        assert_eq!(counts, [1000, 1000, 500]);
+        assert_eq!(got[1].histogram.min(), 2000);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A log cut mid-line is refused with the file and the line, not half read.
+    #[test]
+    fn a_truncated_log_names_its_line() {
+        let dir = scratch("truncated");
+        let mut l = Latency::new(Some((&dir, 0.001))).unwrap();
+        for k in 0..2000u64 {
+            l.record(id::TURNAROUND, 1000 + k, k);
+        }
+        let path = l.finish_logs().unwrap().remove(0);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines = text.lines().count();
+        std::fs::write(&path, &text[..text.len() - 40]).unwrap();
+        let e = read_log(&path).unwrap_err().to_string();
+        assert!(e.contains("turnaround.hlog"), "{e}");
+        assert!(e.contains(&format!("line {lines}")), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

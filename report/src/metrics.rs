@@ -543,6 +543,17 @@ pub fn trajectory_header() -> String {
             "elevator_deg",
             "aileron_deg",
             "rudder_deg",
+            // The networks' telemetry, held between controller steps (0 when none ran).
+            "w1_norm",
+            "v1_norm",
+            "w2_norm",
+            "v2_norm",
+            "eps1_alpha_rad",
+            "eps1_beta_rad",
+            "eps1_phi_rad",
+            "eps2_p_rad_s",
+            "eps2_q_rad_s",
+            "eps2_r_rad_s",
         ]
         .map(String::from),
     );
@@ -550,11 +561,14 @@ pub fn trajectory_header() -> String {
 }
 
 /// Streams `trajectory.csv`: one row per base frame, numbers in shortest round-trip form
-/// (parsing them back gives the exact f64). References hold between controller steps.
+/// (parsing them back gives the exact f64). References and the networks' telemetry hold
+/// between controller steps.
 pub struct TrajectoryWriter<W: std::io::Write> {
     out: W,
     dt_s: f64,
     reference: [f64; 3],
+    /// `[|W1|, |V1|, |W2|, |V2|, eps1 (3), eps2 (3)]` of the last controller step.
+    nn: [f64; 10],
     line: String,
     ryu: ryu::Buffer,
 }
@@ -567,6 +581,7 @@ impl<W: std::io::Write> TrajectoryWriter<W> {
             out,
             dt_s,
             reference: initial_reference,
+            nn: [0.0; 10],
             line: String::with_capacity(1024),
             ryu: ryu::Buffer::new(),
         })
@@ -577,6 +592,9 @@ impl<W: std::io::Write> TrajectoryWriter<W> {
         use std::fmt::Write as _;
         if let Some(c) = &r.controller {
             self.reference = c.reference_rad;
+            self.nn[..4].copy_from_slice(&c.nn_norms);
+            self.nn[4..7].copy_from_slice(&c.eps1);
+            self.nn[7..].copy_from_slice(&c.eps2);
         }
         self.line.clear();
         let _ = write!(self.line, "{},{}", r.frame as f64 * self.dt_s, r.frame);
@@ -586,7 +604,8 @@ impl<W: std::io::Write> TrajectoryWriter<W> {
             .iter()
             .chain(&self.reference)
             .chain(&cmd)
-            .chain(&pos);
+            .chain(&pos)
+            .chain(&self.nn);
         for v in values {
             self.line.push(',');
             // ryu: shortest round-trip form, several times faster than `Display`.

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod controller;
 pub mod model;
+pub mod plot;
 pub mod run;
 pub mod sim;
 pub mod transport;

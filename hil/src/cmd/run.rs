@@ -63,6 +63,8 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     prepare_out_dir(&dir)?;
     let config = write_config(&s, &dir)?;
     let config = std::fs::canonicalize(&config).unwrap_or(config);
+    // Figures name the run by the path the user gave.
+    let given_dir = dir.clone();
     let dir = std::fs::canonicalize(&dir).unwrap_or(dir);
     runtime::signals::install();
     let recording = a.record.recording(&dir);
@@ -78,6 +80,14 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     crate::table::print_run(&summary, &dir);
     for e in &summary.file_errors {
         runtime::complain!("error: output: {e}");
+    }
+    if a.plot {
+        // A run that failed still plots up to where it stopped; a figure that cannot be
+        // drawn is reported and does not change the run's exit code.
+        if let Err(e) = crate::cmd::plot::draw(&given_dir, &[], None, crate::args::PlotFormat::Both)
+        {
+            runtime::complain!("error: --plot: {e}");
+        }
     }
     Ok(if summary.passed() {
         ExitCode::SUCCESS

@@ -25,7 +25,30 @@ fn run_one(s: &Scenario, dir: &Path, feed: Option<&mut SimFeed>) -> Result<SimOu
     Ok(outcome)
 }
 
-/// The same scenario with the networks off, for `--compare-baseline`.
+/// The summary of one simulation, without baseline or recording.
+fn summary_of(s: &Scenario, outcome: &SimOutcome) -> SimSummary {
+    let f = &outcome.flight;
+    SimSummary {
+        scenario: s.name.clone(),
+        mode: RunMode::Sim,
+        seed: s.seed,
+        frames: f.frames,
+        sim_time_s: f.sim_time_s,
+        wall_time_s: outcome.wall_time_s,
+        realtime_factor: f.sim_time_s / outcome.wall_time_s.max(1e-12),
+        trajectory_digest: f.trajectory_digest.clone(),
+        diverged: outcome.diverged.is_some(),
+        diverged_at_s: outcome.diverged.as_ref().map(|d| d.0),
+        diverged_reason: outcome.diverged.as_ref().map(|d| d.1.clone()),
+        flight: f.into(),
+        baseline: None,
+        improvement: None,
+        recording: None,
+    }
+}
+
+/// The same scenario with the networks off, for `--compare-baseline`. `DIR/baseline` is
+/// a run directory of its own (config, summary, trajectory), so `hil plot` can overlay it.
 fn baseline(
     s: &Scenario,
     dir: &Path,
@@ -35,7 +58,9 @@ fn baseline(
     b.controller.nn = NnMode::Off;
     let bdir = dir.join("baseline");
     prepare_out_dir(&bdir)?;
+    write_config(&b, &bdir)?;
     let bo = run_one(&b, &bdir, None)?;
+    write_json(&bdir.join("summary.json"), &summary_of(&b, &bo))?;
     let ratio = |base: Option<f64>, nn: Option<f64>| match (base, nn) {
         (Some(b), Some(n)) if n > 0.0 => Some(b / n),
         _ => None,
@@ -78,26 +103,22 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
     } else {
         (None, None)
     };
-    let f = &outcome.flight;
     let summary = SimSummary {
-        scenario: s.name.clone(),
-        mode: RunMode::Sim,
-        seed: s.seed,
-        frames: f.frames,
-        sim_time_s: f.sim_time_s,
-        wall_time_s: outcome.wall_time_s,
-        realtime_factor: f.sim_time_s / outcome.wall_time_s.max(1e-12),
-        trajectory_digest: f.trajectory_digest.clone(),
-        diverged: outcome.diverged.is_some(),
-        diverged_at_s: outcome.diverged.as_ref().map(|d| d.0),
-        diverged_reason: outcome.diverged.as_ref().map(|d| d.1.clone()),
-        flight: f.into(),
         baseline,
         improvement,
         recording: recorded,
+        ..summary_of(&s, &outcome)
     };
     write_json(&dir.join("summary.json"), &summary)?;
     crate::table::print_sim(&summary, &dir);
+    if a.plot {
+        let compare: Vec<_> = a
+            .compare_baseline
+            .then(|| dir.join("baseline"))
+            .into_iter()
+            .collect();
+        crate::cmd::plot::draw(&dir, &compare, None, crate::args::PlotFormat::Both)?;
+    }
     Ok(if summary.diverged {
         ExitCode::from(1)
     } else {
