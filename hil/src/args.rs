@@ -35,6 +35,54 @@ pub enum Command {
     /// Figures of a run as files (PNG, SVG) and one self-contained index.html: tracking,
     /// surfaces, networks, latency; other runs overlaid with --compare.
     Plot(PlotArgs),
+    /// A campaign: one base scenario over grid and random axes, many in-process
+    /// simulations on every core, one row each in runs.csv.
+    Sweep(SweepArgs),
+}
+
+/// `hil sweep`
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepArgs {
+    /// `merge`: shards into one campaign.
+    #[command(subcommand)]
+    pub command: Option<SweepCommand>,
+    /// The campaign file (see campaigns/*.toml).
+    #[arg(value_name = "CAMPAIGN.toml", required = true)]
+    pub campaign: Option<std::path::PathBuf>,
+    /// Output directory (default: out/campaigns/<name>, with -shard-I-of-N for a shard).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Worker threads (default: every core).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Run one run alone, print its row and the `hil sim` line that reproduces it.
+    #[arg(long, value_name = "INDEX", conflicts_with_all = ["resume", "shard"])]
+    pub only: Option<u64>,
+    /// Continue the campaign in DIR: run only what runs.csv lacks.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run shard I of N (the runs whose index is I modulo N), e.g. `--shard 3/16`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+}
+
+/// `hil sweep ...`
+#[derive(Debug, Subcommand)]
+pub enum SweepCommand {
+    /// Merge complete shard directories of one campaign into one.
+    Merge(MergeArgs),
+}
+
+/// `hil sweep merge`
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shard directories (every shard of the split, once).
+    #[arg(value_name = "SHARD_DIR", required = true, num_args = 1..)]
+    pub shards: Vec<std::path::PathBuf>,
+    /// Where the merged campaign goes.
+    #[arg(long, value_name = "DIR")]
+    pub out: std::path::PathBuf,
 }
 
 /// `hil plot`
@@ -100,6 +148,9 @@ pub enum BenchCommand {
     Pipeline(PipelineBenchArgs),
     /// Round trip and one-way latency of the ipc layer vs a Unix-socket baseline.
     Transport(TransportBenchArgs),
+    /// Campaign throughput: the same runs with 1 worker and with N, runs per second and
+    /// their ratio.
+    Sweep(SweepBenchArgs),
     /// (internal) the other side of `hil bench transport`.
     #[command(hide = true)]
     Pong(PongArgs),
@@ -117,6 +168,23 @@ pub struct PipelineBenchArgs {
     /// Base directory of iceoryx2's per-run files.
     #[arg(long, default_value = ipc::run::DEFAULT_BASE, hide = true)]
     pub ipc_base: std::path::PathBuf,
+}
+
+/// `hil bench sweep`
+#[derive(Debug, Args)]
+pub struct SweepBenchArgs {
+    /// The campaign (its first runs are used).
+    #[arg(long, default_value = "campaigns/monte_carlo_case1.toml")]
+    pub campaign: std::path::PathBuf,
+    /// Runs per measurement.
+    #[arg(long, default_value_t = 100)]
+    pub runs: u64,
+    /// Workers of the parallel measurement (default: every core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Repetitions of the pair; medians are reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
 }
 
 /// `hil bench transport`
@@ -301,6 +369,10 @@ pub struct ScenarioArgs {
     /// A scenario file (see scenarios/reference.toml).
     #[arg(long, value_name = "FILE")]
     pub config: Option<std::path::PathBuf>,
+    /// Override one field before validation, as a TOML value (repeatable, applied in
+    /// order): `--set actuator.delay_s=0.05 --set damage[0].elevator=0.3`.
+    #[arg(long = "set", value_name = "PATH=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
 }
 
 /// Networks on, off or frozen, overriding the scenario.

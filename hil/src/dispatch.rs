@@ -17,9 +17,11 @@ pub fn run(cli: Cli) -> ExitCode {
             BenchCommand::Pipeline(p) => cmd::bench::pipeline(p),
             BenchCommand::Transport(t) => cmd::transport::transport(t),
             BenchCommand::Pong(p) => cmd::transport::pong(p),
+            BenchCommand::Sweep(s) => cmd::sweep::bench(s),
         },
         Command::Ipc(IpcCommand::Layout(a)) => cmd::wire::layout(&a),
         Command::Plot(a) => cmd::plot::plot(&a),
+        Command::Sweep(a) => cmd::sweep::sweep(&a),
     };
     match result {
         Ok(code) => code,

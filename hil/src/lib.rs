@@ -22,7 +22,8 @@ pub mod plotting;
 pub mod recording;
 pub mod run_result;
 pub mod rundir;
-pub mod sim;
+/// The in-process reference simulation (its own crate, shared with campaigns).
+pub use ::sim;
 pub mod sim_feed;
 pub mod status_line;
 pub mod summary;

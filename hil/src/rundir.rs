@@ -16,17 +16,24 @@ pub fn resolve_scenario(
     nn: Option<NnArg>,
     w: &WeightsArgs,
 ) -> Result<Scenario, CliError> {
-    let mut s = match (&a.scenario, &a.config) {
+    let source = match (&a.scenario, &a.config) {
         (Some(_), Some(_)) => {
             return Err(CliError::usage(
                 "--scenario and --config are exclusive: give one",
             ));
         }
-        (_, Some(file)) => scenario::load(file),
-        (Some(name), None) => scenario::builtin(name),
-        (None, None) => scenario::builtin("case1"),
-    }
-    .map_err(|e| CliError::usage(e.to_string()))?;
+        (_, Some(file)) => scenario::Source::File(file.clone()),
+        (Some(name), None) => scenario::Source::Builtin(name.clone()),
+        (None, None) => scenario::Source::Builtin("case1".into()),
+    };
+    let overrides = a
+        .set
+        .iter()
+        .map(|o| scenario::Override::parse(o))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| CliError::usage(e.to_string()))?;
+    let mut s =
+        scenario::resolve(&source, &overrides).map_err(|e| CliError::usage(e.to_string()))?;
     if let Some(nn) = nn {
         s.controller.nn = match nn {
             NnArg::On => NnMode::On,

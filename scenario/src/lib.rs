@@ -6,12 +6,14 @@
 //! error that names the file, the field path and the allowed range, and never mid-run.
 #![warn(missing_docs)]
 
+mod compose;
 mod controller;
 mod pipeline;
 mod schema;
 pub mod seeding;
 mod validate;
 
+pub use compose::{Override, OverrideError, PathStep, Source, resolve};
 pub use controller::*;
 pub use pipeline::*;
 pub use schema::*;
@@ -75,6 +77,16 @@ pub fn parse(text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
             None,
             "the file is empty; a scenario needs at least `name`, `duration_s`, [flight] and [manoeuvre]".into(),
         ));
+    }
+    // A file that names a base is merged onto it first (line numbers are then the
+    // file's own only for TOML syntax errors).
+    if text
+        .parse::<toml::Table>()
+        .is_ok_and(|t| t.contains_key("base"))
+    {
+        let d = file.display().to_string();
+        let (table, chain) = compose::resolved_text(text, file, &d, 0)?;
+        return compose::finish(table, &chain, &[]);
     }
     let line_of = |span: Option<std::ops::Range<usize>>| {
         span.map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
@@ -299,18 +311,23 @@ pub const BUILTIN: &[(&str, &str)] = &[
 pub fn builtin(name: &str) -> Result<Scenario, ScenarioError> {
     match BUILTIN.iter().find(|(n, _)| *n == name) {
         Some((n, text)) => parse(text, Path::new(&format!("scenarios/{n}.toml"))),
-        None => Err(ScenarioError::Parse {
-            file: PathBuf::from(format!("--scenario {name}")),
-            path: String::new(),
-            line: None,
-            message: format!(
-                "unknown scenario {name:?}; known: {}",
-                BUILTIN
-                    .iter()
-                    .map(|(n, _)| *n)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        }),
+        None => Err(unknown_builtin(name)),
+    }
+}
+
+/// The error for a built-in name that does not exist: it lists the known ones.
+fn unknown_builtin(name: &str) -> ScenarioError {
+    ScenarioError::Parse {
+        file: PathBuf::from(format!("--scenario {name}")),
+        path: String::new(),
+        line: None,
+        message: format!(
+            "unknown scenario {name:?}; known: {}",
+            BUILTIN
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     }
 }

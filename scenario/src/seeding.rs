@@ -14,6 +14,8 @@ pub enum Stream {
     Network1 = 2,
     /// Initial weights of network 2.
     Network2 = 3,
+    /// A campaign's random parameters (`hil sweep`), one stream per draw.
+    Campaign = 4,
 }
 
 /// xoshiro256++ with a cached second Box-Muller deviate. No allocation.

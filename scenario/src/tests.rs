@@ -238,3 +238,118 @@ fn differences_name_the_fields() {
     b.duration_s = 3.0;
     assert_eq!(a.differences(&b, &["duration_s"]), vec!["controller.k1"]);
 }
+
+fn set(args: &[&str]) -> Vec<Override> {
+    args.iter().map(|a| Override::parse(a).unwrap()).collect()
+}
+
+/// `--set` reaches any field, including array elements, and the result equals editing
+/// the file by hand.
+#[test]
+fn overrides_change_what_they_name_and_nothing_else() {
+    let base = builtin("case1").unwrap();
+    let s = resolve(
+        &Source::Builtin("case1".into()),
+        &set(&[
+            "actuator.delay_s=0.05",
+            "damage[0].elevator=0.3",
+            "controller.nn=off",
+            "seed=7",
+            "sensor.noise_std.alpha_deg=0.02",
+        ]),
+    )
+    .unwrap();
+    assert_eq!(s.actuator.delay_s, 0.05);
+    assert_eq!(s.damage[0].elevator, Some(0.3));
+    assert_eq!(s.damage[0].aileron, base.damage[0].aileron);
+    assert_eq!(s.controller.nn, NnMode::Off);
+    assert_eq!(s.seed, 7);
+    let mut by_hand = base.clone();
+    by_hand.actuator.delay_s = 0.05;
+    by_hand.damage[0].elevator = Some(0.3);
+    by_hand.controller.nn = NnMode::Off;
+    by_hand.seed = 7;
+    by_hand.sensor.noise_std.alpha_deg = 0.02;
+    assert_eq!(s, by_hand);
+    // One past the end of an array adds an element.
+    let s = resolve(
+        &Source::Builtin("case1".into()),
+        &set(&["damage[1].at_s=8", "damage[1].rudder=0.2"]),
+    )
+    .unwrap();
+    assert_eq!(s.damage.len(), 2);
+    assert_eq!(s.damage[1].rudder, Some(0.2));
+}
+
+/// A bad override fails like a bad line of a file: the field, the value, the range, and
+/// which overrides were in force.
+#[test]
+fn bad_overrides_name_the_field_and_the_range() {
+    let src = Source::Builtin("case1".into());
+    let e = resolve(&src, &set(&["damage[0].elevator=1.5"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("damage[0].elevator") && e.contains("1.5"), "{e}");
+    assert!(e.contains("--set damage[0].elevator=1.5"), "{e}");
+    let e = resolve(&src, &set(&["actuator.dealy_s=0.1"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("unknown field `dealy_s`"), "{e}");
+    let e = resolve(&src, &set(&["damage[3].elevator=0.5"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("[3]: the array has 1 element(s)"), "{e}");
+    let e = resolve(&src, &set(&["controller.nn=sideways"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("controller.nn") && e.contains("sideways"), "{e}");
+    for bad in [
+        "nonsense",
+        "=3",
+        "a..b=1",
+        "damage[x].elevator=1",
+        "damage[0=1",
+    ] {
+        assert!(Override::parse(bad).is_err(), "{bad}");
+    }
+}
+
+/// A scenario file may name a base and state only what differs; tables merge, arrays
+/// replace; a chain that loops is refused.
+#[test]
+fn a_file_with_a_base_states_only_what_differs() {
+    let dir = std::env::temp_dir().join(format!("scenario-base-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("late.toml");
+    std::fs::write(
+        &f,
+        "base = \"case1\"\nname = \"late\"\n[[damage]]\nat_s = 8.0\nelevator = 0.4\n[actuator]\ndelay_s = 0.02\n",
+    )
+    .unwrap();
+    let s = load(&f).unwrap();
+    let case1 = builtin("case1").unwrap();
+    assert_eq!(s.name, "late");
+    assert_eq!(s.damage.len(), 1);
+    assert_eq!(
+        (s.damage[0].at_s, s.damage[0].elevator, s.damage[0].aileron),
+        (8.0, Some(0.4), None)
+    );
+    assert_eq!(s.actuator.delay_s, 0.02);
+    assert_eq!(s.actuator.elevator, case1.actuator.elevator);
+    assert_eq!(s.model_error, case1.model_error);
+    // A base by path, relative to the file, then overrides on top.
+    let g = dir.join("later.toml");
+    std::fs::write(&g, "base = \"late.toml\"\nduration_s = 9.0\n").unwrap();
+    let s = resolve(&Source::File(g.clone()), &set(&["actuator.delay_s=0.03"])).unwrap();
+    assert_eq!(
+        (s.name.as_str(), s.duration_s, s.actuator.delay_s),
+        ("late", 9.0, 0.03)
+    );
+    // The written config is a plain scenario: no base, the same values.
+    assert_eq!(p(&s.to_toml()).unwrap(), s);
+    let h = dir.join("loop.toml");
+    std::fs::write(&h, "base = \"loop.toml\"\n").unwrap();
+    let e = load(&h).unwrap_err().to_string();
+    assert!(e.contains("base") && e.contains("cycle"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -6,5 +6,6 @@ pub mod model;
 pub mod plot;
 pub mod run;
 pub mod sim;
+pub mod sweep;
 pub mod transport;
 pub mod wire;

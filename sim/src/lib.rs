@@ -1,6 +1,7 @@
 //! The in-process reference simulation: the frame chain of `pipeline.md` ([`frame::Chain`])
 //! with the same model code the processes run, and no IPC. The process set must reproduce
 //! its trajectory bit for bit in lockstep.
+#![warn(missing_docs)]
 
 use actuator_proc::Actuator;
 use controller_proc::Controller;
