@@ -101,6 +101,24 @@ pub struct PlotArgs {
     /// Other run directories to overlay, named in the legends by their path.
     #[arg(long, value_name = "RUN_DIR", num_args = 1..)]
     pub compare: Vec<std::path::PathBuf>,
+    /// Campaign maps: the column across (default: the second grid axis, or the first
+    /// random axis).
+    #[arg(long, value_name = "COLUMN")]
+    pub x: Option<String>,
+    /// Campaign maps: the column up (default: the first grid axis, or the second random
+    /// axis).
+    #[arg(long, value_name = "COLUMN")]
+    pub y: Option<String>,
+    /// Campaign maps: one map per value of this column, side by side (default: the third
+    /// grid axis).
+    #[arg(long, value_name = "COLUMN")]
+    pub facet: Option<String>,
+    /// Campaign maps: the metric coloured (default: the campaign's `worst` metric).
+    #[arg(long, value_name = "NAME")]
+    pub metric: Option<String>,
+    /// Campaign maps: bins of a random axis.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    pub bins: usize,
 }
 
 /// Figure file formats of `hil plot`.

@@ -7,8 +7,10 @@
 //! font's metrics.
 #![warn(missing_docs)]
 
+mod heatmap;
 mod html;
 
+pub use heatmap::{ColorScale, Facet, Heatmap, render_heatmap};
 pub use html::{IndexPage, IndexTable, index_html};
 
 use plotters::coord::Shift;
@@ -21,7 +23,7 @@ use std::path::{Path, PathBuf};
 /// The embedded font every figure is drawn with.
 static FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 /// The family name figures ask for (registered to [`FONT`]).
-const FAMILY: &str = "sans-serif";
+pub(crate) const FAMILY: &str = "sans-serif";
 
 /// Colours of series, in order: the ten of matplotlib's `tab10`, told apart by most
 /// colour-blind readers and in greyscale print by their line style.
@@ -186,7 +188,7 @@ impl Figure {
 }
 
 /// Height of the figure's title band [px].
-const TITLE_PX: u32 = 40;
+pub(crate) const TITLE_PX: u32 = 40;
 
 /// Why a figure could not be drawn.
 #[derive(Debug, thiserror::Error)]
@@ -239,7 +241,11 @@ pub fn render(figure: &Figure, path: &Path, format: Format) -> Result<(), Render
 }
 
 /// Encode an RGB buffer as an 8-bit PNG file.
-fn write_png(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<(), png::EncodingError> {
+pub(crate) fn write_png(
+    path: &Path,
+    (w, h): (u32, u32),
+    rgb: &[u8],
+) -> Result<(), png::EncodingError> {
     let file = std::io::BufWriter::new(std::fs::File::create(path)?);
     let mut e = png::Encoder::new(file, w, h);
     e.set_color(png::ColorType::Rgb);
@@ -249,7 +255,7 @@ fn write_png(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<(), png::Enc
     writer.finish()
 }
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         // The embedded file is a valid TrueType font (checked by this crate's tests), so
@@ -260,7 +266,7 @@ fn register_font() {
     });
 }
 
-fn text(size: f64) -> TextStyle<'static> {
+pub(crate) fn text(size: f64) -> TextStyle<'static> {
     (FAMILY, size).into_font().color(&BLACK)
 }
 

@@ -217,6 +217,49 @@ fn a_campaign_runs_replays_shards_and_resumes_to_the_same_rows() {
     ]));
     assert!(e.contains("missing [1]"), "{e}");
 
+    // Maps of the campaign: the metric and the pass rate, networks on and off side by
+    // side, read back with Pillow and Python's XML parser.
+    ok(&run_hil(&[
+        "plot",
+        &whole,
+        "--x",
+        "damage[0].at_s",
+        "--bins",
+        "2",
+        "--facet",
+        "controller.nn",
+    ]));
+    let v = figures_of(&format!("{whole}/figures"));
+    for f in ["map.png", "pass.png"] {
+        assert_eq!(v[f]["format"], "PNG", "{f}: {}", v[f]);
+        assert!(v[f]["colours"].as_u64().unwrap() > 20, "{f}");
+    }
+    let text: Vec<String> = v["map.svg"]["texts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_str().unwrap().trim().to_string())
+        .collect();
+    for want in [
+        "controller.nn = on",
+        "controller.nn = off",
+        "damage[0].elevator",
+        "damage[0].at_s (2 bins)",
+        "0.3",
+        "0.8",
+    ] {
+        assert!(
+            text.contains(&want.to_string()),
+            "map.svg lacks {want:?}: {text:?}"
+        );
+    }
+    assert_eq!(v["index.html"]["inlined_png"], 2);
+    let e = usage_error(&run_hil(&["plot", &whole, "--x", "nonesuch"]));
+    assert!(
+        e.contains("no column `nonesuch`") && e.contains("damage[0].at_s"),
+        "{e}"
+    );
+
     // A run killed mid-write: a cut last line; --resume finishes the same file.
     let text = std::fs::read_to_string(format!("{whole}/runs.csv")).unwrap();
     let cut_at = text.match_indices('\n').nth(5).unwrap().0 + 20;
@@ -239,6 +282,20 @@ fn a_campaign_runs_replays_shards_and_resumes_to_the_same_rows() {
         std::fs::read_to_string(format!("{resumed}/runs.csv")).unwrap(),
         text
     );
+}
+
+fn figures_of(dir: &str) -> serde_json::Value {
+    let out = std::process::Command::new(python())
+        .arg(script("check_figures.py"))
+        .arg(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// Split a printed command line (single quotes only, as `hil sweep --only` quotes).

@@ -1,6 +1,7 @@
 //! `hil plot`: a run directory (and others to compare) in, figure files and one
 //! self-contained `index.html` out. Reading runs is here; drawing is the `plot` crate's.
 
+pub mod campaign;
 pub mod figures;
 pub mod load;
 
@@ -15,6 +16,9 @@ pub enum PlotError {
     /// A run directory could not be read (bad input: exit code 2).
     #[error(transparent)]
     Load(#[from] LoadError),
+    /// A campaign directory cannot be mapped as asked (bad input: exit code 2).
+    #[error(transparent)]
+    Map(#[from] campaign::MapError),
     /// A figure could not be drawn or written.
     #[error(transparent)]
     Render(#[from] plot::RenderError),
