@@ -21,6 +21,12 @@ if ! command -v openssl >/dev/null 2>&1; then
     exit 2
   fi
 fi
+# The doctor's timer test is compared with cyclictest (Debian package rt-tests).
+if ! command -v cyclictest >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+  echo "installing rt-tests (cyclictest, the doctor's reference) ..." >&2
+  (apt-get update -qq && apt-get install -y -qq --no-install-recommends rt-tests) >&2 || \
+    echo "rt-tests could not be installed: the cyclictest comparison will be skipped" >&2
+fi
 # The client is part of this repository: install the checkout's own, every time.
 "$VENV/bin/pip" install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./python
 "$VENV/bin/rerun" analytics disable >/dev/null 2>&1 || true

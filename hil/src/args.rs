@@ -38,6 +38,30 @@ pub enum Command {
     /// A campaign: one base scenario over grid and random axes, many in-process
     /// simulations on every core, one row each in runs.csv.
     Sweep(SweepArgs),
+    /// Pre-flight: can this machine hold the base rate? Kernel, cores, rights, shared
+    /// memory, tools, and a timer test with the plant's own loop and settings.
+    Doctor(DoctorArgs),
+}
+
+/// `hil doctor`
+#[derive(Debug, Args)]
+pub struct DoctorArgs {
+    /// Length of the timer test [s] (0: no timer test).
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub seconds: f64,
+    /// Rate of the timer test [Hz] (default: the scenario's base rate).
+    #[arg(long, value_name = "R")]
+    pub rate_hz: Option<f64>,
+    /// One JSON object: `timer.{p50_us,p99_us,p999_us,max_us,over_budget,wakeups}` and
+    /// `checks[]` with `name`, `value`, `verdict`, `advice`.
+    #[arg(long)]
+    pub json: bool,
+    /// The scenario whose real-time settings (plant core, priority, spin) are tested.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Base directory of iceoryx2's per-run files (checked for stale runs).
+    #[arg(long, value_name = "DIR", default_value = ipc::run::DEFAULT_BASE, hide = true)]
+    pub ipc_base: std::path::PathBuf,
 }
 
 /// `hil sweep`

@@ -22,6 +22,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Ipc(IpcCommand::Layout(a)) => cmd::wire::layout(&a),
         Command::Plot(a) => cmd::plot::plot(&a),
         Command::Sweep(a) => cmd::sweep::sweep(&a),
+        Command::Doctor(a) => cmd::doctor::doctor(&a),
     };
     match result {
         Ok(code) => code,

@@ -15,6 +15,7 @@ pub mod attach;
 pub mod children;
 pub mod cmd;
 pub mod dispatch;
+pub mod doctor;
 pub mod error;
 pub mod launcher;
 pub mod numfmt;

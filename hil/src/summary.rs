@@ -141,6 +141,9 @@ pub struct SimSummary {
     pub improvement: Option<Improvement>,
     /// What the recorder wrote (null without a recording).
     pub recording: Option<RecordingSummary>,
+    /// The machine that made it (`hil doctor`'s facts; absent in older files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub machine: Option<crate::doctor::MachineFacts>,
 }
 
 /// Deadline figures of a run.
@@ -232,6 +235,9 @@ pub struct RunSummary {
     /// The link to the controller host (runs with `controller = "remote"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub link: Option<LinkSummary>,
+    /// The machine that made it (`hil doctor`'s facts; absent in older files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub machine: Option<crate::doctor::MachineFacts>,
     /// Scheduling warnings of the processes (deduplicated).
     pub warnings: Vec<String>,
     /// Stale runs cleaned up before this one started.
@@ -350,6 +356,7 @@ impl RunSummary {
                 .map(|exit| RecordingSummary::new(exit, r.reports.get(&Process::Recorder))),
             processes: processes(r),
             link: LinkSummary::of(r),
+            machine: Some(crate::doctor::MachineFacts::gather()),
             warnings: warnings(r),
             stale_runs_removed: r.stale_removed,
             leftover_files: r

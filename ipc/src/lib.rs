@@ -16,7 +16,7 @@ pub mod run;
 mod samples;
 
 pub use ports::{Delivery, Endpoint, Pub, Sub, Topic, Wakeup, qos};
-pub use run::{RunDomain, RunLock, Site, StaleReport, remove_stale_runs};
+pub use run::{RunDomain, RunLock, Site, StaleReport, remove_stale_runs, stale_runs};
 pub use samples::*;
 
 /// A transport failure: which operation, on what, and iceoryx2's own error (its `Debug`

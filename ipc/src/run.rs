@@ -329,6 +329,27 @@ pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
     let Ok(_gc) = gc_lock(base) else {
         return report; // no base directory yet: nothing can be stale
     };
+    for (id, domain, alive) in runs_under(base) {
+        if !alive {
+            report.files += domain.remove_all();
+            report.runs.push(id);
+        }
+    }
+    report
+}
+
+/// The runs under `base` whose launcher is gone, without touching them (what
+/// [`remove_stale_runs`] would remove; `hil doctor` reports them).
+pub fn stale_runs(base: &StdPath) -> Vec<u64> {
+    runs_under(base)
+        .into_iter()
+        .filter(|(_, _, alive)| !alive)
+        .map(|(id, _, _)| id)
+        .collect()
+}
+
+/// Every run with a directory or lock under `base`: `(id, domain, launcher alive)`.
+fn runs_under(base: &StdPath) -> Vec<(u64, RunDomain, bool)> {
     let mut ids = std::collections::BTreeSet::new();
     if let Ok(rd) = std::fs::read_dir(base) {
         for e in rd.flatten() {
@@ -345,6 +366,7 @@ pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
             }
         }
     }
+    let mut out = Vec::new();
     for (id, far) in ids {
         let site = if far { Site::Controller } else { Site::Plant };
         let Ok(domain) = RunDomain::at(id, base, site) else {
@@ -354,12 +376,9 @@ pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
             Ok(f) => !try_lock(&f), // taken: the launcher is alive
             Err(_) => false,        // no lock at all: nobody owns the files
         };
-        if !alive {
-            report.files += domain.remove_all();
-            report.runs.push(id);
-        }
+        out.push((id, domain, alive));
     }
-    report
+    out
 }
 
 #[cfg(test)]

@@ -66,7 +66,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     while k < frames {
         let scheduled = t0 + k * dt_ns;
         let wake_late_ns = if mode == Mode::Realtime {
-            sleep_until(scheduled, spin_ns);
+            runtime::sched::sleep_until(scheduled, spin_ns);
             clock::monotonic_ns().saturating_sub(scheduled)
         } else {
             0
@@ -190,23 +190,5 @@ fn state_sample(
         late_discarded: inbox.counters.late as u32,
         rejected: inbox.counters.rejected() as u32,
         ..PlantState::default()
-    }
-}
-
-/// Sleep to `deadline_ns` on the absolute clock; with `spin_ns` > 0, sleep to
-/// `deadline_ns - spin_ns` and spin the rest (trades CPU for a punctual wake-up).
-fn sleep_until(deadline_ns: u64, spin_ns: u64) {
-    if spin_ns == 0 {
-        while clock::monotonic_ns() < deadline_ns {
-            clock::sleep_until_ns(deadline_ns);
-            if runtime::signals::stop_requested() {
-                return;
-            }
-        }
-        return;
-    }
-    clock::sleep_until_ns(deadline_ns.saturating_sub(spin_ns));
-    while clock::monotonic_ns() < deadline_ns {
-        std::hint::spin_loop();
     }
 }

@@ -101,3 +101,23 @@ pub fn set_affinity(cores: &[usize]) {
         libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
     }
 }
+
+/// Sleep to `deadline_ns` on the absolute clock; with `spin_ns` > 0, sleep to
+/// `deadline_ns - spin_ns` and spin the rest (trades CPU for a punctual wake-up). The
+/// plant's frame clock, and `hil doctor`'s timer test, so the test measures the loop a run
+/// uses.
+pub fn sleep_until(deadline_ns: u64, spin_ns: u64) {
+    if spin_ns == 0 {
+        while ipc::clock::monotonic_ns() < deadline_ns {
+            ipc::clock::sleep_until_ns(deadline_ns);
+            if crate::signals::stop_requested() {
+                return;
+            }
+        }
+        return;
+    }
+    ipc::clock::sleep_until_ns(deadline_ns.saturating_sub(spin_ns));
+    while ipc::clock::monotonic_ns() < deadline_ns {
+        std::hint::spin_loop();
+    }
+}

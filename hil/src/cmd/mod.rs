@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod controller;
+pub mod doctor;
 pub mod model;
 pub mod plot;
 pub mod run;

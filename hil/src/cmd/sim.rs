@@ -44,6 +44,7 @@ fn summary_of(s: &Scenario, outcome: &SimOutcome) -> SimSummary {
         baseline: None,
         improvement: None,
         recording: None,
+        machine: Some(crate::doctor::MachineFacts::gather()),
     }
 }
 
