@@ -70,15 +70,29 @@ pub enum SpawnError {
 pub enum FindError {
     /// A binary is in none of the places looked in.
     #[error(
-        "cannot find {binary} beside the hil executable{}; build it with `cargo build --release{}`",
-        if dir.as_os_str().is_empty() { String::new() } else { format!(" ({})", dir.display()) },
-        if *binary == "link-proc" { " -p link-proc" } else { "" }
+        "cannot find {binary}{}; {}",
+        if dir.as_os_str().is_empty() { String::new() } else { format!(" in {}", dir.display()) },
+        if *binary == "link-proc" {
+            "build it with `cargo build --release -p link-proc` (or install it: `cargo install --path link-proc`)"
+        } else {
+            "build the workspace with `cargo build --release`, or install with `cargo install --path hil`"
+        }
     )]
     Missing {
         /// The binary's name.
         binary: &'static str,
         /// Where it was looked for.
         dir: PathBuf,
+    },
+    /// No place holds every process binary.
+    #[error(
+        "cannot find the process binaries ({wanted}); looked in: {looked}. Install them beside hil with `cargo install --path hil`, put them on PATH, or set HIL_BIN_DIR"
+    )]
+    NoSet {
+        /// The binaries needed.
+        wanted: String,
+        /// Each place and what it lacked.
+        looked: String,
     },
     /// The launcher's own executable could not be located.
     #[error("locating the hil executable: {0}")]
@@ -106,20 +120,63 @@ pub fn random_run_id() -> u64 {
     u64::from_le_bytes(b) | 1
 }
 
-/// Where the process binaries are: beside the running executable (the recorder's too), or
-/// in `HIL_BIN_DIR` when that is set (a program that embeds the launcher, e.g. a test).
+/// Where the process binaries are: the first place that holds all of them (a run never
+/// mixes binaries of two builds), among `HIL_BIN_DIR` when set (an explicit choice wins
+/// over a search; tests and programs embedding the launcher use it), the directory of the
+/// running executable (a build, or `cargo install`), then each `PATH` entry.
 pub fn binary_dir() -> Result<PathBuf, FindError> {
-    let dir = match std::env::var_os("HIL_BIN_DIR") {
-        Some(d) => PathBuf::from(d),
-        None => {
-            let exe = std::env::current_exe().map_err(FindError::Locate)?;
-            exe.parent().map(Path::to_owned).unwrap_or_default()
-        }
-    };
-    for p in Process::CHAIN.iter().chain(&[Process::Recorder]) {
-        require(&dir, *p)?;
+    let mut places = Vec::new();
+    if let Some(d) = std::env::var_os("HIL_BIN_DIR") {
+        places.push((PathBuf::from(d), "HIL_BIN_DIR"));
     }
-    Ok(dir)
+    match std::env::current_exe() {
+        Ok(exe) => places.push((
+            exe.parent().map(Path::to_owned).unwrap_or_default(),
+            "beside hil",
+        )),
+        Err(e) if places.is_empty() && std::env::var_os("PATH").is_none() => {
+            return Err(FindError::Locate(e));
+        }
+        Err(_) => {}
+    }
+    if let Some(path) = std::env::var_os("PATH") {
+        places.extend(std::env::split_paths(&path).map(|p| (p, "PATH")));
+    }
+    let wanted: Vec<Process> = Process::CHAIN
+        .iter()
+        .chain(&[Process::Recorder])
+        .copied()
+        .collect();
+    let mut looked = Vec::new();
+    for (dir, why) in places {
+        let missing: Vec<&str> = wanted
+            .iter()
+            .map(|p| p.binary())
+            .filter(|b| !dir.join(b).is_file())
+            .collect();
+        if missing.is_empty() {
+            return Ok(dir);
+        }
+        // Name the places that hold some of the set (PATH entries without any are noise).
+        if missing.len() < wanted.len() || why != "PATH" {
+            looked.push(format!(
+                "{} ({why}: no {})",
+                dir.display(),
+                missing.join(", ")
+            ));
+        }
+    }
+    if looked.is_empty() {
+        looked.push("nowhere with any of them".into());
+    }
+    Err(FindError::NoSet {
+        wanted: wanted
+            .iter()
+            .map(|p| p.binary())
+            .collect::<Vec<_>>()
+            .join(", "),
+        looked: looked.join("; "),
+    })
 }
 
 /// Check that `p`'s binary is in `dir` (the link's is built only on request).
