@@ -1,11 +1,10 @@
 //! Maps over two axes: one grid of coloured cells per facet, side by side (e.g. networks
 //! on and off), a colour bar, and each cell's value written in it.
 
-use crate::{FAMILY, Format, RenderError, TITLE_PX, register_font, text, write_png};
+use crate::{FAMILY, TITLE_PX, text};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
-use std::path::Path;
 
 /// How cell values become colours.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,32 +104,15 @@ impl Heatmap {
     }
 }
 
-/// Draw `h` into `path`.
-pub fn render_heatmap(h: &Heatmap, path: &Path, format: Format) -> Result<(), RenderError> {
-    if h.facets.is_empty() || h.x_ticks.is_empty() || h.y_ticks.is_empty() {
-        return Err(RenderError::Empty { path: path.into() });
+impl crate::Drawing for Heatmap {
+    fn size_px(&self) -> (u32, u32) {
+        Heatmap::size_px(self)
     }
-    register_font();
-    let size = h.size_px();
-    let err = |message: String| RenderError::Draw {
-        path: path.into(),
-        message,
-    };
-    match format {
-        Format::Png => {
-            let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
-            {
-                let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
-                draw(h, &root).map_err(err)?;
-                root.present().map_err(|e| err(e.to_string()))?;
-            }
-            write_png(path, size, &rgb).map_err(|e| err(e.to_string()))
-        }
-        Format::Svg => {
-            let root = SVGBackend::new(path, size).into_drawing_area();
-            draw(h, &root).map_err(err)?;
-            root.present().map_err(|e| err(e.to_string()))
-        }
+    fn is_empty(&self) -> bool {
+        self.facets.is_empty() || self.x_ticks.is_empty() || self.y_ticks.is_empty()
+    }
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw(self, root)
     }
 }
 

@@ -10,7 +10,7 @@
 mod heatmap;
 mod html;
 
-pub use heatmap::{ColorScale, Facet, Heatmap, render_heatmap};
+pub use heatmap::{ColorScale, Facet, Heatmap};
 pub use html::{IndexPage, IndexTable, index_html};
 
 use plotters::coord::Shift;
@@ -209,15 +209,37 @@ pub enum RenderError {
     },
 }
 
-/// Draw `figure` into `path` (its extension is not checked: `format` decides).
-pub fn render(figure: &Figure, path: &Path, format: Format) -> Result<(), RenderError> {
-    if figure.panels.is_empty() {
+/// Something this crate draws: a [`Figure`] of panels or a [`Heatmap`].
+pub trait Drawing {
+    /// Size of the drawing [px].
+    fn size_px(&self) -> (u32, u32);
+    /// Nothing to draw (no panel, no cell).
+    fn is_empty(&self) -> bool;
+    /// Draw onto `root`, whatever the backend.
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+impl Drawing for Figure {
+    fn size_px(&self) -> (u32, u32) {
+        Figure::size_px(self)
+    }
+    fn is_empty(&self) -> bool {
+        self.panels.is_empty()
+    }
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw(self, root)
+    }
+}
+
+/// Draw `drawing` into `path` (its extension is not checked: `format` decides).
+pub fn render<D: Drawing>(drawing: &D, path: &Path, format: Format) -> Result<(), RenderError> {
+    if drawing.is_empty() {
         return Err(RenderError::Empty {
             path: path.to_path_buf(),
         });
     }
     register_font();
-    let size = figure.size_px();
+    let size = drawing.size_px();
     let err = |message: String| RenderError::Draw {
         path: path.to_path_buf(),
         message,
@@ -227,14 +249,14 @@ pub fn render(figure: &Figure, path: &Path, format: Format) -> Result<(), Render
             let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
             {
                 let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
-                draw(figure, &root).map_err(err)?;
+                drawing.draw_on(&root).map_err(err)?;
                 root.present().map_err(|e| err(e.to_string()))?;
             }
             write_png(path, size, &rgb).map_err(|e| err(e.to_string()))
         }
         Format::Svg => {
             let root = SVGBackend::new(path, size).into_drawing_area();
-            draw(figure, &root).map_err(err)?;
+            drawing.draw_on(&root).map_err(err)?;
             root.present().map_err(|e| err(e.to_string()))
         }
     }

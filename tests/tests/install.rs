@@ -22,23 +22,34 @@ fn copy(bins: &[&str], to: &Path) {
     }
 }
 
+/// A short `hil run` of `hil` with this `PATH` and `HIL_BIN_DIR` (none: unset).
+fn run_with(
+    hil: &Path,
+    path: &str,
+    bin_dir: Option<&Path>,
+    s: &Scratch,
+    out: &str,
+) -> std::process::Output {
+    let mut c = Command::new(hil);
+    c.args([
+        "run",
+        "--scenario",
+        "case3",
+        "--duration",
+        "1",
+        "--no-record",
+    ])
+    .args(["--out", out, "--ipc-base", &s.ipc_base()])
+    .env("PATH", path);
+    match bin_dir {
+        Some(d) => c.env("HIL_BIN_DIR", d),
+        None => c.env_remove("HIL_BIN_DIR"),
+    };
+    c.output().unwrap()
+}
+
 fn run_from(hil: &Path, path: &str, s: &Scratch, out: &str) -> std::process::Output {
-    Command::new(hil)
-        .args([
-            "run",
-            "--scenario",
-            "case3",
-            "--duration",
-            "1",
-            "--no-record",
-            "--out",
-            out,
-        ])
-        .args(["--ipc-base", &s.ipc_base()])
-        .env_remove("HIL_BIN_DIR")
-        .env("PATH", path)
-        .output()
-        .unwrap()
+    run_with(hil, path, None, s, out)
 }
 
 #[test]
@@ -96,21 +107,12 @@ fn binaries_are_found_beside_hil_then_on_path_and_missing_ones_are_named() {
     assert!(!err.contains("panicked"), "{err}");
 
     // HIL_BIN_DIR, when set, is used.
-    let o = Command::new(alone.join("hil"))
-        .args([
-            "run",
-            "--scenario",
-            "case3",
-            "--duration",
-            "1",
-            "--no-record",
-            "--out",
-            &s.join("env"),
-        ])
-        .args(["--ipc-base", &s.ipc_base()])
-        .env("HIL_BIN_DIR", &on_path)
-        .env("PATH", "/usr/bin:/bin")
-        .output()
-        .unwrap();
+    let o = run_with(
+        &alone.join("hil"),
+        "/usr/bin:/bin",
+        Some(&on_path),
+        &s,
+        &s.join("env"),
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

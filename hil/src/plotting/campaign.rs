@@ -282,25 +282,8 @@ pub fn plot_campaign(
     let mut files = Vec::new();
     let mut page_figs = Vec::new();
     for (name, h) in [("map", &map), ("pass", &pass)] {
-        let mut inline = None;
-        for f in formats {
-            let p = out.join(format!("{name}.{}", f.extension()));
-            plot::render_heatmap(h, &p, *f)?;
-            if inline.is_none() || *f == Format::Png {
-                inline = Some(p.clone());
-            }
-            files.push(p);
-        }
-        if let Some(p) = inline {
-            let bytes = std::fs::read(&p).map_err(|source| PlotError::Write {
-                path: p.clone(),
-                source,
-            })?;
-            let file = p
-                .file_name()
-                .map(|f| f.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            page_figs.push((h.title.clone(), file, bytes));
+        if let Some(f) = super::write_figure(h, name, &h.title, out, formats, &mut files)? {
+            page_figs.push(f);
         }
     }
     let summary: Option<campaign::CampaignSummary> =

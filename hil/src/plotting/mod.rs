@@ -81,26 +81,8 @@ pub fn plot_runs(
             });
             continue;
         };
-        let mut inline = None;
-        for format in formats {
-            let path = out.join(format!("{name}.{}", format.extension()));
-            plot::render(&fig, &path, *format)?;
-            // The page inlines the PNG when there is one (smaller than a dense SVG).
-            if inline.is_none() || *format == Format::Png {
-                inline = Some(path.clone());
-            }
-            written.files.push(path);
-        }
-        if let Some(p) = inline {
-            let bytes = std::fs::read(&p).map_err(|source| PlotError::Write {
-                path: p.clone(),
-                source,
-            })?;
-            let file = p
-                .file_name()
-                .map(|f| f.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            page_figures.push((caption.to_string(), file, bytes));
+        if let Some(f) = write_figure(&fig, name, caption, out, formats, &mut written.files)? {
+            page_figures.push(f);
         }
     }
     let page = IndexPage {
@@ -128,6 +110,38 @@ pub fn plot_runs(
     })?;
     written.files.push(index);
     Ok(written)
+}
+
+/// Draw `d` as `out/NAME.EXT` in each format (adding the files to `files`); the page's
+/// copy `(caption, file name, bytes)`: the PNG when there is one (smaller than a dense
+/// SVG), else the SVG.
+pub(crate) fn write_figure<D: plot::Drawing>(
+    d: &D,
+    name: &str,
+    caption: &str,
+    out: &Path,
+    formats: &[Format],
+    files: &mut Vec<PathBuf>,
+) -> Result<Option<(String, String, Vec<u8>)>, PlotError> {
+    let mut inline = None;
+    for format in formats {
+        let path = out.join(format!("{name}.{}", format.extension()));
+        plot::render(d, &path, *format)?;
+        if inline.is_none() || *format == Format::Png {
+            inline = Some(path.clone());
+        }
+        files.push(path);
+    }
+    let Some(p) = inline else { return Ok(None) };
+    let bytes = std::fs::read(&p).map_err(|source| PlotError::Write {
+        path: p.clone(),
+        source,
+    })?;
+    let file = p
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok(Some((caption.to_string(), file, bytes)))
 }
 
 fn digest(s: &Summary) -> String {
