@@ -73,17 +73,7 @@ impl Campaign {
             what,
             error: Box::new(error),
         };
-        let source = if scenario::BUILTIN.iter().any(|(n, _)| *n == spec.base) {
-            Source::Builtin(spec.base.clone())
-        } else {
-            let p = Path::new(&spec.base);
-            let dir = file.parent().unwrap_or(Path::new("."));
-            Source::File(if p.is_absolute() {
-                p.into()
-            } else {
-                dir.join(p)
-            })
-        };
+        let source = Source::named(&spec.base, file);
         let mut fixed = Vec::new();
         for (path, value) in &spec.set {
             fixed.push(

@@ -306,13 +306,12 @@ impl CampaignSpec {
                 ));
             }
         }
-        let r = Rule::parse(&self.pass).map_err(|m| invalid("pass".into(), m))?;
+        Rule::parse(&self.pass).map_err(|m| invalid("pass".into(), m))?;
         if let Some(w) = &self.worst
             && !rule::is_metric(w)
         {
             return Err(invalid("worst".into(), format!("unknown metric `{w}`")));
         }
-        let _ = r;
         let total = self.total_runs();
         if total == 0 || total > MAX_RUNS {
             return Err(invalid(

@@ -134,6 +134,21 @@ pub enum Source {
 }
 
 impl Source {
+    /// What a `base = "..."` names: a built-in scenario, else a file path, relative to the
+    /// directory of `relative_to` (the file that names it).
+    pub fn named(name: &str, relative_to: &Path) -> Self {
+        if BUILTIN.iter().any(|(n, _)| *n == name) {
+            return Source::Builtin(name.to_string());
+        }
+        let p = Path::new(name);
+        let dir = relative_to.parent().unwrap_or(Path::new("."));
+        Source::File(if p.is_absolute() {
+            p.into()
+        } else {
+            dir.join(p)
+        })
+    }
+
     fn describe(&self) -> String {
         match self {
             Source::Builtin(n) => format!("scenarios/{n}.toml"),
@@ -212,17 +227,7 @@ pub(crate) fn resolved_text(
             "more than {MAX_BASE_DEPTH} bases in a chain (a cycle?)"
         )));
     }
-    let base_source = if BUILTIN.iter().any(|(n, _)| *n == name) {
-        Source::Builtin(name)
-    } else {
-        let p = Path::new(&name);
-        let dir = file.parent().unwrap_or(Path::new("."));
-        Source::File(if p.is_absolute() {
-            p.into()
-        } else {
-            dir.join(p)
-        })
-    };
+    let base_source = Source::named(&name, file);
     let (mut merged, mut chain) = resolved_table(&base_source, depth + 1)?;
     merge(&mut merged, table);
     chain.insert(0, describe.to_string());

@@ -177,6 +177,23 @@ pub fn check_recording(run_dir: &str, flags: &[&str]) -> serde_json::Value {
     serde_json::from_str(text.trim()).expect("check_recording.py prints JSON")
 }
 
+/// Run `scripts/check_figures.py` on a figures directory (PNGs decoded with Pillow, SVGs
+/// parsed as XML); panics with its message when a file does not decode.
+pub fn check_figures(dir: &str) -> serde_json::Value {
+    let out = Command::new(python())
+        .arg(script("check_figures.py"))
+        .arg(dir)
+        .output()
+        .expect("run check_figures.py");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "check_figures.py {dir}: {text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_str(text.trim()).expect("check_figures.py prints JSON")
+}
+
 /// The trajectory digest `hil sim` gives for a built-in scenario (no recording).
 pub fn sim_digest(s: &Scratch, scenario: &str) -> String {
     let out = s.join(&format!("sim-{scenario}"));

@@ -7,22 +7,6 @@ use hil_tests::*;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-/// `scripts/check_figures.py` on a figures directory.
-fn figures(dir: &str) -> serde_json::Value {
-    let out = Command::new(python())
-        .arg(script("check_figures.py"))
-        .arg(dir)
-        .output()
-        .expect("run check_figures.py");
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "check_figures.py {dir}: {text}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_str(text.trim()).expect("check_figures.py prints JSON")
-}
-
 fn names(v: &serde_json::Value) -> Vec<String> {
     let mut n: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
     n.sort();
@@ -84,7 +68,7 @@ fn sim_figures_decode_and_name_every_run() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(stdout.contains("figure left out: latency"), "{stdout}");
-    let v = figures(&format!("{out}/figures"));
+    let v = check_figures(&format!("{out}/figures"));
     assert_eq!(
         names(&v),
         [
@@ -155,7 +139,7 @@ fn run_figures_include_latency() {
     let figs = s.join("figs");
     let o = run_hil(&["plot", &out, "--out", &figs, "--format", "svg"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v = figures(&figs);
+    let v = check_figures(&figs);
     assert_eq!(
         names(&v),
         [
@@ -222,13 +206,13 @@ fn an_aborted_run_plots_up_to_where_it_stopped() {
     assert!(run.frames > 0 && run.frames < 20_000, "{}", run.frames);
     let o = run_hil(&["plot", &out, "--format", "png"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v = figures(&format!("{out}/figures"));
+    let v = check_figures(&format!("{out}/figures"));
     // Two distributions, the p99 timeline and the misses timeline.
     assert_png(&v, "latency.png", 1200, 1240);
     assert_png(&v, "tracking.png", 1200, 880);
     let o = run_hil(&["plot", &out, "--format", "svg", "--out", &s.join("svg")]);
     assert!(o.status.success());
-    let v = figures(&s.join("svg"));
+    let v = check_figures(&s.join("svg"));
     let text = svg_text(&v, "tracking.svg");
     assert!(
         text.iter().any(|t| t.contains("aborted at")),

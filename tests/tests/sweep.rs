@@ -229,7 +229,7 @@ fn a_campaign_runs_replays_shards_and_resumes_to_the_same_rows() {
         "--facet",
         "controller.nn",
     ]));
-    let v = figures_of(&format!("{whole}/figures"));
+    let v = check_figures(&format!("{whole}/figures"));
     for f in ["map.png", "pass.png"] {
         assert_eq!(v[f]["format"], "PNG", "{f}: {}", v[f]);
         assert!(v[f]["colours"].as_u64().unwrap() > 20, "{f}");
@@ -282,20 +282,6 @@ fn a_campaign_runs_replays_shards_and_resumes_to_the_same_rows() {
         std::fs::read_to_string(format!("{resumed}/runs.csv")).unwrap(),
         text
     );
-}
-
-fn figures_of(dir: &str) -> serde_json::Value {
-    let out = std::process::Command::new(python())
-        .arg(script("check_figures.py"))
-        .arg(dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// Split a printed command line (single quotes only, as `hil sweep --only` quotes).
