@@ -13,6 +13,9 @@ pub struct Network {
     /// The initial draws, for the weight change the instruments report.
     v0: DMatrix<f64>,
     w0: OMatrix<f64, Dyn, U3>,
+    /// Their Frobenius norms, computed once.
+    v0_norm: f64,
+    w0_norm: f64,
     scale: DVector<f64>,
     /// The output the law uses, low-passed (`output_lowpass`).
     smoothed: Option<Vector3<f64>>,
@@ -75,6 +78,8 @@ impl Network {
             DVector::from_column_slice(&p.input_scale)
         };
         Self {
+            v0_norm: sum_sq(v.as_slice()).sqrt(),
+            w0_norm: sum_sq(w.as_slice()).sqrt(),
             v0: v.clone(),
             w0: w.clone(),
             v,
@@ -149,31 +154,16 @@ impl Network {
         let n = self.passes.max(1) as f64;
         let units = self.unit_m2.len().max(1) as f64;
         let sd_steps = self.unit_m2.iter().map(|m2| (m2 / n).sqrt()).sum::<f64>() / units;
-        let rel = |d: f64, a: f64, b: f64| {
-            let m = a.max(b);
-            if m > 0.0 { d / m } else { 0.0 }
-        };
-        // Element by element: a matrix difference would allocate on every step.
-        let dist = |a: &[f64], b: &[f64]| {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (x - y) * (x - y))
-                .sum::<f64>()
-                .sqrt()
+        let rel = |x: &[f64], x0: &[f64], norm0: f64| {
+            let (norm_sq, dist_sq) = norm_and_distance_sq(x, x0);
+            let m = norm0.max(norm_sq.sqrt());
+            if m > 0.0 { dist_sq.sqrt() / m } else { 0.0 }
         };
         Instruments {
             hidden_sd_units: self.sd_units,
             hidden_sd_steps: sd_steps,
-            w_change_rel: rel(
-                dist(self.w.as_slice(), self.w0.as_slice()),
-                self.w0.norm(),
-                self.w.norm(),
-            ),
-            v_change_rel: rel(
-                dist(self.v.as_slice(), self.v0.as_slice()),
-                self.v0.norm(),
-                self.v.norm(),
-            ),
+            w_change_rel: rel(self.w.as_slice(), self.w0.as_slice(), self.w0_norm),
+            v_change_rel: rel(self.v.as_slice(), self.v0.as_slice(), self.v0_norm),
         }
     }
 
@@ -221,6 +211,8 @@ impl Network {
         self.w.copy_from_slice(&l.w);
         self.v0.copy_from(&self.v);
         self.w0.copy_from(&self.w);
+        self.v0_norm = sum_sq(self.v0.as_slice()).sqrt();
+        self.w0_norm = sum_sq(self.w0.as_slice()).sqrt();
         Ok(())
     }
 
@@ -267,15 +259,52 @@ impl Network {
         true
     }
 
-    /// Frobenius norm of W.
+    /// Frobenius norm of W (for the record: four partial sums, not nalgebra's order).
     pub fn w_norm(&self) -> f64 {
-        self.w.norm()
+        sum_sq(self.w.as_slice()).sqrt()
     }
 
-    /// Frobenius norm of V.
+    /// Frobenius norm of V (for the record, as [`Network::w_norm`]).
     pub fn v_norm(&self) -> f64 {
-        self.v.norm()
+        sum_sq(self.v.as_slice()).sqrt()
     }
+}
+
+/// Sum of squares in four independent partial sums: the instruments and norms run over
+/// every weight on every controller step, and one serial sum was a quarter of the
+/// controller's step time (measured with perf). Telemetry only: the law's own norms (the
+/// weight bounds) stay nalgebra's.
+fn sum_sq(x: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let mut chunks = x.chunks_exact(4);
+    for c in &mut chunks {
+        for (a, v) in acc.iter_mut().zip(c) {
+            *a += v * v;
+        }
+    }
+    let tail: f64 = chunks.remainder().iter().map(|v| v * v).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// `(|x|^2, |x - x0|^2)` in one pass, four partial sums each.
+fn norm_and_distance_sq(x: &[f64], x0: &[f64]) -> (f64, f64) {
+    let (mut n, mut d) = ([0.0; 4], [0.0; 4]);
+    let (mut cx, mut c0) = (x.chunks_exact(4), x0.chunks_exact(4));
+    for (a, b) in (&mut cx).zip(&mut c0) {
+        for i in 0..4 {
+            n[i] += a[i] * a[i];
+            d[i] += (a[i] - b[i]) * (a[i] - b[i]);
+        }
+    }
+    let (mut tn, mut td) = (0.0, 0.0);
+    for (a, b) in cx.remainder().iter().zip(c0.remainder()) {
+        tn += a * a;
+        td += (a - b) * (a - b);
+    }
+    (
+        (n[0] + n[1]) + (n[2] + n[3]) + tn,
+        (d[0] + d[1]) + (d[2] + d[3]) + td,
+    )
 }
 
 /// What [`Network::instruments`] reports.

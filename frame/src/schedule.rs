@@ -36,6 +36,8 @@ pub struct Schedule {
     pub deadline_budget_ns: u64,
     /// Who fills the controller slot.
     pub controller: ControllerSlot,
+    /// `pipeline.batch_wakeups`: see [`Schedule::batches_wakeups`].
+    pub batch_wakeups: bool,
 }
 
 impl Schedule {
@@ -50,6 +52,7 @@ impl Schedule {
             deadline_budget_ns: ((period_s * 1e9) - scenario.pipeline.plant_budget_us * 1e3)
                 .max(0.0) as u64,
             controller: scenario.pipeline.controller,
+            batch_wakeups: scenario.pipeline.batch_wakeups,
         }
     }
 
@@ -96,6 +99,16 @@ impl Schedule {
     /// remote controller: controller frames only).
     pub fn measurement_to_controller(&self, k: u64) -> bool {
         self.consumes(Process::Controller, k)
+    }
+
+    /// Whether a stage wakes its subscribers once per batch (just before it sleeps on its
+    /// own input) instead of once per sample: in lockstep, where nobody downstream waits
+    /// on a frame that the stage will not wait after (the plant publishes ten states while
+    /// the positions are queued; the sensor is woken when the plant stops for the
+    /// controller frame's chain). In real time every sample wakes its receiver, so that
+    /// every hop is measured every frame.
+    pub fn batches_wakeups(&self) -> bool {
+        self.mode == Mode::Lockstep && self.batch_wakeups
     }
 
     /// Whether `stage` publishes a sample for frame `k`.

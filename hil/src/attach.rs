@@ -103,7 +103,8 @@ pub fn write(
         }
         .into(),
         wakeup: match s.pipeline.wait {
-            scenario::WaitStrategy::Event => "event",
+            // A spinning stage still notifies: to an attached process it is an event run.
+            scenario::WaitStrategy::Event | scenario::WaitStrategy::Spin => "event",
             scenario::WaitStrategy::Poll => "poll",
         }
         .into(),

@@ -100,8 +100,14 @@ pub mod qos {
     /// run never waits on them for long and a real-time run rides out a 1 s stall.
     pub const MAX_BUFFER: usize = 2048;
     /// Queue of a process in the frame chain (it consumes every frame at once). Holds a
-    /// controller period of positions, which the lockstep actuator publishes ahead.
-    pub const CHAIN_BUFFER: usize = 16;
+    /// controller period of positions, which the lockstep actuator publishes ahead, and
+    /// twice the samples a lockstep publisher may leave unwoken ([`MAX_UNWOKEN`]).
+    pub const CHAIN_BUFFER: usize = 64;
+    /// Samples a publisher may send without waking its subscribers ([`crate::Pub::send_deferred`]):
+    /// lockstep wakes a stage once per batch, and a subscriber with a queue of
+    /// [`CHAIN_BUFFER`] can never fill up while it sleeps (a lossless publisher would wait on
+    /// it for ever). Covers a controller period of up to 32 base frames in one wake-up.
+    pub const MAX_UNWOKEN: usize = CHAIN_BUFFER / 2;
     /// Subscribers per topic: the next stage, the launcher, the recorder, and spares.
     pub const MAX_SUBSCRIBERS: usize = 6;
     /// Publishers per topic: one owner (the stats topic has one per process).
@@ -245,6 +251,7 @@ impl Endpoint {
         Ok(Pub {
             publisher,
             notifier: (self.wakeup == Wakeup::Event).then_some(notifier),
+            unwoken: std::cell::Cell::new(0),
             run_id: self.domain.run_id(),
             topic,
             counts: Box::new(move || {
@@ -311,6 +318,8 @@ impl Endpoint {
 pub struct Pub<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Option<Notifier<ipc::Service>>,
+    /// Samples sent since the last wake-up.
+    unwoken: std::cell::Cell<usize>,
     run_id: u64,
     topic: Topic,
     counts: Box<dyn Fn() -> (usize, usize)>,
@@ -319,6 +328,11 @@ pub struct Pub<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
 impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Pub<T> {
     /// Send a value as it is, then wake the subscribers.
     pub fn send_raw(&self, value: T) -> Result<(), IpcError> {
+        self.deliver(value)?;
+        self.notify()
+    }
+
+    fn deliver(&self, value: T) -> Result<(), IpcError> {
         let sample = self
             .publisher
             .loan_uninit()
@@ -327,11 +341,31 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Pub<T> {
             .write_payload(value)
             .send()
             .map_err(|e| send_err("send", self.topic.service(), e))?;
+        Ok(())
+    }
+
+    fn notify(&self) -> Result<(), IpcError> {
+        self.unwoken.set(0);
         if let Some(n) = &self.notifier {
             n.notify()
                 .map_err(|e| send_err("notify", self.topic.event(), e))?;
         }
         Ok(())
+    }
+
+    /// Wake the subscribers if a sample was sent since the last wake-up. A lockstep stage
+    /// calls it just before it sleeps on its own input: its subscriber then wakes once per
+    /// batch, when there is a batch, instead of once per sample.
+    pub fn wake(&self) -> Result<(), IpcError> {
+        if self.unwoken.get() > 0 {
+            self.notify()?;
+        }
+        Ok(())
+    }
+
+    /// Samples sent and not yet woken for.
+    pub fn unwoken(&self) -> usize {
+        self.unwoken.get()
     }
 
     /// Publishers and subscribers connected to the topic right now.
@@ -352,6 +386,31 @@ impl<T: Sample> Pub<T> {
             publish_ns: now,
         };
         self.send_raw(value)?;
+        Ok(now)
+    }
+
+    /// [`Pub::send`] without the wake-up: the sample is queued at once, and the subscribers
+    /// are woken by the next [`Pub::wake`] (or after [`qos::MAX_UNWOKEN`] samples, so that
+    /// no queue of [`qos::CHAIN_BUFFER`] fills while its owner sleeps). Returns the publish
+    /// time [ns].
+    pub fn send_deferred(
+        &self,
+        mut value: T,
+        frame: u64,
+        sim_time_s: f64,
+    ) -> Result<u64, IpcError> {
+        let now = clock::monotonic_ns();
+        *value.header_mut() = Header {
+            run_id: self.run_id,
+            frame,
+            sim_time_s,
+            publish_ns: now,
+        };
+        self.deliver(value)?;
+        self.unwoken.set(self.unwoken.get() + 1);
+        if self.unwoken.get() >= qos::MAX_UNWOKEN {
+            self.notify()?;
+        }
         Ok(now)
     }
 }

@@ -166,6 +166,18 @@ pub struct Assembler {
     last_miss: Option<Miss>,
 }
 
+/// Remove the entries of frames up to `k` from the front: O(log n) per frame rebuilt,
+/// where a `retain` over the map made a batch of n frames cost O(n^2) (the recorder spent
+/// half its time there when it caught up with a lockstep run).
+fn drop_through<V>(map: &mut BTreeMap<u64, V>, k: u64) {
+    while let Some(e) = map.first_entry() {
+        if *e.key() > k {
+            break;
+        }
+        e.remove();
+    }
+}
+
 impl Assembler {
     /// An assembler for a run of `schedule`: commands every `command_step` frames, misses
     /// explained against the frame's deadline budget.
@@ -319,8 +331,8 @@ impl Assembler {
         self.last_command = Some(c);
         self.states.remove(&k);
         self.release_command(k);
-        self.measurements.retain(|f, _| *f > k);
-        self.surfaces.retain(|f, _| *f > k);
+        drop_through(&mut self.measurements, k);
+        drop_through(&mut self.surfaces, k);
         self.next += 1;
         let published_ns = s.header.publish_ns;
         Next::Frame(

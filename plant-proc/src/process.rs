@@ -55,6 +55,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     ctx.enter_realtime();
     let t0 = ctx.wait_start()?;
     let watchdog = ctx.watchdog();
+    let batched = schedule.batches_wakeups();
 
     let mut digest = TrajectoryDigest::new();
     let mut prev = PrevFrame::default();
@@ -74,11 +75,15 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         max_wake_late = max_wake_late.max(wake_late_ns);
         digest.push(plant.state());
         let sample = state_sample(&plant, &applied, &prev, wake_late_ns, misses, &inbox, 0);
-        let published = out.send(sample, k, plant.time_s())?;
+        let published = if batched {
+            out.send_deferred(sample, k, plant.time_s())?
+        } else {
+            out.send(sample, k, plant.time_s())?
+        };
 
         let deadline =
             (mode == Mode::Realtime).then(|| t0 + k * dt_ns + schedule.deadline_budget_ns);
-        let got = inbox.next(k, deadline, watchdog)?;
+        let got = inbox.next_or_wake(k, deadline, watchdog, || out.wake())?;
         prev = match got {
             Some(r) if r.sample.header.frame == k && !r.is_final() => {
                 applied = Control::from_array(r.sample.positions);

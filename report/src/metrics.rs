@@ -621,3 +621,101 @@ impl<W: std::io::Write> TrajectoryWriter<W> {
         Ok(self.out)
     }
 }
+
+/// A [`TrajectoryWriter`] on a thread of its own: the frames go over in batches, and the
+/// formatting (shortest round-trip decimals, ~40 % of `hil sim`'s time on one core) runs
+/// beside the simulation instead of inside it. Batches are recycled, so after the first
+/// few nothing is allocated per frame. Nothing is dropped: a full queue makes `push` wait.
+pub struct BackgroundTrajectory<W: std::io::Write + Send + 'static> {
+    batch: Vec<FrameRecord>,
+    full: Option<std::sync::mpsc::SyncSender<Vec<FrameRecord>>>,
+    empty: std::sync::mpsc::Receiver<Vec<FrameRecord>>,
+    thread: Option<std::thread::JoinHandle<std::io::Result<W>>>,
+}
+
+/// Frames per batch handed to the writer thread.
+const BATCH_FRAMES: usize = 512;
+/// Batches in circulation: the simulation runs at most this far ahead of the writer.
+const BATCHES: usize = 4;
+
+impl<W: std::io::Write + Send + 'static> BackgroundTrajectory<W> {
+    /// Start the thread and write the header (as [`TrajectoryWriter::new`]).
+    pub fn new(out: W, dt_s: f64, initial_reference: [f64; 3]) -> std::io::Result<Self> {
+        let mut writer = TrajectoryWriter::new(out, dt_s, initial_reference)?;
+        let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<Vec<FrameRecord>>(BATCHES);
+        let (empty_tx, empty_rx) = std::sync::mpsc::channel();
+        for _ in 0..BATCHES {
+            let _ = empty_tx.send(Vec::with_capacity(BATCH_FRAMES));
+        }
+        let thread = std::thread::Builder::new()
+            .name("trajectory.csv".into())
+            .spawn(move || {
+                for mut batch in full_rx {
+                    for r in &batch {
+                        writer.push(r)?;
+                    }
+                    batch.clear();
+                    // The other side may have finished: then the batch is just freed.
+                    let _ = empty_tx.send(batch);
+                }
+                writer.finish()
+            })?;
+        let batch = empty_rx.recv().unwrap_or_default();
+        Ok(Self {
+            batch,
+            full: Some(full_tx),
+            empty: empty_rx,
+            thread: Some(thread),
+        })
+    }
+
+    /// Append frame k. An error is the writer thread's (a full disk): it stopped, and the
+    /// error is its own.
+    pub fn push(&mut self, r: &FrameRecord) -> std::io::Result<()> {
+        self.batch.push(*r);
+        if self.batch.len() >= BATCH_FRAMES {
+            self.hand_over()?;
+        }
+        Ok(())
+    }
+
+    fn hand_over(&mut self) -> std::io::Result<()> {
+        let batch = std::mem::take(&mut self.batch);
+        let sent = self.full.as_ref().map(|tx| tx.send(batch));
+        // The next batch is one the writer has emptied: waiting for it when the writer is
+        // behind keeps the memory bounded, and a fresh 350 KB batch per 512 frames (page
+        // faults, zeroing) cost more than the formatting it saved.
+        match (sent, self.empty.recv()) {
+            (Some(Ok(())), Ok(next)) => {
+                self.batch = next;
+                Ok(())
+            }
+            // The thread ended early: its result says why.
+            _ => Err(self
+                .join()
+                .err()
+                .unwrap_or_else(|| std::io::Error::other("the trajectory writer stopped"))),
+        }
+    }
+
+    fn join(&mut self) -> std::io::Result<W> {
+        self.full = None;
+        match self.thread.take().map(|t| t.join()) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(std::io::Error::other(
+                "the trajectory writer thread panicked",
+            )),
+            None => Err(std::io::Error::other(
+                "the trajectory writer already finished",
+            )),
+        }
+    }
+
+    /// Write what is left, flush, and return the writer.
+    pub fn finish(mut self) -> std::io::Result<W> {
+        if !self.batch.is_empty() {
+            self.hand_over()?;
+        }
+        self.join()
+    }
+}

@@ -65,10 +65,11 @@ pub fn drive<S: Shell>(
     ctx.enter_realtime();
     ctx.wait_start()?;
     let watchdog = ctx.watchdog();
+    let batched = schedule.batches_wakeups();
     let mut frame = 0u64;
     loop {
         let (k, hop_ns) = if schedule.consumes(role, frame) {
-            let Some(r) = inbox.next(frame, None, watchdog)? else {
+            let Some(r) = inbox.next_or_wake(frame, None, watchdog, || out.wake())? else {
                 continue;
             };
             let k = r.sample.header().frame;
@@ -100,7 +101,11 @@ pub fn drive<S: Shell>(
             inbox.counters.rejected() as u32,
         );
         if schedule.publishes(role, k) {
-            out.send(sample, k, k as f64 * dt)?;
+            if batched {
+                out.send_deferred(sample, k, k as f64 * dt)?;
+            } else {
+                out.send(sample, k, k as f64 * dt)?;
+            }
         }
         last = sample;
         frame = k + 1;

@@ -39,6 +39,9 @@ pub enum WaitError {
     Ipc(String),
 }
 
+/// Waits a stage sleeps through without spinning after a spin that came up empty.
+const SPIN_PROBE: u32 = 16;
+
 /// Counters of rejected and discarded input.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct InboxCounters {
@@ -88,6 +91,10 @@ pub struct Inbox<T: Sample> {
     run_id: u64,
     strict_order: bool,
     poll: bool,
+    /// Spin this long before sleeping (0: never) [ns].
+    spin_ns: u64,
+    /// Waits left before the next spin probe when the last wait outlasted the spin.
+    skip_spins: u32,
     what: &'static str,
     /// Counters so far.
     pub counters: InboxCounters,
@@ -108,9 +115,45 @@ impl<T: Sample> Inbox<T> {
             run_id,
             strict_order,
             poll,
+            spin_ns: 0,
+            skip_spins: 0,
             what,
             counters: InboxCounters::default(),
         }
+    }
+
+    /// Spin up to `spin_ns` on the queue before sleeping on the event (`wait = "spin"`).
+    pub fn with_spin(mut self, spin_ns: u64) -> Self {
+        self.spin_ns = spin_ns;
+        self
+    }
+
+    /// Spin on the queue up to the spin budget, unless a recent wait showed the budget too
+    /// short: then sleep at once, and probe again every [`SPIN_PROBE`]th wait.
+    fn spin(&mut self, expected: u64) -> Result<Option<Received<T>>, WaitError> {
+        if self.spin_ns == 0 {
+            return Ok(None);
+        }
+        if self.skip_spins > 0 {
+            self.skip_spins -= 1;
+            return Ok(None);
+        }
+        let until = clock::monotonic_ns() + self.spin_ns;
+        while clock::monotonic_ns() < until {
+            if let Some(sample) = self
+                .sub
+                .try_recv()
+                .map_err(|e| WaitError::Ipc(e.to_string()))?
+            {
+                let recv_ns = clock::monotonic_ns();
+                if let Some(r) = self.check(sample, expected, recv_ns)? {
+                    return Ok(Some(r));
+                }
+            }
+            std::hint::spin_loop();
+        }
+        self.skip_spins = SPIN_PROBE;
+        Ok(None)
     }
 
     /// Publishers and subscribers of its topic right now.
@@ -127,7 +170,21 @@ impl<T: Sample> Inbox<T> {
         deadline_ns: Option<u64>,
         watchdog: Duration,
     ) -> Result<Option<Received<T>>, WaitError> {
+        self.next_or_wake(expected, deadline_ns, watchdog, || Ok(()))
+    }
+
+    /// [`Inbox::next`], calling `before_sleep` each time the sample is not there yet and
+    /// the process is about to sleep for it: where a lockstep stage wakes its own
+    /// subscribers ([`ipc::Pub::wake`]), so that they wake once per batch.
+    pub fn next_or_wake(
+        &mut self,
+        expected: u64,
+        deadline_ns: Option<u64>,
+        watchdog: Duration,
+        mut before_sleep: impl FnMut() -> Result<(), ipc::IpcError>,
+    ) -> Result<Option<Received<T>>, WaitError> {
         let started = Instant::now();
+        let mut spun = false;
         loop {
             while let Some(sample) = self
                 .sub
@@ -157,6 +214,14 @@ impl<T: Sample> Inbox<T> {
                     Duration::from_millis(50)
                 }
             };
+            before_sleep().map_err(|e| WaitError::Ipc(e.to_string()))?;
+            if !spun {
+                spun = true;
+                if let Some(r) = self.spin(expected)? {
+                    return Ok(Some(r));
+                }
+                continue;
+            }
             if self.poll {
                 // SAFETY: sched_yield has no preconditions.
                 unsafe { libc::sched_yield() };

@@ -143,13 +143,18 @@ impl Ctx {
             .endpoint
             .subscriber::<T>(topic, ipc::qos::CHAIN_BUFFER)?;
         let p = &self.scenario.pipeline;
+        let spin_ns = match p.wait {
+            scenario::WaitStrategy::Spin => (p.spin_wait_us * 1e3).round() as u64,
+            _ => 0,
+        };
         Ok(Inbox::new(
             sub,
             self.endpoint.domain().run_id(),
             p.mode == Mode::Lockstep,
             p.wait == scenario::WaitStrategy::Poll,
             what,
-        ))
+        )
+        .with_spin(spin_ns))
     }
 
     /// Wait for the launcher's START; returns its t0 [ns].
@@ -349,7 +354,7 @@ pub fn delivery(s: &Scenario) -> Delivery {
 /// The run's wake-up policy.
 pub fn wakeup(s: &Scenario) -> ipc::Wakeup {
     match s.pipeline.wait {
-        scenario::WaitStrategy::Event => ipc::Wakeup::Event,
+        scenario::WaitStrategy::Event | scenario::WaitStrategy::Spin => ipc::Wakeup::Event,
         scenario::WaitStrategy::Poll => ipc::Wakeup::Poll,
     }
 }

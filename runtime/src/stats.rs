@@ -85,12 +85,13 @@ impl LiveStats {
         })
     }
 
-    /// Record a value of line `i` [ns].
+    /// Record a value of line `i` [ns]. Into the interval's histogram only: the run's total
+    /// takes the interval at each tick, so a frame touches one 200 KB histogram per line,
+    /// not two (on a core shared by the chain, each was a cache miss).
     #[inline]
     pub fn record(&mut self, i: usize, ns: u64) {
         if let Some(l) = self.lines.get_mut(i) {
             l.interval.saturating_record(ns.max(1));
-            l.total.saturating_record(ns.max(1));
         }
     }
 
@@ -132,6 +133,9 @@ impl LiveStats {
             ..ProcessStats::default()
         };
         for (slot, l) in s.lines.iter_mut().zip(self.lines.iter_mut()) {
+            // Same bounds on both sides, so this cannot fail; were it to, the total would
+            // only lack this interval.
+            let _ = l.total.add(&l.interval);
             let (p50, p99, p999) = quantiles(&l.interval);
             let (_, total_p99, _) = quantiles(&l.total);
             *slot = StatLine {

@@ -24,6 +24,11 @@ pub enum WaitStrategy {
     /// Poll the queue, yielding the CPU between polls (lockstep only: a measurement and
     /// throughput option that trades CPU for hop latency).
     Poll,
+    /// Spin on the queue for up to `pipeline.spin_wait_us`, then sleep on the event
+    /// (lockstep only). Adaptive: a stage whose last wait outlasted the spin sleeps at once
+    /// (probing again every 16th wait), so only the short waits spin. Pays only when the
+    /// stages have cores of their own.
+    Spin,
 }
 
 /// One value per process of the frame chain.
@@ -203,6 +208,14 @@ pub struct Pipeline {
     /// How the chain's processes wait for input.
     #[serde(default)]
     pub wait: WaitStrategy,
+    /// With `wait = "spin"`: the longest a stage spins before it sleeps [us], (0, 1000].
+    #[serde(default = "default_spin_wait")]
+    pub spin_wait_us: f64,
+    /// Lockstep: a stage wakes the next one once per batch, just before it sleeps itself,
+    /// instead of once per sample (`false` for the per-sample comparison in
+    /// `hil bench pipeline`). Real time always wakes per sample.
+    #[serde(default = "yes")]
+    pub batch_wakeups: bool,
     /// Deadline misses allowed for a passing verdict.
     #[serde(default)]
     pub max_misses: u64,
@@ -364,6 +377,9 @@ fn default_abort_misses() -> u64 {
 fn default_budget() -> f64 {
     100.0
 }
+fn default_spin_wait() -> f64 {
+    50.0
+}
 fn default_watchdog() -> f64 {
     5.0
 }
@@ -376,6 +392,8 @@ impl Default for Pipeline {
         Self {
             mode: Mode::Lockstep,
             wait: WaitStrategy::Event,
+            spin_wait_us: default_spin_wait(),
+            batch_wakeups: true,
             max_misses: 0,
             abort_after_consecutive_misses: default_abort_misses(),
             plant_budget_us: default_budget(),

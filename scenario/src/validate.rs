@@ -399,6 +399,18 @@ impl Scenario {
                 "\"poll\" is allowed in lockstep only: polling SCHED_FIFO processes on a shared core starve each other",
             ));
         }
+        if p.wait == WaitStrategy::Spin && p.mode == Mode::Realtime {
+            return Err(err(
+                "pipeline.wait",
+                "\"spin\"",
+                "\"spin\" is allowed in lockstep only: a spinning SCHED_FIFO process holds the core its producer needs",
+            ));
+        }
+        num(
+            "pipeline.spin_wait_us",
+            p.spin_wait_us,
+            left_open(0.0, 1000.0),
+        )?;
         let frame_us = dt * 1e6;
         let below_frame = Range {
             lo: 0.0,

@@ -7,7 +7,7 @@ use actuator_proc::Actuator;
 use controller_proc::Controller;
 use frame::{Chain, FrameRecord, Schedule};
 use plant_proc::{Plant, PlantError};
-use report::metrics::{FlightMetrics, FlightSummary, TrajectoryWriter};
+use report::metrics::{BackgroundTrajectory, FlightMetrics, FlightSummary};
 use scenario::Scenario;
 use sensor_proc::Sensor;
 use std::time::Instant;
@@ -91,7 +91,7 @@ pub fn simulate(
 }
 
 /// Run a scenario and write `trajectory.csv` to `csv`.
-pub fn simulate_to_csv<W: std::io::Write>(
+pub fn simulate_to_csv<W: std::io::Write + Send + 'static>(
     scenario: &Scenario,
     csv: W,
 ) -> Result<(SimOutcome, W), SimError> {
@@ -99,18 +99,23 @@ pub fn simulate_to_csv<W: std::io::Write>(
 }
 
 /// [`simulate_to_csv`], also handing every frame to `also` (e.g. a recorder).
-pub fn simulate_to_csv_and<W: std::io::Write>(
+pub fn simulate_to_csv_and<W: std::io::Write + Send + 'static>(
     scenario: &Scenario,
     csv: W,
     mut also: impl FnMut(&FrameRecord) -> std::io::Result<()>,
 ) -> Result<(SimOutcome, W), SimError> {
     let trim = scenario.trim()?;
-    let mut writer = TrajectoryWriter::new(csv, scenario.base_period_s(), trim.slow_state())?;
-    let outcome = simulate(scenario, |r| {
+    let start = Instant::now();
+    // The formatting runs on a thread of its own, beside the frames.
+    let mut writer = BackgroundTrajectory::new(csv, scenario.base_period_s(), trim.slow_state())?;
+    let mut outcome = simulate(scenario, |r| {
         writer.push(r)?;
         also(r)
     })?;
-    Ok((outcome, writer.finish()?))
+    let csv = writer.finish()?;
+    // The run is over when its trajectory is written, not when the frames are.
+    outcome.wall_time_s = start.elapsed().as_secs_f64();
+    Ok((outcome, csv))
 }
 
 #[cfg(test)]

@@ -1,15 +1,125 @@
 //! `hil bench pipeline`: what the process set costs over the in-process reference. Runs
-//! `hil sim` and lockstep `hil run` (event and poll waits) alternately on the same
-//! scenario and prints medians and the ratio to the simulation measured in the same run.
+//! `hil sim` (with and without its recorder) and lockstep `hil run` in each waiting
+//! strategy alternately on the same scenario, and prints medians and the ratio to the
+//! simulation measured in the same run.
 
 use crate::args::PipelineBenchArgs;
 use crate::error::CliError;
 use crate::launcher::{Status, launch};
+use crate::recording::Recording;
 use crate::rundir::write_config;
-use crate::sim::simulate_to_csv;
+use crate::sim::simulate_to_csv_and;
+use crate::sim_feed::SimFeed;
 use benchkit::median;
-use scenario::{Mode, WaitStrategy};
+use scenario::{Mode, Scenario, WaitStrategy};
+use std::path::Path;
 use std::process::ExitCode;
+
+/// One row of the table.
+struct Variant {
+    name: &'static str,
+    /// `None`: `hil sim`; else lockstep `hil run` with this wait.
+    wait: Option<WaitStrategy>,
+    record: bool,
+    batch_wakeups: bool,
+}
+
+const VARIANTS: [Variant; 6] = [
+    Variant {
+        name: "hil sim, recording",
+        wait: None,
+        record: true,
+        batch_wakeups: true,
+    },
+    Variant {
+        name: "lockstep, events",
+        wait: Some(WaitStrategy::Event),
+        record: false,
+        batch_wakeups: true,
+    },
+    Variant {
+        name: "lockstep, events per sample",
+        wait: Some(WaitStrategy::Event),
+        record: false,
+        batch_wakeups: false,
+    },
+    Variant {
+        name: "lockstep, spin 50 us, events",
+        wait: Some(WaitStrategy::Spin),
+        record: false,
+        batch_wakeups: true,
+    },
+    Variant {
+        name: "lockstep, polling",
+        wait: Some(WaitStrategy::Poll),
+        record: false,
+        batch_wakeups: true,
+    },
+    Variant {
+        name: "lockstep, events, recording",
+        wait: Some(WaitStrategy::Event),
+        record: true,
+        batch_wakeups: true,
+    },
+];
+
+/// One timed run of `v`: wall time [s] and trajectory digest. A `hil sim` run is timed
+/// from its first frame to its last sample written (the CSV, and with recording the
+/// recorder's file), without the recorder's start-up; a lockstep run from START to the
+/// last FINAL marker, as its `summary.json` reports it.
+fn time_one(
+    base: &Scenario,
+    v: &Variant,
+    out: &Path,
+    ipc_base: &Path,
+) -> Result<(f64, String), CliError> {
+    let failed = |e: String| CliError::Failed(anyhow::anyhow!(e));
+    std::fs::create_dir_all(out).map_err(|e| CliError::Failed(e.into()))?;
+    let mut s = base.clone();
+    s.pipeline.batch_wakeups = v.batch_wakeups;
+    let recording = Recording {
+        file: v.record.then(|| out.join("run.rrd")),
+        ..Default::default()
+    };
+    let Some(wait) = v.wait else {
+        let cfg = write_config(&s, out)?;
+        let mut feed = if v.record {
+            Some(
+                SimFeed::start(&s, &cfg, out, ipc_base, &recording)
+                    .map_err(|e| failed(format!("starting the recorder: {e}")))?,
+            )
+        } else {
+            None
+        };
+        let t = std::time::Instant::now();
+        let (o, _) = simulate_to_csv_and(&s, std::io::sink(), |r| match feed.as_mut() {
+            Some(f) => f.frame(r),
+            None => Ok(()),
+        })
+        .map_err(|e| failed(e.to_string()))?;
+        if let Some(f) = feed {
+            let r = f.finish(&o, out);
+            if !r.complete || r.dropped > 0 || r.rows != o.flight.frames {
+                return Err(failed(format!(
+                    "the recording is incomplete: {} of {} rows, {} dropped ({})",
+                    r.rows, o.flight.frames, r.dropped, r.exit
+                )));
+            }
+        }
+        return Ok((t.elapsed().as_secs_f64(), o.flight.trajectory_digest));
+    };
+    s.pipeline.mode = Mode::Lockstep;
+    s.pipeline.wait = wait;
+    let cfg = write_config(&s, out)?;
+    let r = launch(&s, &cfg, out, ipc_base, &recording).map_err(anyhow::Error::from)?;
+    if r.status != Status::Completed {
+        return Err(failed(format!(
+            "benchmark run aborted: {}",
+            r.reason.unwrap_or_default()
+        )));
+    }
+    Ok((r.wall_time_s, r.flight.trajectory_digest))
+}
 
 /// `hil bench pipeline`.
 pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
@@ -18,44 +128,35 @@ pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         return Err(CliError::usage("--runs: must be at least 1"));
     }
     let dir = std::env::temp_dir().join(format!("hil-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| CliError::Failed(e.into()))?;
-    let variants = [
-        ("lockstep, event wake-ups", WaitStrategy::Event, false),
-        ("lockstep, events, recording", WaitStrategy::Event, true),
-        ("lockstep, polling", WaitStrategy::Poll, false),
-    ];
+    let baseline = Variant {
+        name: "hil sim (one process)",
+        wait: None,
+        record: false,
+        batch_wakeups: true,
+    };
     let mut sim = Vec::new();
-    let mut runs: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
+    let mut runs: Vec<Vec<f64>> = vec![Vec::new(); VARIANTS.len()];
     let mut digests = std::collections::BTreeSet::new();
-    for i in 0..a.runs {
-        let t = std::time::Instant::now();
-        let (o, _) = simulate_to_csv(&base, std::io::sink())
-            .map_err(|e| CliError::Failed(anyhow::anyhow!("{e}")))?;
-        sim.push(t.elapsed().as_secs_f64());
-        digests.insert(o.flight.trajectory_digest);
-        for (j, (_, wait, record)) in variants.iter().enumerate() {
-            let mut s = base.clone();
-            s.pipeline.mode = Mode::Lockstep;
-            s.pipeline.wait = *wait;
-            let out = dir.join(format!("run-{i}-{j}"));
-            std::fs::create_dir_all(&out).map_err(|e| CliError::Failed(e.into()))?;
-            let cfg = write_config(&s, &out)?;
-            let recording = crate::recording::Recording {
-                file: record.then(|| out.join("run.rrd")),
-                ..Default::default()
-            };
-            let r = launch(&s, &cfg, &out, &a.ipc_base, &recording).map_err(anyhow::Error::from)?;
-            if r.status != Status::Completed {
-                return Err(CliError::Failed(anyhow::anyhow!(
-                    "benchmark run aborted: {}",
-                    r.reason.unwrap_or_default()
-                )));
+    let mut measure = || {
+        for i in 0..a.runs {
+            // The rows alternate, so a slow minute of the machine hits them all alike.
+            let out = dir.join(format!("sim-{i}"));
+            let (t, d) = time_one(&base, &baseline, &out, &a.ipc_base)?;
+            sim.push(t);
+            digests.insert(d);
+            for (j, v) in VARIANTS.iter().enumerate() {
+                let out = dir.join(format!("run-{i}-{j}"));
+                let (t, d) = time_one(&base, v, &out, &a.ipc_base)?;
+                runs[j].push(t);
+                digests.insert(d);
             }
-            digests.insert(r.flight.trajectory_digest);
-            runs[j].push(r.wall_time_s);
+            let _ = std::fs::remove_dir_all(&dir);
         }
-    }
+        Ok::<(), CliError>(())
+    };
+    let result = measure();
     let _ = std::fs::remove_dir_all(&dir);
+    result?;
     let sim_s = median(&mut sim);
     let t = base.duration_s;
     runtime::say!(
@@ -64,28 +165,24 @@ pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         a.runs
     );
     runtime::say!(
-        "{:<28} {:>12} {:>14} {:>14}",
+        "{:<30} {:>12} {:>14} {:>14}",
         "",
         "wall [ms]",
         "x real time",
         "x hil sim"
     );
-    runtime::say!(
-        "{:<28} {:>12.1} {:>14.1} {:>14.2}",
-        "hil sim (one process)",
-        sim_s * 1e3,
-        t / sim_s,
-        1.0
-    );
-    for ((name, _, _), mut v) in variants.iter().zip(runs) {
-        let m = median(&mut v);
+    let row = |name: &str, m: f64| {
         runtime::say!(
-            "{:<28} {:>12.1} {:>14.1} {:>14.2}",
+            "{:<30} {:>12.1} {:>14.1} {:>14.2}",
             name,
             m * 1e3,
             t / m,
             m / sim_s
         );
+    };
+    row(baseline.name, sim_s);
+    for (v, mut r) in VARIANTS.iter().zip(runs) {
+        row(v.name, median(&mut r));
     }
     if digests.len() == 1 {
         runtime::say!("every run had the same trajectory digest");
