@@ -145,6 +145,16 @@ fn bad_values_name_the_field_and_the_range() {
         ),
         (
             "[manoeuvre]",
+            "[manoeuvre]\n[pipeline]\nmode = \"realtime\"\nwait = \"spin\"",
+            "pipeline.wait",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[pipeline]\nwait = \"spin\"\nspin_wait_us = 5000.0",
+            "pipeline.spin_wait_us",
+        ),
+        (
+            "[manoeuvre]",
             "[manoeuvre]\n[pipeline]\nplant_budget_us = 1000.0",
             "pipeline.plant_budget_us",
         ),

@@ -9,10 +9,21 @@ use std::time::{Duration, Instant};
 fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
     let _g = pipeline_lock();
     let s = Scratch::new("lockstep");
-    for scenario in ["case1", "sensor_noise", "delay_50ms"] {
+    // Every waiting strategy must give the same run: the default (event wake-ups, once per
+    // batch), a wake-up per sample, the adaptive spin and polling.
+    let variants: [(&str, &str); 6] = [
+        ("case1", ""),
+        ("case1", "pipeline.batch_wakeups=false"),
+        ("case1", "pipeline.wait=\"spin\""),
+        ("case1", "pipeline.wait=\"poll\""),
+        ("sensor_noise", ""),
+        ("delay_50ms", ""),
+    ];
+    let ipc_base = s.ipc_base();
+    for (i, (scenario, set)) in variants.into_iter().enumerate() {
         let reference = sim_digest(&s, scenario);
-        let out = s.join(&format!("run-{scenario}"));
-        let o = run_hil(&[
+        let out = s.join(&format!("run-{scenario}-{i}"));
+        let mut args = vec![
             "run",
             "--scenario",
             scenario,
@@ -21,11 +32,15 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
             "--out",
             &out,
             "--ipc-base",
-            &s.ipc_base(),
-        ]);
+            &ipc_base,
+        ];
+        if !set.is_empty() {
+            args.extend(["--set", set]);
+        }
+        let o = run_hil(&args);
         assert!(
             o.status.success(),
-            "{scenario}: {}{}",
+            "{scenario} {set}: {}{}",
             String::from_utf8_lossy(&o.stdout),
             String::from_utf8_lossy(&o.stderr)
         );
@@ -35,7 +50,7 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
         assert_eq!(v.frames, 15000);
         assert_eq!(
             v.trajectory_digest, reference,
-            "{scenario}: process set differs from hil sim"
+            "{scenario} {set}: process set differs from hil sim"
         );
         assert_eq!(v.monitor.trajectory_digest, reference);
         assert_eq!(v.monitor.frames_dropped, 0);
@@ -291,39 +306,54 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
 }
 
 #[test]
-fn lockstep_with_a_controller_period_longer_than_the_chain_queue_matches_hil_sim() {
-    // T = 20 ms: the lockstep actuator runs 19 frames ahead of the plant, more than the
-    // chain's queue holds, so its publisher must wait instead of losing positions.
+fn lockstep_with_long_controller_periods_matches_hil_sim() {
+    // T = 20 ms: the lockstep actuator runs 19 frames ahead of the plant. T = 70 ms: 69
+    // ahead, more than the chain's queue holds (its publisher must wait instead of losing
+    // positions) and more than a stage may send before it wakes the next one
+    // (`ipc::qos::MAX_UNWOKEN`), so the batched wake-ups must fire mid-batch.
     let _g = pipeline_lock();
     let s = Scratch::new("t20");
-    let cfg = s.join("t20.toml");
     let text = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/case1.toml"),
     )
     .unwrap();
-    std::fs::write(
-        &cfg,
-        format!("{text}\n[rates]\ncontroller_period_s = 0.02\n"),
-    )
-    .unwrap();
-    let sim = s.join("sim");
-    let o = run_hil(&["sim", "--config", &cfg, "--no-record", "--out", &sim]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let run = s.join("run");
-    let o = run_hil(&[
-        "run",
-        "--config",
-        &cfg,
-        "--out",
-        &run,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
-    let v = summary(&run);
-    assert_eq!(v.trajectory_digest, sim_summary(&sim).trajectory_digest);
-    assert_eq!(v.recording.as_ref().map(|r| r.dropped), Some(0));
-    assert_eq!(v.monitor.samples_per_topic["command"], 751);
-    assert_eq!(latency_count(&v, "hop_controller_actuator"), 750);
-    assert_clean(&v);
+    for (period_s, decimation) in [("0.02", 20u64), ("0.07", 70)] {
+        let cfg = s.join(&format!("t{period_s}.toml"));
+        std::fs::write(
+            &cfg,
+            format!("{text}\n[rates]\ncontroller_period_s = {period_s}\n"),
+        )
+        .unwrap();
+        let sim = s.join(&format!("sim-{period_s}"));
+        let o = run_hil(&["sim", "--config", &cfg, "--no-record", "--out", &sim]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let run = s.join(&format!("run-{period_s}"));
+        let o = run_hil(&[
+            "run",
+            "--config",
+            &cfg,
+            "--out",
+            &run,
+            "--ipc-base",
+            &s.ipc_base(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+        let v = summary(&run);
+        assert_eq!(
+            v.trajectory_digest,
+            sim_summary(&sim).trajectory_digest,
+            "T = {period_s} s"
+        );
+        assert_eq!(v.recording.as_ref().map(|r| r.dropped), Some(0));
+        let controller_frames = 15_000u64.div_ceil(decimation);
+        assert_eq!(
+            v.monitor.samples_per_topic["command"],
+            controller_frames + 1
+        );
+        assert_eq!(
+            latency_count(&v, "hop_controller_actuator"),
+            controller_frames
+        );
+        assert_clean(&v);
+    }
 }
