@@ -298,6 +298,7 @@ pub fn main_with<A: clap::Args>(
         frames: 0,
         inbox: InboxCounters::default(),
         warnings: Vec::new(),
+        cpu_s: Default::default(),
         extra: StageReport::None,
     };
     let code = match setup(name, &args) {
@@ -327,6 +328,7 @@ pub fn main_with<A: clap::Args>(
             }
         }
     };
+    report.cpu_s = report::CpuTime::of_self();
     let written =
         std::fs::create_dir_all(report_path.parent().unwrap_or(&args.out)).and_then(|_| {
             let text = serde_json::to_string_pretty(&report).unwrap_or_default();

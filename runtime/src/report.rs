@@ -31,8 +31,37 @@ pub struct Report {
     pub inbox: InboxCounters,
     /// Scheduling warnings.
     pub warnings: Vec<String>,
+    /// CPU time the process used, user and system, start-up included [s]: with `frames`,
+    /// what a stage costs per frame (`hil bench pipeline` and the README quote it).
+    #[serde(default)]
+    pub cpu_s: CpuTime,
     /// What only this stage knows.
     pub extra: StageReport,
+}
+
+/// CPU time of a process so far (`getrusage(RUSAGE_SELF)`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct CpuTime {
+    /// In user space [s].
+    pub user: f64,
+    /// In the kernel on its behalf [s].
+    pub system: f64,
+}
+
+impl CpuTime {
+    /// The calling process's CPU time so far.
+    pub fn of_self() -> Self {
+        // SAFETY: getrusage fills the zeroed struct it is given; RUSAGE_SELF is valid.
+        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+            return Self::default();
+        }
+        let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+        Self {
+            user: s(u.ru_utime),
+            system: s(u.ru_stime),
+        }
+    }
 }
 
 /// The stage-specific part of a report.
