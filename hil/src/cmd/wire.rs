@@ -28,6 +28,7 @@ fn json(types: &[TypeLayout]) -> String {
         "qos": {
             "subscriber_max_buffer_size": qos::MAX_BUFFER,
             "chain_buffer": qos::CHAIN_BUFFER,
+            "max_unwoken": qos::MAX_UNWOKEN,
             "max_subscribers": qos::MAX_SUBSCRIBERS,
             "max_publishers": qos::MAX_PUBLISHERS,
             "max_nodes": qos::MAX_NODES,
