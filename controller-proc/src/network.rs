@@ -35,7 +35,59 @@ pub struct Network {
     /// Scratch input and activations of [`Network::predict`].
     pz: DVector<f64>,
     ph: DVector<f64>,
+    /// Concurrent learning's stored points: scaled inputs (one column each) and targets.
+    memory: Memory,
     p: NetworkSettings,
+}
+
+/// The stored points of concurrent learning (`memory_points`), allocated once.
+#[derive(Debug, Clone)]
+struct Memory {
+    z: DMatrix<f64>,
+    target: Vec<Vector3<f64>>,
+    used: usize,
+    next: usize,
+    /// Hidden activations at a stored point (scratch).
+    h: DVector<f64>,
+}
+
+impl Memory {
+    fn new(inputs: usize, points: usize, neurons: usize) -> Self {
+        Self {
+            z: DMatrix::zeros(inputs, points),
+            target: vec![Vector3::zeros(); points],
+            used: 0,
+            next: 0,
+            h: DVector::zeros(if points > 0 { neurons } else { 0 }),
+        }
+    }
+
+    /// Store `(z, target)` if `z` is at least `min_distance` from every stored input,
+    /// replacing the oldest when full.
+    fn offer(&mut self, z: &DVector<f64>, target: Vector3<f64>, min_distance: f64) {
+        let cap = self.target.len();
+        if cap == 0 {
+            return;
+        }
+        let min_sq = min_distance * min_distance;
+        let novel = (0..self.used).all(|j| {
+            let d: f64 = self
+                .z
+                .column(j)
+                .iter()
+                .zip(z.iter())
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
+            d >= min_sq
+        });
+        if !novel {
+            return;
+        }
+        self.z.set_column(self.next, z);
+        self.target[self.next] = target;
+        self.next = (self.next + 1) % cap;
+        self.used = (self.used + 1).min(cap);
+    }
 }
 
 #[inline(always)]
@@ -95,6 +147,7 @@ impl Network {
             s: DVector::zeros(n),
             pz: DVector::zeros(inputs),
             ph: DVector::zeros(n),
+            memory: Memory::new(inputs, p.memory_points, n),
             p: p.clone(),
         }
     }
@@ -237,6 +290,12 @@ impl Network {
         if p.dead_zone > 0.0 && eps.norm() < p.dead_zone {
             return false;
         }
+        if !self.memory.target.is_empty() {
+            // The target this step's input should have given: the output (W before its
+            // update) plus the error it made.
+            let target = self.w.tr_mul(&self.h) + eps;
+            self.memory.offer(&self.z, target, p.memory_min_distance);
+        }
         // s = h .* (1 - h) .* (W eps), with W before its own update.
         self.s.gemv(1.0, &self.w, eps, 0.0);
         self.s.zip_apply(&self.h, |s, h| *s *= h * (1.0 - h));
@@ -244,6 +303,8 @@ impl Network {
         self.v.ger(b, &self.z, &self.s, 1.0 - p.leakage_v);
         let a = p.gain_w / (p.offset_w + self.h.norm_squared());
         self.w.ger(a, &self.h, eps, 1.0 - p.leakage_w);
+        self.rehearse();
+        let p = &self.p;
         if p.max_norm_w > 0.0 {
             let n = self.w.norm();
             if n > p.max_norm_w {
@@ -257,6 +318,29 @@ impl Network {
             }
         }
         true
+    }
+
+    /// Concurrent learning: one normalised output-layer step towards each stored point's
+    /// target, with the current weights, each weighted `memory_gain / points stored`, so
+    /// the stored points together weigh at most `memory_gain` times the current one.
+    fn rehearse(&mut self) {
+        let m = &mut self.memory;
+        if m.used == 0 || self.p.memory_gain == 0.0 {
+            return;
+        }
+        let weight = self.p.memory_gain / m.used as f64;
+        for j in 0..m.used {
+            m.h.gemv_tr(1.0, &self.v, &m.z.column(j), 0.0);
+            m.h.apply(|x| *x = sigmoid(*x));
+            let e = m.target[j] - self.w.tr_mul(&m.h);
+            let a = weight * self.p.gain_w / (self.p.offset_w + m.h.norm_squared());
+            self.w.ger(a, &m.h, &e, 1.0);
+        }
+    }
+
+    /// Points concurrent learning holds now.
+    pub fn memory_used(&self) -> usize {
+        self.memory.used
     }
 
     /// Frobenius norm of W (for the record: four partial sums, not nalgebra's order).
@@ -358,6 +442,41 @@ mod tests {
         }
         assert!(err < 1e-4, "residual {err}");
         assert!(net.w_norm() < 1.0 && net.v_norm() < 1.0);
+    }
+
+    #[test]
+    fn stored_points_keep_what_an_earlier_region_taught() {
+        // Learn target A at input A, then target B at input B; then ask for A again. The
+        // sigmoid features of A and B overlap, so plain updates at B undo much of A;
+        // concurrent learning keeps correcting A from its stored point.
+        let (za, zb) = ([0.8, -0.5, 0.3, 1.0], [-0.6, 0.7, -0.2, 1.0]);
+        let (ya, yb) = (
+            Vector3::new(0.02, -0.01, 0.005),
+            Vector3::new(-0.015, 0.02, -0.01),
+        );
+        let error_at_a_after_b = |memory_points: usize| {
+            let p = NetworkSettings {
+                memory_points,
+                ..NetworkSettings::network2()
+            };
+            let mut net = Network::new(&p, &[1.0; 4], &mut Rng::new(3, Stream::Network2));
+            for (z, y) in [(za, ya), (zb, yb)] {
+                for _ in 0..300 {
+                    let out = net.forward(&z);
+                    net.update(&(y - out));
+                }
+            }
+            (ya - net.predict(&za)).norm()
+        };
+        let (plain, with_memory) = (error_at_a_after_b(0), error_at_a_after_b(8));
+        assert!(
+            plain > 0.5 * ya.norm(),
+            "plain updates forgot little: {plain}"
+        );
+        assert!(
+            with_memory < 0.1 * plain,
+            "memory {with_memory} vs plain {plain}"
+        );
     }
 
     #[test]

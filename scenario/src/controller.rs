@@ -97,6 +97,15 @@ pub struct NetworkSettings {
     pub max_norm_v: f64,
     /// No update while |eps| is below this; 0 = off. Units of the prediction error (rad or rad/s).
     pub dead_zone: f64,
+    /// Concurrent learning (beyond the seed): stored (input, target) points whose error
+    /// the output layer keeps correcting at every update, so the network fits a spread of
+    /// states, not only the last one; 0 = off, up to 1000.
+    pub memory_points: usize,
+    /// Weight of the stored points' correction relative to the current error's, [0, 10].
+    pub memory_gain: f64,
+    /// A new point is stored when its scaled input is at least this far (Euclidean) from
+    /// every stored one; the oldest is replaced when the memory is full. [0, 100].
+    pub memory_min_distance: f64,
 }
 
 impl NetworkSettings {
@@ -120,6 +129,9 @@ impl NetworkSettings {
             max_norm_w: 0.0,
             max_norm_v: 0.0,
             dead_zone: 0.0,
+            memory_points: 0,
+            memory_gain: 1.0,
+            memory_min_distance: 0.05,
         }
     }
 
@@ -165,6 +177,9 @@ struct PartialNetwork {
     max_norm_w: Option<f64>,
     max_norm_v: Option<f64>,
     dead_zone: Option<f64>,
+    memory_points: Option<usize>,
+    memory_gain: Option<f64>,
+    memory_min_distance: Option<f64>,
 }
 
 impl PartialNetwork {
@@ -184,6 +199,9 @@ impl PartialNetwork {
             max_norm_w: self.max_norm_w.unwrap_or(d.max_norm_w),
             max_norm_v: self.max_norm_v.unwrap_or(d.max_norm_v),
             dead_zone: self.dead_zone.unwrap_or(d.dead_zone),
+            memory_points: self.memory_points.unwrap_or(d.memory_points),
+            memory_gain: self.memory_gain.unwrap_or(d.memory_gain),
+            memory_min_distance: self.memory_min_distance.unwrap_or(d.memory_min_distance),
         }
     }
 }

@@ -155,6 +155,16 @@ fn bad_values_name_the_field_and_the_range() {
         ),
         (
             "[manoeuvre]",
+            "[manoeuvre]\n[controller.nn1]\nmemory_points = 5000",
+            "controller.nn1.memory_points",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[controller.nn2]\nmemory_gain = -1.0",
+            "controller.nn2.memory_gain",
+        ),
+        (
+            "[manoeuvre]",
             "[manoeuvre]\n[pipeline]\nplant_budget_us = 1000.0",
             "pipeline.plant_budget_us",
         ),

@@ -560,6 +560,23 @@ fn network(p: &str, n: &NetworkSettings, inputs: usize) -> R {
     num(&format!("{p}.max_norm_w"), n.max_norm_w, closed(0.0, 1e9))?;
     num(&format!("{p}.max_norm_v"), n.max_norm_v, closed(0.0, 1e9))?;
     num(&format!("{p}.dead_zone"), n.dead_zone, closed(0.0, 1e3))?;
+    if n.memory_points > 1000 {
+        return Err(err(
+            format!("{p}.memory_points"),
+            n.memory_points,
+            "allowed range [0, 1000]",
+        ));
+    }
+    num(
+        &format!("{p}.memory_gain"),
+        n.memory_gain,
+        closed(0.0, 10.0),
+    )?;
+    num(
+        &format!("{p}.memory_min_distance"),
+        n.memory_min_distance,
+        closed(0.0, 100.0),
+    )?;
     Ok(())
 }
 
