@@ -378,6 +378,13 @@ impl<T: Sample> Pub<T> {
     /// Stamp the header (run id, frame, time, publish time) and send. Returns the publish
     /// time [ns].
     pub fn send(&self, mut value: T, frame: u64, sim_time_s: f64) -> Result<u64, IpcError> {
+        let now = self.stamp(&mut value, frame, sim_time_s);
+        self.send_raw(value)?;
+        Ok(now)
+    }
+
+    /// Write the header of a sample published now; returns the publish time [ns].
+    fn stamp(&self, value: &mut T, frame: u64, sim_time_s: f64) -> u64 {
         let now = clock::monotonic_ns();
         *value.header_mut() = Header {
             run_id: self.run_id,
@@ -385,8 +392,7 @@ impl<T: Sample> Pub<T> {
             sim_time_s,
             publish_ns: now,
         };
-        self.send_raw(value)?;
-        Ok(now)
+        now
     }
 
     /// [`Pub::send`] without the wake-up: the sample is queued at once, and the subscribers
@@ -399,13 +405,7 @@ impl<T: Sample> Pub<T> {
         frame: u64,
         sim_time_s: f64,
     ) -> Result<u64, IpcError> {
-        let now = clock::monotonic_ns();
-        *value.header_mut() = Header {
-            run_id: self.run_id,
-            frame,
-            sim_time_s,
-            publish_ns: now,
-        };
+        let now = self.stamp(&mut value, frame, sim_time_s);
         self.deliver(value)?;
         self.unwoken.set(self.unwoken.get() + 1);
         if self.unwoken.get() >= qos::MAX_UNWOKEN {

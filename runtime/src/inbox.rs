@@ -140,15 +140,8 @@ impl<T: Sample> Inbox<T> {
         }
         let until = clock::monotonic_ns() + self.spin_ns;
         while clock::monotonic_ns() < until {
-            if let Some(sample) = self
-                .sub
-                .try_recv()
-                .map_err(|e| WaitError::Ipc(e.to_string()))?
-            {
-                let recv_ns = clock::monotonic_ns();
-                if let Some(r) = self.check(sample, expected, recv_ns)? {
-                    return Ok(Some(r));
-                }
+            if let Some(r) = self.drain(expected)? {
+                return Ok(Some(r));
             }
             std::hint::spin_loop();
         }
@@ -186,15 +179,8 @@ impl<T: Sample> Inbox<T> {
         let started = Instant::now();
         let mut spun = false;
         loop {
-            while let Some(sample) = self
-                .sub
-                .try_recv()
-                .map_err(|e| WaitError::Ipc(e.to_string()))?
-            {
-                let recv_ns = clock::monotonic_ns();
-                if let Some(r) = self.check(sample, expected, recv_ns)? {
-                    return Ok(Some(r));
-                }
+            if let Some(r) = self.drain(expected)? {
+                return Ok(Some(r));
             }
             if signals::stop_requested() {
                 return Err(WaitError::Stopped);
@@ -231,6 +217,22 @@ impl<T: Sample> Inbox<T> {
                 .wait(slice)
                 .map_err(|e| WaitError::Ipc(e.to_string()))?;
         }
+    }
+
+    /// The first valid sample queued now (the invalid ones before it counted and dropped),
+    /// or `None` when the queue is empty.
+    fn drain(&mut self, expected: u64) -> Result<Option<Received<T>>, WaitError> {
+        while let Some(sample) = self
+            .sub
+            .try_recv()
+            .map_err(|e| WaitError::Ipc(e.to_string()))?
+        {
+            let recv_ns = clock::monotonic_ns();
+            if let Some(r) = self.check(sample, expected, recv_ns)? {
+                return Ok(Some(r));
+            }
+        }
+        Ok(None)
     }
 
     fn check(
