@@ -434,16 +434,19 @@ impl Controller {
         out.virtual_rates_rad_s = x2d.into();
         out.nn1_output = lo1.into();
         out.nn2_output = lo2.into();
-        out.nn_norms = self.norms();
         self.instruments(&mut out);
         out
     }
 
+    /// The networks' norms and instruments into `out`: with the networks on, both from one
+    /// pass over each layer.
     fn instruments(&self, out: &mut ControlOutput) {
         if !self.nn {
+            out.nn_norms = self.norms();
             return;
         }
         let (a, b) = (self.nn1.instruments(), self.nn2.instruments());
+        out.nn_norms = [a.w_norm, a.v_norm, b.w_norm, b.v_norm];
         out.hidden_sd_units = [a.hidden_sd_units, b.hidden_sd_units];
         out.hidden_sd_steps = [a.hidden_sd_steps, b.hidden_sd_steps];
         out.weight_change = [
@@ -491,7 +494,6 @@ impl Controller {
         self.memory = None;
         out.held = true;
         out.command = self.command(&self.last_u);
-        out.nn_norms = self.norms();
         self.instruments(&mut out);
         out
     }

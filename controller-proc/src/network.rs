@@ -207,16 +207,22 @@ impl Network {
         let n = self.passes.max(1) as f64;
         let units = self.unit_m2.len().max(1) as f64;
         let sd_steps = self.unit_m2.iter().map(|m2| (m2 / n).sqrt()).sum::<f64>() / units;
-        let rel = |x: &[f64], x0: &[f64], norm0: f64| {
+        // (norm, relative change) of one layer in one pass.
+        let layer = |x: &[f64], x0: &[f64], norm0: f64| {
             let (norm_sq, dist_sq) = norm_and_distance_sq(x, x0);
-            let m = norm0.max(norm_sq.sqrt());
-            if m > 0.0 { dist_sq.sqrt() / m } else { 0.0 }
+            let norm = norm_sq.sqrt();
+            let m = norm0.max(norm);
+            (norm, if m > 0.0 { dist_sq.sqrt() / m } else { 0.0 })
         };
+        let (w_norm, w_change_rel) = layer(self.w.as_slice(), self.w0.as_slice(), self.w0_norm);
+        let (v_norm, v_change_rel) = layer(self.v.as_slice(), self.v0.as_slice(), self.v0_norm);
         Instruments {
             hidden_sd_units: self.sd_units,
             hidden_sd_steps: sd_steps,
-            w_change_rel: rel(self.w.as_slice(), self.w0.as_slice(), self.w0_norm),
-            v_change_rel: rel(self.v.as_slice(), self.v0.as_slice(), self.v0_norm),
+            w_change_rel,
+            v_change_rel,
+            w_norm,
+            v_norm,
         }
     }
 
@@ -338,11 +344,6 @@ impl Network {
         }
     }
 
-    /// Points concurrent learning holds now.
-    pub fn memory_used(&self) -> usize {
-        self.memory.used
-    }
-
     /// Frobenius norm of W (for the record: four partial sums, not nalgebra's order).
     pub fn w_norm(&self) -> f64 {
         sum_sq(self.w.as_slice()).sqrt()
@@ -402,6 +403,10 @@ pub struct Instruments {
     pub w_change_rel: f64,
     /// `|V - V0|_F / max(|V0|_F, |V|_F)`.
     pub v_change_rel: f64,
+    /// `|W|_F`, the same value as [`Network::w_norm`] (from the same pass).
+    pub w_norm: f64,
+    /// `|V|_F`, as [`Network::v_norm`].
+    pub v_norm: f64,
 }
 
 /// One network's weights as saved: column-major V (inputs x neurons) and W (neurons x 3),

@@ -363,11 +363,6 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Pub<T> {
         Ok(())
     }
 
-    /// Samples sent and not yet woken for.
-    pub fn unwoken(&self) -> usize {
-        self.unwoken.get()
-    }
-
     /// Publishers and subscribers connected to the topic right now.
     pub fn connections(&self) -> (usize, usize) {
         (self.counts)()
