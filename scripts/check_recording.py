@@ -27,21 +27,34 @@ from rerun.experimental import RrdReader
 
 RAD_TO_DEG = 57.29578
 
-REQUIRED = [
-    "/tracking/alpha_deg/state", "/tracking/alpha_deg/reference", "/tracking/alpha_deg/measured",
-    "/tracking/beta_deg/state", "/tracking/beta_deg/reference",
-    "/tracking/phi_deg/state", "/tracking/phi_deg/reference",
-    "/surfaces/elevator_deg/commanded", "/surfaces/elevator_deg/actual",
+# Entities holding several series: one row per frame, the series as its instances, in
+# this order (the recorder's FRAME_GROUPS and CTRL_GROUPS). A series is named here as
+# "entity[series]".
+GROUPS = {
+    "/tracking/alpha_deg": ["state", "reference", "measured"],
+    "/tracking/beta_deg": ["state", "reference", "measured"],
+    "/tracking/phi_deg": ["state", "reference", "measured"],
+    "/surfaces/elevator_deg": ["commanded", "actual"],
+    "/surfaces/aileron_deg": ["commanded", "actual"],
+    "/surfaces/rudder_deg": ["commanded", "actual"],
+    "/rates/state_deg_s": ["p", "q", "r"],
+    "/rates/virtual_deg_s": ["p virtual", "q virtual", "r virtual"],
+    "/nn/norm": ["w1", "v1", "w2", "v2"],
+    "/nn/eps1": ["alpha_rad", "beta_rad", "phi_rad"],
+    "/nn/eps2": ["p_rad_s", "q_rad_s", "r_rad_s"],
+    "/ame/slow": ["CX_pct", "CY_pct", "CZ_pct"],
+    "/ame/fast": ["Cl_pct", "Cm_pct", "Cn_pct"],
+    "/nn/hidden_sd_units": ["nn1", "nn2"],
+    "/nn/hidden_sd_steps": ["nn1", "nn2"],
+    "/nn/change_rel": ["w1", "v1", "w2", "v2"],
+    "/controller/fast_estimator/effectiveness": ["elevator", "aileron", "rudder"],
+}
+
+REQUIRED = list(GROUPS) + [
     "/surfaces/elevator_deg/limit_min", "/surfaces/elevator_deg/limit_max",
-    "/surfaces/aileron_deg/commanded", "/surfaces/aileron_deg/actual", "/surfaces/aileron_deg/limit_max",
-    "/surfaces/rudder_deg/commanded", "/surfaces/rudder_deg/actual", "/surfaces/rudder_deg/limit_max",
-    "/rates/p_deg_s/state", "/rates/q_deg_s/state", "/rates/r_deg_s/state",
-    "/rates/p_deg_s/virtual", "/rates/q_deg_s/virtual", "/rates/r_deg_s/virtual",
-    "/flight/vt_ft_s", "/flight/altitude_ft", "/flight/throttle", "/flight/power_pct",
-    "/nn/norm/w1", "/nn/norm/v1", "/nn/norm/w2", "/nn/norm/v2",
-    "/nn/eps1/alpha_rad", "/nn/eps2/q_rad_s",
-    "/nn/hidden_sd_units/nn1", "/nn/hidden_sd_steps/nn2", "/nn/change_rel/w1", "/nn/change_rel/v2",
-    "/ame/slow/CX_pct", "/ame/fast/Cm_pct",
+    "/surfaces/aileron_deg/limit_max", "/surfaces/rudder_deg/limit_max",
+    "/flight/vt_ft_s", "/flight/altitude_ft", "/flight/theta_deg", "/flight/throttle",
+    "/flight/power_pct",
     "/events/damage",
     "/config",
 ]
@@ -72,7 +85,7 @@ def main():
         warnings.simplefilter("ignore")
         reader = RrdReader(rrd)
     stores = reader.recordings()
-    rows, values, timelines = {}, {}, set()
+    rows, frame_rows, values, timelines, series_named = {}, {}, {}, set(), set()
     for chunk in reader.stream():
         path = chunk.entity_path
         rows[path] = rows.get(path, 0) + chunk.num_rows
@@ -80,12 +93,27 @@ def main():
         names = batch.schema.names
         timelines.update(k for k in names if k in ("sim_time", "frame", "wall_time", "log_time"))
         if "frame" in names and "Scalars:scalars" in names:
-            d = values.setdefault(path, {})
             frames = batch.column("frame").to_pylist()
             scalars = batch.column("Scalars:scalars").to_pylist()
+            frame_rows[path] = frame_rows.get(path, 0) + len(frames)
+            series = GROUPS.get(path)
             for f, s in zip(frames, scalars):
-                d[f] = s[0]
+                if series is None:
+                    values.setdefault(path, {})[f] = s[0]
+                    continue
+                if len(s) != len(series):
+                    fail(f"{path} at frame {f}: {len(s)} values, expected {len(series)} ({series})")
+                for name, v in zip(series, s):
+                    values.setdefault(f"{path}[{name}]", {})[f] = v
+        if "SeriesLines:names" in names and path in GROUPS:
+            got = [n for row in batch.column("SeriesLines:names").to_pylist() if row for n in row]
+            if got and got != GROUPS[path]:
+                fail(f"{path}: series names {got}, expected {GROUPS[path]}")
+            series_named.add(path)
     missing = [p for p in REQUIRED if p not in rows]
+    unnamed = [p for p in GROUPS if p in rows and p not in series_named]
+    if unnamed:
+        fail(f"no series names (SeriesLines) for {unnamed}")
     if need_latency:
         missing += [p for p in ["/latency/turnaround/p99_us", "/latency/hop_plant_sensor/p50_us"] if p not in rows]
     if missing:
@@ -96,7 +124,7 @@ def main():
 
     with open(os.path.join(run_dir, "trajectory.csv")) as f:
         traj = list(csv.DictReader(f))
-    n_alpha = rows["/tracking/alpha_deg/state"]
+    n_alpha = frame_rows.get("/tracking/alpha_deg", 0)
     if partial:
         if n_alpha == 0 or not traj:
             fail(f"a partial recording must hold frames: alpha rows {n_alpha}, csv rows {len(traj)}")
@@ -108,11 +136,12 @@ def main():
         row = traj[i]
         k = int(row["frame"])
         pairs = [
-            ("/tracking/alpha_deg/state", float(row["alpha_rad"]) * RAD_TO_DEG),
-            ("/tracking/phi_deg/state", float(row["phi_rad"]) * RAD_TO_DEG),
-            ("/tracking/alpha_deg/reference", float(row["alpha_ref_rad"]) * RAD_TO_DEG),
-            ("/surfaces/elevator_deg/actual", float(row["elevator_deg"])),
-            ("/surfaces/aileron_deg/commanded", float(row["aileron_cmd_deg"])),
+            ("/tracking/alpha_deg[state]", float(row["alpha_rad"]) * RAD_TO_DEG),
+            ("/tracking/phi_deg[state]", float(row["phi_rad"]) * RAD_TO_DEG),
+            ("/tracking/alpha_deg[reference]", float(row["alpha_ref_rad"]) * RAD_TO_DEG),
+            ("/surfaces/elevator_deg[actual]", float(row["elevator_deg"])),
+            ("/surfaces/aileron_deg[commanded]", float(row["aileron_cmd_deg"])),
+            ("/rates/state_deg_s[q]", float(row["q_rad_s"]) * RAD_TO_DEG),
             ("/flight/vt_ft_s", float(row["vt_ft_s"])),
         ]
         for path, want in pairs:

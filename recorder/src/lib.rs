@@ -15,7 +15,7 @@ use frame::Schedule;
 use ipc::ProcessStats;
 use monitor::{Miss, Monitor, Observer, Rebuilt, TOPICS};
 use report::metrics::AmeMeter;
-use rerun::{RecordingStream, Scalars, TextDocument, TextLog, TimeColumn};
+use rerun::{RecordingStream, Scalars, SeriesLines, TextDocument, TextLog, TimeColumn};
 use runtime::report::RecorderReport;
 use runtime::{Ctx, InboxCounters, Outcome, Process, ProcessError, StageReport};
 use std::collections::BTreeMap;
@@ -36,38 +36,28 @@ pub struct SinkArgs {
     pub connect: Option<String>,
 }
 
-/// Every entity path the recorder writes, with what it holds.
+/// Every entity path the recorder writes, with what it holds. A path with series in
+/// brackets is one entity holding those series as the instances of each row, in that
+/// order (their names travel in the recording as `SeriesLines` names).
 pub const ENTITIES: &[(&str, &str)] = &[
     (
-        "tracking/{alpha,beta,phi}_deg/state",
-        "true state, every base frame [deg]",
+        "tracking/{alpha,beta,phi}_deg [state, reference, measured]",
+        "true state, filtered reference x1d, sensor output; every base frame [deg]",
     ),
     (
-        "tracking/{alpha,beta,phi}_deg/reference",
-        "filtered reference x1d, every base frame [deg]",
+        "surfaces/{elevator,aileron,rudder}_deg [commanded, actual]",
+        "controller command and the position the plant applied; every base frame [deg]",
     ),
     (
-        "tracking/{alpha,beta,phi}_deg/measured",
-        "sensor output, every base frame [deg]",
-    ),
-    (
-        "surfaces/{elevator,aileron,rudder}_deg/commanded",
-        "controller command, every base frame [deg]",
-    ),
-    (
-        "surfaces/{elevator,aileron,rudder}_deg/actual",
-        "position the plant applied, every base frame [deg]",
-    ),
-    (
-        "surfaces/{elevator,aileron,rudder}_deg/limit_min|limit_max",
+        "surfaces/{elevator,aileron,rudder}_deg/{limit_min,limit_max}",
         "position limits [deg]",
     ),
     (
-        "rates/{p,q,r}_deg_s/state",
+        "rates/state_deg_s [p, q, r]",
         "body rates, every base frame [deg/s]",
     ),
     (
-        "rates/{p,q,r}_deg_s/virtual",
+        "rates/virtual_deg_s [p virtual, q virtual, r virtual]",
         "virtual control x2d, controller frames [deg/s]",
     ),
     (
@@ -79,15 +69,15 @@ pub const ENTITIES: &[(&str, &str)] = &[
         "throttle command and engine power, every base frame",
     ),
     (
-        "nn/norm/{w1,v1,w2,v2}",
+        "nn/norm [w1, v1, w2, v2]",
         "Frobenius norms of the network weights, controller frames",
     ),
     (
-        "nn/eps1/{alpha,beta,phi}_rad, nn/eps2/{p,q,r}_rad_s",
+        "nn/eps1 [alpha_rad, beta_rad, phi_rad], nn/eps2 [p_rad_s, q_rad_s, r_rad_s]",
         "one-step prediction errors, controller frames",
     ),
     (
-        "ame/slow/{CX,CY,CZ}_pct, ame/fast/{Cl,Cm,Cn}_pct",
+        "ame/slow [CX_pct, CY_pct, CZ_pct], ame/fast [Cl_pct, Cm_pct, Cn_pct]",
         "running average aerodynamic modelling error, controller frames",
     ),
     ("events/damage", "damage events (text log at their time)"),
@@ -100,19 +90,19 @@ pub const ENTITIES: &[(&str, &str)] = &[
         "per-second percentiles from each process's stats",
     ),
     (
-        "nn/hidden_sd_units/{nn1,nn2}",
+        "nn/hidden_sd_units [nn1, nn2]",
         "spread of each network's hidden layer across its units (controller frames)",
     ),
     (
-        "nn/hidden_sd_steps/{nn1,nn2}",
+        "nn/hidden_sd_steps [nn1, nn2]",
         "spread of each network's hidden units over the steps so far (controller frames)",
     ),
     (
-        "nn/change_rel/{w1,v1,w2,v2}",
+        "nn/change_rel [w1, v1, w2, v2]",
         "relative change of each layer from its initial draw (controller frames)",
     ),
     (
-        "controller/fast_estimator/{elevator,aileron,rudder}_effectiveness",
+        "controller/fast_estimator/effectiveness [elevator, aileron, rudder]",
         "the delay compensation's estimate of each surface's effectiveness (controller frames; 0 without it)",
     ),
     (
@@ -121,131 +111,131 @@ pub const ENTITIES: &[(&str, &str)] = &[
     ),
 ];
 
-const SERIES_FRAME: [&str; 23] = [
-    "tracking/alpha_deg/state",
-    "tracking/beta_deg/state",
-    "tracking/phi_deg/state",
-    "tracking/alpha_deg/reference",
-    "tracking/beta_deg/reference",
-    "tracking/phi_deg/reference",
-    "tracking/alpha_deg/measured",
-    "tracking/beta_deg/measured",
-    "tracking/phi_deg/measured",
-    "surfaces/elevator_deg/commanded",
-    "surfaces/aileron_deg/commanded",
-    "surfaces/rudder_deg/commanded",
-    "surfaces/elevator_deg/actual",
-    "surfaces/aileron_deg/actual",
-    "surfaces/rudder_deg/actual",
-    "rates/p_deg_s/state",
-    "rates/q_deg_s/state",
-    "rates/r_deg_s/state",
-    "flight/vt_ft_s",
-    "flight/altitude_ft",
-    "flight/theta_deg",
-    "flight/throttle",
-    "flight/power_pct",
+/// Series logged together as the instances of one entity's rows. Every row of every
+/// entity carries a 16-byte row id and three 8-byte times: logged one series per entity,
+/// that was 40 bytes of overhead per 8-byte value and two thirds of the recorder's CPU.
+struct Group {
+    path: &'static str,
+    names: &'static [&'static str],
+}
+
+const fn group(path: &'static str, names: &'static [&'static str]) -> Group {
+    Group { path, names }
+}
+
+const TRACKING: &[&str] = &["state", "reference", "measured"];
+const SURFACE: &[&str] = &["commanded", "actual"];
+
+/// Every base frame, in the order [`Writer::frame`] fills the values.
+const FRAME_GROUPS: [Group; 12] = [
+    group("tracking/alpha_deg", TRACKING),
+    group("tracking/beta_deg", TRACKING),
+    group("tracking/phi_deg", TRACKING),
+    group("surfaces/elevator_deg", SURFACE),
+    group("surfaces/aileron_deg", SURFACE),
+    group("surfaces/rudder_deg", SURFACE),
+    group("rates/state_deg_s", &["p", "q", "r"]),
+    group("flight/vt_ft_s", &["Vt"]),
+    group("flight/altitude_ft", &["altitude"]),
+    group("flight/theta_deg", &["theta"]),
+    group("flight/throttle", &["throttle"]),
+    group("flight/power_pct", &["power"]),
 ];
 
-const SERIES_CTRL: [&str; 30] = [
-    "rates/p_deg_s/virtual",
-    "rates/q_deg_s/virtual",
-    "rates/r_deg_s/virtual",
-    "nn/norm/w1",
-    "nn/norm/v1",
-    "nn/norm/w2",
-    "nn/norm/v2",
-    "nn/eps1/alpha_rad",
-    "nn/eps1/beta_rad",
-    "nn/eps1/phi_rad",
-    "nn/eps2/p_rad_s",
-    "nn/eps2/q_rad_s",
-    "nn/eps2/r_rad_s",
-    "ame/slow/CX_pct",
-    "ame/slow/CY_pct",
-    "ame/slow/CZ_pct",
-    "ame/fast/Cl_pct",
-    "ame/fast/Cm_pct",
-    "ame/fast/Cn_pct",
-    "nn/hidden_sd_units/nn1",
-    "nn/hidden_sd_units/nn2",
-    "nn/hidden_sd_steps/nn1",
-    "nn/hidden_sd_steps/nn2",
-    "nn/change_rel/w1",
-    "nn/change_rel/v1",
-    "nn/change_rel/w2",
-    "nn/change_rel/v2",
-    "controller/fast_estimator/elevator_effectiveness",
-    "controller/fast_estimator/aileron_effectiveness",
-    "controller/fast_estimator/rudder_effectiveness",
+/// Every controller frame, in the order [`Writer::frame`] fills the values.
+const CTRL_GROUPS: [Group; 10] = [
+    group(
+        "rates/virtual_deg_s",
+        &["p virtual", "q virtual", "r virtual"],
+    ),
+    group("nn/norm", &["w1", "v1", "w2", "v2"]),
+    group("nn/eps1", &["alpha_rad", "beta_rad", "phi_rad"]),
+    group("nn/eps2", &["p_rad_s", "q_rad_s", "r_rad_s"]),
+    group("ame/slow", &["CX_pct", "CY_pct", "CZ_pct"]),
+    group("ame/fast", &["Cl_pct", "Cm_pct", "Cn_pct"]),
+    group("nn/hidden_sd_units", &["nn1", "nn2"]),
+    group("nn/hidden_sd_steps", &["nn1", "nn2"]),
+    group("nn/change_rel", &["w1", "v1", "w2", "v2"]),
+    group(
+        "controller/fast_estimator/effectiveness",
+        &["elevator", "aileron", "rudder"],
+    ),
 ];
 
-/// Column buffers flushed with one `send_columns` per entity.
-#[derive(Default)]
+/// Values per frame of a set of groups.
+const fn width(groups: &[Group]) -> usize {
+    let mut n = 0;
+    let mut i = 0;
+    while i < groups.len() {
+        n += groups[i].names.len();
+        i += 1;
+    }
+    n
+}
+
+/// Column buffers of one rate (base or controller frames), flushed with one
+/// `send_columns` per group.
 struct Columns {
-    frame_t: Vec<f64>,
-    frame_k: Vec<i64>,
-    frame_wall: Vec<f64>,
-    frame: Vec<Vec<f64>>,
-    ctrl_t: Vec<f64>,
-    ctrl_k: Vec<i64>,
-    ctrl_wall: Vec<f64>,
-    ctrl: Vec<Vec<f64>>,
-    rows: u64,
+    groups: &'static [Group],
+    t_s: Vec<f64>,
+    frame: Vec<i64>,
+    wall_s: Vec<f64>,
+    /// Per group, its rows one after the other (row-major).
+    values: Vec<Vec<f64>>,
 }
 
 impl Columns {
-    fn new() -> Self {
+    fn new(groups: &'static [Group]) -> Self {
         Self {
-            frame: vec![Vec::new(); SERIES_FRAME.len()],
-            ctrl: vec![Vec::new(); SERIES_CTRL.len()],
-            ..Self::default()
+            groups,
+            t_s: Vec::new(),
+            frame: Vec::new(),
+            wall_s: Vec::new(),
+            values: groups.iter().map(|_| Vec::new()).collect(),
         }
     }
 
-    fn flush(&mut self, rec: &RecordingStream) -> Result<(), rerun::RecordingStreamError> {
-        if !self.frame_t.is_empty() {
-            for (name, values) in SERIES_FRAME.iter().zip(self.frame.iter_mut()) {
-                let times = [
-                    TimeColumn::new_duration_secs("sim_time", self.frame_t.iter().copied()),
-                    TimeColumn::new_sequence("frame", self.frame_k.iter().copied()),
-                    TimeColumn::new_timestamp_secs_since_epoch(
-                        "wall_time",
-                        self.frame_wall.iter().copied(),
-                    ),
-                ];
-                rec.send_columns(
-                    *name,
-                    times,
-                    Scalars::new(values.drain(..)).columns_of_unit_batches()?,
-                )?;
-            }
-            self.rows += self.frame_t.len() as u64;
-            self.frame_t.clear();
-            self.frame_k.clear();
-            self.frame_wall.clear();
+    /// One frame's values, in group order.
+    fn push(&mut self, t_s: f64, frame: u64, wall_s: f64, values: &[f64]) {
+        self.t_s.push(t_s);
+        self.frame.push(frame as i64);
+        self.wall_s.push(wall_s);
+        let mut at = 0;
+        for (g, col) in self.groups.iter().zip(self.values.iter_mut()) {
+            let n = g.names.len();
+            col.extend_from_slice(&values[at..at + n]);
+            at += n;
         }
-        if !self.ctrl_t.is_empty() {
-            for (name, values) in SERIES_CTRL.iter().zip(self.ctrl.iter_mut()) {
-                let times = [
-                    TimeColumn::new_duration_secs("sim_time", self.ctrl_t.iter().copied()),
-                    TimeColumn::new_sequence("frame", self.ctrl_k.iter().copied()),
-                    TimeColumn::new_timestamp_secs_since_epoch(
-                        "wall_time",
-                        self.ctrl_wall.iter().copied(),
-                    ),
-                ];
-                rec.send_columns(
-                    *name,
-                    times,
-                    Scalars::new(values.drain(..)).columns_of_unit_batches()?,
-                )?;
-            }
-            self.ctrl_t.clear();
-            self.ctrl_k.clear();
-            self.ctrl_wall.clear();
+    }
+
+    fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    /// Send what is buffered; returns the rows sent.
+    fn flush(&mut self, rec: &RecordingStream) -> Result<u64, rerun::RecordingStreamError> {
+        let rows = self.t_s.len();
+        if rows == 0 {
+            return Ok(0);
         }
-        Ok(())
+        // Built once and shared by every group (the buffers are reference-counted).
+        let times = [
+            TimeColumn::new_duration_secs("sim_time", self.t_s.iter().copied()),
+            TimeColumn::new_sequence("frame", self.frame.iter().copied()),
+            TimeColumn::new_timestamp_secs_since_epoch("wall_time", self.wall_s.iter().copied()),
+        ];
+        for (g, col) in self.groups.iter().zip(self.values.iter_mut()) {
+            let n = g.names.len();
+            rec.send_columns(
+                g.path,
+                times.clone(),
+                Scalars::new(col.drain(..)).columns(std::iter::repeat_n(n, rows))?,
+            )?;
+        }
+        self.t_s.clear();
+        self.frame.clear();
+        self.wall_s.clear();
+        Ok(rows as u64)
     }
 }
 
@@ -308,6 +298,14 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         .trim()
         .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
     log_static(&rec, &s)?;
+    for g in FRAME_GROUPS.iter().chain(&CTRL_GROUPS) {
+        // Each group's series names, once: the viewer's legend.
+        rec.log_static(
+            g.path,
+            &SeriesLines::new().with_names(g.names.iter().copied()),
+        )
+        .map_err(rerr)?;
+    }
     // Wall-clock time of a frame: its state's CLOCK_MONOTONIC publish time, moved to the
     // Unix epoch with one offset taken now.
     let epoch_now = std::time::SystemTime::now()
@@ -315,7 +313,9 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         .map_or(0.0, |d| d.as_secs_f64());
     let mut w = Writer {
         rec,
-        cols: Columns::new(),
+        frames: Columns::new(&FRAME_GROUPS),
+        ctrl: Columns::new(&CTRL_GROUPS),
+        rows: 0,
         ame: AmeMeter::new(&s, trim.control.throttle),
         dt_s: s.base_period_s(),
         reference: trim.slow_state().map(|v| v * RAD_TO_DEG),
@@ -338,8 +338,8 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         if let Some(e) = w.error.take() {
             return Err(e);
         }
-        if last_flush.elapsed() > Duration::from_millis(250) || w.cols.frame_t.len() >= 5000 {
-            w.cols.flush(&w.rec).map_err(rerr)?;
+        if last_flush.elapsed() > Duration::from_millis(250) || w.frames.len() >= 5000 {
+            w.flush()?;
             last_flush = Instant::now();
         }
         if closing || runtime::signals::stop_requested() {
@@ -352,9 +352,9 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
             std::thread::sleep(Duration::from_millis(1));
         }
     }
-    w.cols.flush(&w.rec).map_err(rerr)?;
+    w.flush()?;
     w.rec.flush_blocking().map_err(rerr)?;
-    let rows = w.cols.rows;
+    let rows = w.rows;
     let stats_samples = w.stats_samples;
     let misses_logged = w.misses_logged;
     drop(w);
@@ -435,7 +435,12 @@ fn log_static(rec: &RecordingStream, s: &scenario::Scenario) -> Result<(), Proce
 /// logged as they come. The first rerun error is kept and ends the run.
 struct Writer {
     rec: RecordingStream,
-    cols: Columns,
+    /// Base-frame series.
+    frames: Columns,
+    /// Controller-frame series.
+    ctrl: Columns,
+    /// Base frames sent to rerun.
+    rows: u64,
     ame: AmeMeter,
     dt_s: f64,
     /// x1d [deg] in force (it changes on controller frames).
@@ -447,6 +452,13 @@ struct Writer {
 }
 
 impl Writer {
+    /// Send both rates' buffered columns.
+    fn flush(&mut self) -> Result<(), ProcessError> {
+        self.rows += self.frames.flush(&self.rec).map_err(rerr)?;
+        self.ctrl.flush(&self.rec).map_err(rerr)?;
+        Ok(())
+    }
+
     fn keep(&mut self, r: Result<(), ProcessError>) {
         if let Err(e) = r
             && self.error.is_none()
@@ -488,19 +500,21 @@ impl Observer for Writer {
         let t = k as f64 * self.dt_s;
         let x = &r.state;
         let wall = f.published_ns as f64 * 1e-9 + self.wall_offset_s;
-        let cols = &mut self.cols;
         if let Some(c) = &r.controller {
             self.reference = c.reference_rad.map(|v| v * RAD_TO_DEG);
             self.ame.push(r);
             let ame = self.ame.percent();
-            let vals = [
-                c.virtual_rates_rad_s[0] * RAD_TO_DEG,
-                c.virtual_rates_rad_s[1] * RAD_TO_DEG,
-                c.virtual_rates_rad_s[2] * RAD_TO_DEG,
-                c.nn_norms[0],
-                c.nn_norms[1],
-                c.nn_norms[2],
-                c.nn_norms[3],
+            let v = c.virtual_rates_rad_s.map(|v| v * RAD_TO_DEG);
+            let n = &c.nn_norms;
+            let w = &c.weight_change;
+            let vals: [f64; width(&CTRL_GROUPS)] = [
+                v[0],
+                v[1],
+                v[2],
+                n[0],
+                n[1],
+                n[2],
+                n[3],
                 c.eps1[0],
                 c.eps1[1],
                 c.eps1[2],
@@ -517,56 +531,47 @@ impl Observer for Writer {
                 c.hidden_sd_units[1],
                 c.hidden_sd_steps[0],
                 c.hidden_sd_steps[1],
-                c.weight_change[0],
-                c.weight_change[1],
-                c.weight_change[2],
-                c.weight_change[3],
+                w[0],
+                w[1],
+                w[2],
+                w[3],
                 c.effectiveness[0],
                 c.effectiveness[1],
                 c.effectiveness[2],
             ];
-            cols.ctrl_t.push(t);
-            cols.ctrl_k.push(k as i64);
-            cols.ctrl_wall.push(wall);
-            for (col, v) in cols.ctrl.iter_mut().zip(vals) {
-                col.push(v);
-            }
+            self.ctrl.push(t, k, wall, &vals);
         }
         let y = r.measured.map_or([f64::NAN; 3], |y| {
             [y[idx::ALPHA_RAD], y[idx::BETA_RAD], y[idx::PHI_RAD]].map(|v| v * RAD_TO_DEG)
         });
-        let reference = self.reference;
-        let vals = [
-            x[idx::ALPHA_RAD] * RAD_TO_DEG,
-            x[idx::BETA_RAD] * RAD_TO_DEG,
-            x[idx::PHI_RAD] * RAD_TO_DEG,
-            reference[0],
-            reference[1],
-            reference[2],
+        let re = self.reference;
+        let deg = |i: usize| x[i] * RAD_TO_DEG;
+        let vals: [f64; width(&FRAME_GROUPS)] = [
+            deg(idx::ALPHA_RAD),
+            re[0],
             y[0],
+            deg(idx::BETA_RAD),
+            re[1],
             y[1],
+            deg(idx::PHI_RAD),
+            re[2],
             y[2],
             r.command.elevator_deg,
-            r.command.aileron_deg,
-            r.command.rudder_deg,
             r.surfaces.elevator_deg,
+            r.command.aileron_deg,
             r.surfaces.aileron_deg,
+            r.command.rudder_deg,
             r.surfaces.rudder_deg,
-            x[idx::P_RAD_S] * RAD_TO_DEG,
-            x[idx::Q_RAD_S] * RAD_TO_DEG,
-            x[idx::R_RAD_S] * RAD_TO_DEG,
+            deg(idx::P_RAD_S),
+            deg(idx::Q_RAD_S),
+            deg(idx::R_RAD_S),
             x[idx::VT_FT_S],
             x[idx::ALTITUDE_FT],
-            x[idx::THETA_RAD] * RAD_TO_DEG,
+            deg(idx::THETA_RAD),
             r.command.throttle,
             x[idx::POWER_PCT],
         ];
-        cols.frame_t.push(t);
-        cols.frame_k.push(k as i64);
-        cols.frame_wall.push(wall);
-        for (col, v) in cols.frame.iter_mut().zip(vals) {
-            col.push(v);
-        }
+        self.frames.push(t, k, wall, &vals);
     }
 }
 
