@@ -265,4 +265,32 @@ static_assert(offsetof(hil_LinkTiming, gaps) == 96, "hil_LinkTiming.gaps");
 static_assert(offsetof(hil_LinkTiming, flags) == 104, "hil_LinkTiming.flags");
 static_assert(offsetof(hil_LinkTiming, reserved) == 108, "hil_LinkTiming.reserved");
 
+/* SimFrames: type name "hil::SimFramesV1", service "hil/sim_frames", event "hil/sim_frames/evt" */
+typedef struct hil_SimFrames {
+    uint64_t header_run_id;
+    uint64_t header_frame;
+    double header_sim_time_s;
+    uint64_t header_publish_ns;
+    uint32_t count;
+    uint32_t flags;
+    uint8_t has_command[32];
+    hil_PlantState states[32];
+    hil_Measurement measurements[32];
+    hil_Command commands[32];
+    hil_Surfaces surfaces[32];
+} hil_SimFrames;
+static_assert(sizeof(hil_SimFrames) == 30792, "hil_SimFrames size");
+static_assert(_Alignof(hil_SimFrames) == 8, "hil_SimFrames alignment");
+static_assert(offsetof(hil_SimFrames, header_run_id) == 0, "hil_SimFrames.header.run_id");
+static_assert(offsetof(hil_SimFrames, header_frame) == 8, "hil_SimFrames.header.frame");
+static_assert(offsetof(hil_SimFrames, header_sim_time_s) == 16, "hil_SimFrames.header.sim_time_s");
+static_assert(offsetof(hil_SimFrames, header_publish_ns) == 24, "hil_SimFrames.header.publish_ns");
+static_assert(offsetof(hil_SimFrames, count) == 32, "hil_SimFrames.count");
+static_assert(offsetof(hil_SimFrames, flags) == 36, "hil_SimFrames.flags");
+static_assert(offsetof(hil_SimFrames, has_command) == 40, "hil_SimFrames.has_command");
+static_assert(offsetof(hil_SimFrames, states) == 72, "hil_SimFrames.states");
+static_assert(offsetof(hil_SimFrames, measurements) == 7752, "hil_SimFrames.measurements");
+static_assert(offsetof(hil_SimFrames, commands) == 12872, "hil_SimFrames.commands");
+static_assert(offsetof(hil_SimFrames, surfaces) == 27976, "hil_SimFrames.surfaces");
+
 #endif /* HIL_SAMPLES_H */

@@ -1,14 +1,17 @@
-//! Recording `hil sim`: the in-process chain publishes each frame on the same topics the
-//! process set uses, and the same recorder process writes rerun. So a sim and a run record
-//! the same entity paths the same way, and `hil` itself never links rerun.
+//! Recording `hil sim`: the in-process chain publishes its frames, each as the four chain
+//! topics carry it, in batches of [`SimFrames::CAPACITY`] (one loan per batch: four per
+//! frame cost the simulation half again its own time), and the same recorder process
+//! unpacks them into the run's assembler and writes rerun. So a sim and a run record the
+//! same entity paths the same way, and `hil` itself never links rerun. The run's end (the
+//! FINAL markers) travels on the chain topics, as in a run.
 
 use crate::children::{ChildArgs, ChildExit, Kid, binary_dir, spawn_child};
 use crate::recording::{Recording, RecordingSummary};
 use crate::sim::SimOutcome;
 use frame::{FrameRecord, Process, Schedule};
 use ipc::{
-    Command, Delivery, Endpoint, Measurement, PlantState, Pub, RunControl, RunDomain, RunLock,
-    Surfaces, Topic, Wakeup, flags,
+    Command, Delivery, Endpoint, Header, Measurement, PlantState, Pub, RunControl, RunDomain,
+    RunLock, SimFrames, Surfaces, Topic, Wakeup, flags,
 };
 use scenario::Scenario;
 use std::path::Path;
@@ -39,6 +42,9 @@ pub struct SimFeed {
     domain: RunDomain,
     _lock: RunLock,
     // Ports before the endpoint: they are dropped first.
+    sim: Pub<SimFrames>,
+    /// The batch being filled.
+    batch: Box<SimFrames>,
     state: Pub<PlantState>,
     measurement: Pub<Measurement>,
     command: Pub<Command>,
@@ -68,6 +74,7 @@ impl SimFeed {
         let lock = domain.lock()?;
         // Lossless: the simulation waits for the recorder rather than dropping frames.
         let endpoint = Endpoint::open(&domain, "hil-sim", Delivery::Lossless, Wakeup::Poll)?;
+        let sim = endpoint.publisher(Topic::SimFrames)?;
         let state = endpoint.publisher(Topic::State)?;
         let measurement = endpoint.publisher(Topic::Measurement)?;
         let command = endpoint.publisher(Topic::Command)?;
@@ -83,7 +90,8 @@ impl SimFeed {
         let mut kid = spawn_child(&args, Process::Recorder, &rec.args())?;
         let until = Instant::now() + Duration::from_secs_f64(scenario.pipeline.connect_timeout_s);
         let subscribed = |p: (usize, usize)| p.1 >= 1;
-        while !(subscribed(state.connections())
+        while !(subscribed(sim.connections())
+            && subscribed(state.connections())
             && subscribed(measurement.connections())
             && subscribed(command.connections())
             && subscribed(surfaces.connections())
@@ -116,6 +124,8 @@ impl SimFeed {
         Ok(Self {
             domain,
             _lock: lock,
+            sim,
+            batch: Box::default(),
             state,
             measurement,
             command,
@@ -129,45 +139,76 @@ impl SimFeed {
         })
     }
 
-    /// Publish one frame, as the four processes would.
+    /// Add one frame to the batch, as the four processes would publish it; a full batch
+    /// is sent.
     pub fn frame(&mut self, r: &FrameRecord) -> std::io::Result<()> {
         let k = r.frame;
-        let t = k as f64 * self.dt_s;
-        let io = |e: ipc::IpcError| std::io::Error::other(e.to_string());
-        let s = PlantState {
+        let header = Header {
+            run_id: self.domain.run_id(),
+            frame: k,
+            sim_time_s: k as f64 * self.dt_s,
+            publish_ns: ipc::clock::monotonic_ns(),
+        };
+        let b = &mut *self.batch;
+        let i = b.count as usize;
+        b.states[i] = PlantState {
+            header,
             state: r.state,
             applied_prev: self.prev_surfaces,
             ..PlantState::default()
         };
-        self.state.send(s, k, t).map_err(io)?;
-        let m = Measurement {
+        b.measurements[i] = Measurement {
+            header,
             measured: r.measured.unwrap_or(r.state),
             ..Measurement::default()
         };
-        self.measurement.send(m, k, t).map_err(io)?;
-        let c = match &r.controller {
-            Some(o) => Command::from(o),
-            None => Command {
-                command: r.command.as_array(),
-                ..Command::default()
-            },
-        };
         // The command topic as the process set fills it (see `Schedule::publishes`).
-        if self.schedule.publishes(Process::Controller, k) {
-            self.command.send(c, k, t).map_err(io)?;
-        }
-        let p = Surfaces {
+        let has_command = self.schedule.publishes(Process::Controller, k);
+        b.has_command[i] = u8::from(has_command);
+        b.commands[i] = if has_command {
+            let c = match &r.controller {
+                Some(o) => Command::from(o),
+                None => Command {
+                    command: r.command.as_array(),
+                    ..Command::default()
+                },
+            };
+            Command { header, ..c }
+        } else {
+            Command::default()
+        };
+        b.surfaces[i] = Surfaces {
+            header,
             positions: r.surfaces.as_array(),
             ..Surfaces::default()
         };
-        self.surfaces.send(p, k, t).map_err(io)?;
+        b.count += 1;
         self.prev_surfaces = r.surfaces.as_array();
+        if b.count as usize == SimFrames::CAPACITY {
+            self.send_batch()?;
+        }
+        Ok(())
+    }
+
+    /// Send the batch (if it holds a frame) and start the next.
+    fn send_batch(&mut self) -> std::io::Result<()> {
+        let b = &mut *self.batch;
+        if b.count == 0 {
+            return Ok(());
+        }
+        let (k, t) = (b.states[0].header.frame, b.states[0].header.sim_time_s);
+        self.sim
+            .send(*b, k, t)
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        b.count = 0;
         Ok(())
     }
 
     /// Publish the FINAL markers, stop the recorder, wait for it, and clean up. Returns what
     /// it recorded.
     pub fn finish(mut self, outcome: &SimOutcome, dir: &Path) -> RecordingSummary {
+        // The last frames before the FINAL markers (the recorder's monitor relies on it).
+        let _ = self.send_batch();
         let k = outcome.flight.frames;
         let t = k as f64 * self.dt_s;
         let fin = flags::FINAL

@@ -201,6 +201,20 @@ pub fn layouts() -> Vec<TypeLayout> {
                 "reserved" => reserved: u32 x 1,
             ),
         ),
+        layout::<SimFrames>(
+            "SimFrames",
+            Some(Topic::SimFrames),
+            header_fields!(SimFrames),
+            fields!(SimFrames;
+                "count" => count: u32 x 1,
+                "flags" => flags: u32 x 1,
+                "has_command" => has_command: u8 x SimFrames::CAPACITY,
+                "states" => states: PlantState x SimFrames::CAPACITY,
+                "measurements" => measurements: Measurement x SimFrames::CAPACITY,
+                "commands" => commands: Command x SimFrames::CAPACITY,
+                "surfaces" => surfaces: Surfaces x SimFrames::CAPACITY,
+            ),
+        ),
         layout::<StatLine>(
             "StatLine",
             None,

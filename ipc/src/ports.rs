@@ -56,6 +56,8 @@ pub enum Topic {
     /// plant host's link -> launcher and recorder, per command that crossed the link:
     /// [`crate::LinkTiming`] (runs with the controller on another host only).
     Link,
+    /// `hil sim` -> recorder: [`crate::SimFrames`], batches of frames to record.
+    SimFrames,
     /// Transport benchmark, ping direction.
     BenchPing,
     /// Transport benchmark, pong direction.
@@ -73,8 +75,18 @@ impl Topic {
             Topic::Control => "hil/control",
             Topic::Stats => "hil/stats",
             Topic::Link => "hil/link",
+            Topic::SimFrames => "hil/sim_frames",
             Topic::BenchPing => "hil/bench/ping",
             Topic::BenchPong => "hil/bench/pong",
+        }
+    }
+
+    /// Largest subscriber queue of the topic: [`qos::MAX_BUFFER`], but for the 30 KB
+    /// batches of [`crate::SimFrames`] (a publisher's data segment holds every queue).
+    pub fn max_buffer(self) -> usize {
+        match self {
+            Topic::SimFrames => crate::SimFrames::BUFFER,
+            _ => qos::MAX_BUFFER,
         }
     }
 
@@ -88,6 +100,7 @@ impl Topic {
             Topic::Control => "hil/control/evt",
             Topic::Stats => "hil/stats/evt",
             Topic::Link => "hil/link/evt",
+            Topic::SimFrames => "hil/sim_frames/evt",
             Topic::BenchPing => "hil/bench/ping/evt",
             Topic::BenchPong => "hil/bench/pong/evt",
         }
@@ -195,7 +208,7 @@ impl Endpoint {
             .max_publishers(qos::MAX_PUBLISHERS)
             .max_subscribers(qos::MAX_SUBSCRIBERS)
             .max_nodes(qos::MAX_NODES)
-            .subscriber_max_buffer_size(qos::MAX_BUFFER)
+            .subscriber_max_buffer_size(topic.max_buffer())
             .subscriber_max_borrowed_samples(2)
             .history_size(0)
             .enable_safe_overflow(self.delivery == Delivery::DropOldest)
@@ -289,7 +302,7 @@ impl Endpoint {
         let svc = self.service::<T>(topic)?;
         let subscriber = svc
             .subscriber_builder()
-            .buffer_size(buffer.min(qos::MAX_BUFFER))
+            .buffer_size(buffer.min(topic.max_buffer()))
             .create()
             .map_err(|e| port_err("subscriber", topic.service(), e))?;
         let listener = if wakeups {

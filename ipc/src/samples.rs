@@ -339,6 +339,57 @@ unsafe impl Plain for RunControl {}
 // SAFETY: as above.
 unsafe impl Plain for LinkTiming {}
 
+/// `hil sim` -> recorder: up to [`SimFrames::CAPACITY`] consecutive frames in one sample,
+/// each as the four chain topics carry it. One loan per batch instead of four per frame:
+/// publishing each frame on its four topics cost `hil sim` half again its own time. The
+/// recorder unpacks a batch into the same assembler as the topics' samples, so a
+/// simulation is still rebuilt and recorded by the run's code. Internal to `hil sim` and
+/// the recorder; the process set never publishes it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("hil::SimFramesV1")]
+#[repr(C)]
+pub struct SimFrames {
+    /// Header; `frame` = the first frame of the batch.
+    pub header: Header,
+    /// Frames used, from index 0.
+    pub count: u32,
+    /// [`flags::FINAL`] is never set here: the run's end travels on the chain topics.
+    pub flags: u32,
+    /// Per frame, 1 when the frame carries a command (a controller frame, as the
+    /// controller publishes), else 0.
+    pub has_command: [u8; SimFrames::CAPACITY],
+    /// The plant's state of each frame.
+    pub states: [PlantState; SimFrames::CAPACITY],
+    /// The sensor's measurement of each frame.
+    pub measurements: [Measurement; SimFrames::CAPACITY],
+    /// The controller's command of each frame (read where `has_command` is 1).
+    pub commands: [Command; SimFrames::CAPACITY],
+    /// The actuator's positions of each frame.
+    pub surfaces: [Surfaces; SimFrames::CAPACITY],
+}
+
+impl SimFrames {
+    /// Frames per batch.
+    pub const CAPACITY: usize = 32;
+    /// The recorder's queue of batches (the service's largest, with a 30 KB sample).
+    pub const BUFFER: usize = 64;
+}
+
+impl Default for SimFrames {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            count: 0,
+            flags: 0,
+            has_command: [0; Self::CAPACITY],
+            states: [PlantState::default(); Self::CAPACITY],
+            measurements: [Measurement::default(); Self::CAPACITY],
+            commands: [Command::default(); Self::CAPACITY],
+            surfaces: [Surfaces::default(); Self::CAPACITY],
+        }
+    }
+}
+
 /// A sample type carried on one topic.
 pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
     /// The topic it travels on.
@@ -387,6 +438,7 @@ sample!(Measurement, crate::Topic::Measurement, measured);
 sample!(Command, crate::Topic::Command, command, reference_rad);
 sample!(Surfaces, crate::Topic::Surfaces, positions);
 sample!(LinkTiming, crate::Topic::Link);
+sample!(SimFrames, crate::Topic::SimFrames);
 
 /// One measurement's figures in a [`ProcessStats`] sample [ns].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]

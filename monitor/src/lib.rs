@@ -12,8 +12,8 @@ pub use assemble::{Assembler, Miss, Rebuilt};
 
 use frame::Schedule;
 use ipc::{
-    Command, Endpoint, IpcError, LinkTiming, Measurement, PlantState, ProcessStats, Sample, Sub,
-    Surfaces, Topic, flags, qos,
+    Command, Endpoint, IpcError, LinkTiming, Measurement, PlantState, ProcessStats, Sample,
+    SimFrames, Sub, Surfaces, Topic, flags, qos,
 };
 
 /// What a monitor hands on, in arrival order per topic; every method has a default that
@@ -76,6 +76,8 @@ pub struct Monitor {
     stats: Sub<ProcessStats>,
     /// The link's timing, when the controller is on another host.
     link: Option<Sub<LinkTiming>>,
+    /// `hil sim`'s batches of frames, when recording a simulation.
+    sim: Option<Sub<SimFrames>>,
     asm: Assembler,
     seen: [TopicSeen; 4],
     command_step: u64,
@@ -96,6 +98,7 @@ impl Monitor {
                 }
                 _ => None,
             },
+            sim: None,
             asm: Assembler::new(schedule),
             seen: Default::default(),
             command_step: schedule.command_step(),
@@ -112,40 +115,91 @@ impl Monitor {
         ]
     }
 
+    /// Also take `hil sim`'s batches of frames ([`SimFrames`]): each frame in them is
+    /// handled as if its samples had come on the chain topics.
+    pub fn accept_sim_frames(&mut self, endpoint: &Endpoint) -> Result<(), IpcError> {
+        self.sim = Some(endpoint.polling_subscriber(Topic::SimFrames, SimFrames::BUFFER)?);
+        Ok(())
+    }
+
+    fn on_state(&mut self, x: PlantState, obs: &mut impl Observer) {
+        self.seen[0].saw(x.header.frame, 1, is_final(&x));
+        obs.state(&x);
+        self.asm.push_state(x);
+    }
+
+    fn on_measurement(&mut self, m: Measurement, obs: &mut impl Observer) {
+        self.seen[1].saw(m.header.frame, 1, is_final(&m));
+        if !is_final(&m) {
+            obs.measurement(&m);
+            self.asm.push_measurement(m);
+        }
+    }
+
+    fn on_command(&mut self, c: Command, obs: &mut impl Observer) {
+        self.seen[2].saw(c.header.frame, self.command_step, is_final(&c));
+        if !is_final(&c) {
+            obs.command(&c);
+            self.asm.push_command(c);
+        }
+    }
+
+    fn on_surfaces(&mut self, s: Surfaces, obs: &mut impl Observer) {
+        self.seen[3].saw(s.header.frame, 1, is_final(&s));
+        if !is_final(&s) {
+            obs.surfaces(&s);
+            self.asm.push_surfaces(s);
+        }
+    }
+
+    /// Unpack every queued batch of `hil sim` frames; returns whether one came.
+    fn drain_sim(&mut self, obs: &mut impl Observer) -> Result<bool, IpcError> {
+        let mut got = false;
+        loop {
+            // A copy out of the queue: the `on_*` below borrow the whole monitor.
+            let batch = match &self.sim {
+                Some(sub) => sub.try_recv()?,
+                None => None,
+            };
+            let Some(b) = batch else {
+                return Ok(got);
+            };
+            got = true;
+            for i in 0..(b.count as usize).min(SimFrames::CAPACITY) {
+                self.on_state(b.states[i], obs);
+                self.on_measurement(b.measurements[i], obs);
+                if b.has_command[i] != 0 {
+                    self.on_command(b.commands[i], obs);
+                }
+                self.on_surfaces(b.surfaces[i], obs);
+            }
+        }
+    }
+
     /// Take everything queued, hand it to `obs`, and rebuild the frames that are complete.
     /// Returns whether any sample came.
     pub fn poll(&mut self, obs: &mut impl Observer) -> Result<bool, IpcError> {
-        let mut got = false;
+        // `hil sim` sends its last batch before the FINAL markers: the batches are taken
+        // before and again after the chain topics, so no frame sits behind a FINAL state
+        // (the assembler would drop it as lost).
+        let mut got = self.drain_sim(obs)?;
         while let Some(x) = self.state.try_recv()? {
             got = true;
-            self.seen[0].saw(x.header.frame, 1, is_final(&x));
-            obs.state(&x);
-            self.asm.push_state(x);
+            self.on_state(x, obs);
         }
         while let Some(m) = self.measurement.try_recv()? {
             got = true;
-            self.seen[1].saw(m.header.frame, 1, is_final(&m));
-            if !is_final(&m) {
-                obs.measurement(&m);
-                self.asm.push_measurement(m);
-            }
+            self.on_measurement(m, obs);
         }
         while let Some(c) = self.command.try_recv()? {
             got = true;
-            self.seen[2].saw(c.header.frame, self.command_step, is_final(&c));
-            if !is_final(&c) {
-                obs.command(&c);
-                self.asm.push_command(c);
-            }
+            self.on_command(c, obs);
         }
         while let Some(s) = self.surfaces.try_recv()? {
             got = true;
-            self.seen[3].saw(s.header.frame, 1, is_final(&s));
-            if !is_final(&s) {
-                obs.surfaces(&s);
-                self.asm.push_surfaces(s);
-            }
+            self.on_surfaces(s, obs);
         }
+        got |= self.drain_sim(obs)?;
         while let Some(st) = self.stats.try_recv()? {
             got = true;
             obs.stats(&st);

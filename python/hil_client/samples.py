@@ -195,6 +195,28 @@ class LinkTiming(ctypes.Structure):
         return "hil::LinkTimingV1"
 
 
+class SimFrames(ctypes.Structure):
+    """hil sim -> recorder: up to 32 consecutive frames in one sample, each as the four
+    chain topics carry it (has_command[i] is 1 on controller frames). Internal to hil sim
+    and the recorder; the process set never publishes it."""
+
+    CAPACITY = 32
+    _fields_ = [
+        ("header", Header),
+        ("count", u32),
+        ("flags", u32),
+        ("has_command", ctypes.c_uint8 * 32),
+        ("states", PlantState * 32),
+        ("measurements", Measurement * 32),
+        ("commands", Command * 32),
+        ("surfaces", Surfaces * 32),
+    ]
+
+    @staticmethod
+    def type_name():
+        return "hil::SimFramesV1"
+
+
 # The Rust type name (as `hil ipc layout` gives it) of each class.
 TYPES = {
     "PlantState": PlantState,
@@ -205,6 +227,7 @@ TYPES = {
     "StatLine": StatLine,
     "ProcessStats": ProcessStats,
     "LinkTiming": LinkTiming,
+    "SimFrames": SimFrames,
 }
 
 

@@ -294,6 +294,8 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     let s = ctx.scenario.clone();
     let schedule = Schedule::of(&s);
     let mut monitor = Monitor::open(&ctx.endpoint, &schedule)?;
+    // `hil sim` sends its frames in batches; a run never does, and the port costs nothing.
+    monitor.accept_sim_frames(&ctx.endpoint)?;
     let trim = s
         .trim()
         .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;

@@ -62,7 +62,7 @@ fn the_python_client_matches_the_rust_layouts() {
         "{text}{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(text.contains("\"types\": 8"), "{text}");
+    assert!(text.contains("\"types\": 9"), "{text}");
 }
 
 #[test]

@@ -269,8 +269,11 @@ fn a_broken_run_directory_is_named() {
         (
             "cut-summary",
             Box::new(move |d: &str| {
+                // At a line's end, so the cut falls between values (mid-number the
+                // parser says "invalid number" instead, by where the half falls).
                 cut(&format!("{d}/summary.json"), &|t| {
-                    t[..t.len() / 2].to_string()
+                    let half = &t[..t.len() / 2];
+                    half[..half.rfind('\n').unwrap_or(half.len())].to_string()
                 })
             }),
             "summary.json: EOF while parsing",

@@ -55,6 +55,28 @@ fn hil_sim_records_the_same_entities() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(sim_summary(&out).recording.map(|r| r.dropped), Some(0));
     assert_eq!(check_recording(&out, &[])["frames"], 15000);
+    // hil sim sends its frames in batches of 32: a run whose last batch is partial (1013 =
+    // 31 x 32 + 21 frames) still records every frame, none lost behind the FINAL markers.
+    let odd = s.join("odd");
+    let o = run_hil(&[
+        "sim",
+        "--scenario",
+        "case1",
+        "--set",
+        "duration_s=1.013",
+        "--out",
+        &odd,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec = sim_summary(&odd).recording.expect("recording");
+    assert_eq!(
+        (rec.rows, rec.dropped, rec.complete),
+        (1013, 0, true),
+        "{rec:?}"
+    );
+    assert_eq!(check_recording(&odd, &[])["frames"], 1013);
     // --no-record writes nothing.
     let none = s.join("none");
     let o = run_hil(&[

@@ -56,7 +56,7 @@ fn table(types: &[TypeLayout]) -> String {
         for f in &t.fields {
             let _ = writeln!(
                 o,
-                "  {:>4}  {:<24} {}{}",
+                "  {:>5}  {:<24} {}{}",
                 f.offset,
                 f.name,
                 f.element,
@@ -74,11 +74,13 @@ fn table(types: &[TypeLayout]) -> String {
 /// The C declaration of a field.
 fn c_field(element: &str, name: &str, count: usize) -> String {
     let ty = match element {
-        "u32" => "uint32_t",
-        "u64" => "uint64_t",
-        "f64" => "double",
-        "StatLine" => "hil_StatLine",
-        other => other,
+        "u8" => "uint8_t".to_string(),
+        "u32" => "uint32_t".to_string(),
+        "u64" => "uint64_t".to_string(),
+        "f64" => "double".to_string(),
+        // A sample embedded in another (StatLine in ProcessStats, the chain's four in
+        // SimFrames): declared before it.
+        other => format!("hil_{other}"),
     };
     let name = name.replace('.', "_");
     if count > 1 {
