@@ -51,6 +51,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
             m::COMPUTE_PLANT,
             m::WAKE_LATE_PLANT,
         ],
+        ctx.scenario.rates.base_rate_hz,
     )?;
     ctx.enter_realtime();
     let t0 = ctx.wait_start()?;

@@ -60,7 +60,12 @@ pub fn drive<S: Shell>(
     let role = S::PROCESS;
     let mut inbox = ctx.input::<S::In>(S::In::TOPIC, S::INPUT)?;
     let out = ctx.endpoint.publisher::<S::Out>(S::Out::TOPIC)?;
-    let mut stats = LiveStats::new(&ctx.endpoint, role.index() as u32, &S::MEASUREMENTS)?;
+    let mut stats = LiveStats::new(
+        &ctx.endpoint,
+        role.index() as u32,
+        &S::MEASUREMENTS,
+        ctx.scenario.rates.base_rate_hz,
+    )?;
     let dt = ctx.scenario.base_period_s();
     ctx.enter_realtime();
     ctx.wait_start()?;
