@@ -113,7 +113,8 @@ pub const ENTITIES: &[(&str, &str)] = &[
 
 /// Series logged together as the instances of one entity's rows. Every row of every
 /// entity carries a 16-byte row id and three 8-byte times: logged one series per entity,
-/// that was 40 bytes of overhead per 8-byte value and two thirds of the recorder's CPU.
+/// that was 40 bytes of overhead per 8-byte value (grouped: the recorder's user CPU per
+/// case1 run 0.14-0.15 s -> 0.06-0.09 s).
 struct Group {
     path: &'static str,
     names: &'static [&'static str],
