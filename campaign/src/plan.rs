@@ -38,6 +38,24 @@ pub struct RunPlan {
     pub overrides: Vec<Override>,
 }
 
+/// Every run of a campaign would write the same weights file, concurrently on a cluster,
+/// and the file would hold whichever run ended last: refused before the first run.
+fn refuse_saved_weights(s: &Scenario, file: &Path, field: &str) -> Result<(), SpecError> {
+    match &s.controller.save_weights {
+        Some(w) => Err(SpecError::Invalid {
+            file: file.into(),
+            field: field.into(),
+            message: format!(
+                "saves the networks' weights to {} in every run; a campaign cannot save \
+                 weights (save them with `hil sim --save-weights` and start the campaign \
+                 from them with `controller.load_weights`)",
+                w.display()
+            ),
+        }),
+        None => Ok(()),
+    }
+}
+
 fn lookup<'a>(v: &'a toml::Value, path: &[PathStep]) -> Option<&'a toml::Value> {
     let mut at = v;
     for step in path {
@@ -86,6 +104,7 @@ impl Campaign {
         }
         let base =
             scenario::resolve(&source, &fixed).map_err(|e| scen("base and set".into(), e))?;
+        refuse_saved_weights(&base, file, "controller.save_weights")?;
         let base_tree = toml::Value::try_from(&base).map_err(|e| SpecError::Invalid {
             file: file.into(),
             field: "base".into(),
@@ -131,8 +150,9 @@ impl Campaign {
                         message: m,
                     })?;
                 let all: Vec<Override> = c.fixed.iter().cloned().chain(o).collect();
-                scenario::resolve(&c.source, &all)
+                let s = scenario::resolve(&c.source, &all)
                     .map_err(|e| scen(format!("grid[{i}] value {v}"), e))?;
+                refuse_saved_weights(&s, file, &format!("grid[{i}]"))?;
             }
         }
         Ok(c)

@@ -359,6 +359,15 @@ fn check_target(t: &Target, at: &str) -> Result<(), (String, String)> {
     for p in &f {
         scenario::Override::new(p, toml::Value::Integer(0))
             .map_err(|e| (format!("{at}.path"), e.what))?;
+        if p.trim() == "controller.save_weights" {
+            return Err((
+                format!("{at}.path"),
+                "a campaign cannot save weights (the runs that share a value, one per \
+                 seed, draw and other axis, would overwrite each other's file; save them \
+                 with `hil sim --save-weights`)"
+                    .into(),
+            ));
+        }
     }
     Ok(())
 }

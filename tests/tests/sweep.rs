@@ -391,6 +391,19 @@ fn bad_campaigns_name_the_field() {
         ),
         ("unknown", format!("{SMALL}\nbogus = 1\n"), "bogus"),
         (
+            "save_weights",
+            SMALL.replace(
+                "[set]\n",
+                "[set]\n\"controller.save_weights\" = \"w.json\"\n",
+            ),
+            "field `controller.save_weights`: saves the networks' weights",
+        ),
+        (
+            "save_weights_axis",
+            format!("{SMALL}[[grid]]\npath = \"controller.save_weights\"\nvalues = [\"a.json\"]\n"),
+            "field `grid[2].path`: a campaign cannot save weights",
+        ),
+        (
             "base",
             SMALL.replace("base = \"case1\"", "base = \"nope.toml\""),
             "nope.toml",
