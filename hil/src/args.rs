@@ -268,10 +268,23 @@ pub struct PongArgs {
 pub enum Transport {
     /// ipc layer, the receiver sleeps on an iceoryx2 event.
     Event,
+    /// ipc layer, the receiver sleeps on the run's futex page.
+    Futex,
     /// ipc layer, the receiver spins on its queue.
     Poll,
     /// A Unix stream socket carrying the same payload bytes (the baseline).
     Socket,
+}
+
+impl Transport {
+    /// The ipc wake-up of this row (the socket row does not use ipc).
+    pub fn wakeup(self) -> ipc::Wakeup {
+        match self {
+            Transport::Event => ipc::Wakeup::Event,
+            Transport::Futex => ipc::Wakeup::Futex,
+            Transport::Poll | Transport::Socket => ipc::Wakeup::Poll,
+        }
+    }
 }
 
 /// Frame mode of `hil run`.

@@ -102,10 +102,14 @@ pub fn write(
             Mode::Realtime => "drop_oldest",
         }
         .into(),
-        wakeup: match s.pipeline.wait {
+        wakeup: match s.pipeline.wait_strategy() {
             // A spinning stage still notifies: to an attached process it is an event run.
-            scenario::WaitStrategy::Event | scenario::WaitStrategy::Spin => "event",
+            scenario::WaitStrategy::Auto
+            | scenario::WaitStrategy::Event
+            | scenario::WaitStrategy::Spin => "event",
             scenario::WaitStrategy::Poll => "poll",
+            // Refused with an external controller (validation); listed for completeness.
+            scenario::WaitStrategy::Futex => "futex",
         }
         .into(),
         measurement: topic(Topic::Measurement),

@@ -3,7 +3,9 @@
 //! sent and copied out again, against a bounded `std::sync::mpsc` channel moving the same
 //! value in the same run. The rows are what one chain hop costs a lockstep frame: in a run
 //! each chain topic has three subscribers (the next stage, the launcher, the recorder),
-//! and a stage that sleeps pays the event's system calls once per batch. A bare system call
+//! and a stage that sleeps pays the event's system calls once per batch. With futex
+//! wake-ups a notify costs a system call only when a subscriber sleeps, so their rows (where
+//! nobody does) are the notify's cost on the frames where the next stage is still busy. A bare system call
 //! is measured beside them, because what it costs differs tenfold between machines.
 
 use ipc::{Delivery, Endpoint, PlantState, RunDomain, Topic, Wakeup};
@@ -43,6 +45,8 @@ fn bench(domain: &RunDomain) -> Result<(), Box<dyn std::error::Error>> {
         ("ipc poll, 3 subscribers", Wakeup::Poll, 3),
         ("ipc event, 1 subscriber", Wakeup::Event, 1),
         ("ipc event, 3 subscribers", Wakeup::Event, 3),
+        ("ipc futex, none asleep, 1 sub", Wakeup::Futex, 1),
+        ("ipc futex, none asleep, 3 subs", Wakeup::Futex, 3),
     ] {
         let publisher_ep = Endpoint::open(domain, "bench-pub", Delivery::Lossless, wakeup)?;
         let subscriber_ep = Endpoint::open(domain, "bench-sub", Delivery::Lossless, wakeup)?;

@@ -14,6 +14,7 @@ pub mod layout;
 mod ports;
 pub mod run;
 mod samples;
+mod wake;
 
 pub use ports::{Delivery, Endpoint, Pub, Sub, Topic, Wakeup, qos};
 pub use run::{RunDomain, RunLock, Site, StaleReport, remove_stale_runs, stale_runs};

@@ -5,6 +5,7 @@
 
 use crate::run::RunDomain;
 use crate::samples::{Header, Sample};
+use crate::wake::WakeBoard;
 use crate::{IpcError, clock, detail};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -12,6 +13,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use std::sync::Arc;
 use std::time::Duration;
 
 fn port_err(port: &'static str, service: &'static str, e: impl std::fmt::Debug) -> IpcError {
@@ -90,6 +92,22 @@ impl Topic {
         }
     }
 
+    /// The topic's slot in the run's futex page.
+    fn index(self) -> usize {
+        match self {
+            Topic::State => 0,
+            Topic::Measurement => 1,
+            Topic::Command => 2,
+            Topic::Surfaces => 3,
+            Topic::Control => 4,
+            Topic::Stats => 5,
+            Topic::Link => 6,
+            Topic::SimFrames => 7,
+            Topic::BenchPing => 8,
+            Topic::BenchPong => 9,
+        }
+    }
+
     /// Service name of the companion event.
     pub fn event(self) -> &'static str {
         match self {
@@ -145,6 +163,11 @@ pub enum Wakeup {
     Event,
     /// Nobody notifies; receivers poll (saves a system call per sample).
     Poll,
+    /// Publishers count a notify in the run's shared page of futexes and wake only a
+    /// subscriber that sleeps; receivers sleep on the futex (see the `wake` module). Every
+    /// process of the chain must use it; iceoryx2 listeners outside the chain are still
+    /// notified.
+    Futex,
 }
 
 /// A process's connection to the run: one iceoryx2 node.
@@ -153,6 +176,7 @@ pub struct Endpoint {
     domain: RunDomain,
     delivery: Delivery,
     wakeup: Wakeup,
+    board: Option<Arc<WakeBoard>>,
 }
 
 impl Endpoint {
@@ -177,11 +201,16 @@ impl Endpoint {
                 name: name.to_string(),
                 detail: detail(e),
             })?;
+        let board = match wakeup {
+            Wakeup::Futex => Some(Arc::new(WakeBoard::open(&domain.prefix())?)),
+            Wakeup::Event | Wakeup::Poll => None,
+        };
         Ok(Self {
             node,
             domain: domain.clone(),
             delivery,
             wakeup,
+            board,
         })
     }
 
@@ -263,7 +292,8 @@ impl Endpoint {
             .map_err(|e| port_err("notifier", topic.event(), e))?;
         Ok(Pub {
             publisher,
-            notifier: (self.wakeup == Wakeup::Event).then_some(notifier),
+            notifier: (self.wakeup != Wakeup::Poll).then_some(notifier),
+            board: self.board.clone().map(|b| (b, topic.index())),
             unwoken: std::cell::Cell::new(0),
             run_id: self.domain.run_id(),
             topic,
@@ -280,7 +310,7 @@ impl Endpoint {
         topic: Topic,
         buffer: usize,
     ) -> Result<Sub<T>, IpcError> {
-        self.subscriber_with(topic, buffer, self.wakeup == Wakeup::Event)
+        self.subscriber_with(topic, buffer, self.wakeup != Wakeup::Poll)
     }
 
     /// A subscriber without a listener: publishers do not wake it, it polls at its own
@@ -305,7 +335,7 @@ impl Endpoint {
             .buffer_size(buffer.min(topic.max_buffer()))
             .create()
             .map_err(|e| port_err("subscriber", topic.service(), e))?;
-        let listener = if wakeups {
+        let listener = if wakeups && self.wakeup == Wakeup::Event {
             Some(
                 self.event(topic)?
                     .listener_builder()
@@ -318,6 +348,11 @@ impl Endpoint {
         Ok(Sub {
             subscriber,
             listener,
+            board: if wakeups {
+                self.board.clone().map(|b| (b, topic.index()))
+            } else {
+                None
+            },
             topic,
             counts: Box::new(move || {
                 let d = svc.dynamic_config();
@@ -331,6 +366,8 @@ impl Endpoint {
 pub struct Pub<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Option<Notifier<ipc::Service>>,
+    /// The run's futex page and this topic's slot (`Wakeup::Futex`).
+    board: Option<(Arc<WakeBoard>, usize)>,
     /// Samples sent since the last wake-up.
     unwoken: std::cell::Cell<usize>,
     run_id: u64,
@@ -359,6 +396,9 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Pub<T> {
 
     fn notify(&self) -> Result<(), IpcError> {
         self.unwoken.set(0);
+        if let Some((board, slot)) = &self.board {
+            board.notify(*slot)?;
+        }
         if let Some(n) = &self.notifier {
             n.notify()
                 .map_err(|e| send_err("notify", self.topic.event(), e))?;
@@ -427,6 +467,8 @@ impl<T: Sample> Pub<T> {
 pub struct Sub<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Option<Listener<ipc::Service>>,
+    /// The run's futex page and this topic's slot (`Wakeup::Futex`).
+    board: Option<(Arc<WakeBoard>, usize)>,
     topic: Topic,
     counts: Box<dyn Fn() -> (usize, usize)>,
 }
@@ -452,6 +494,19 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sub<T> {
     /// an 0.8 ms wait took 4-8 ms) and which treats a timeout under 1 us as "forever"; a
     /// `ppoll` timeout is a high-resolution timer, exact to the timer slack.
     pub fn wait(&self, timeout: Duration) -> Result<(), IpcError> {
+        if let Some((board, slot)) = &self.board {
+            // Read the count before looking at the queue: a sample sent after this read
+            // moves the count, so the futex does not sleep through it.
+            let seen = board.seq(*slot);
+            let queued = self
+                .subscriber
+                .has_samples()
+                .map_err(|e| recv_err("wait", self.topic.service(), e))?;
+            if !queued {
+                board.sleep(*slot, seen, timeout)?;
+            }
+            return Ok(());
+        }
         let Some(listener) = &self.listener else {
             std::thread::sleep(timeout);
             return Ok(());

@@ -143,7 +143,7 @@ impl Ctx {
             .endpoint
             .subscriber::<T>(topic, ipc::qos::CHAIN_BUFFER)?;
         let p = &self.scenario.pipeline;
-        let spin_ns = match p.wait {
+        let spin_ns = match p.wait_strategy() {
             scenario::WaitStrategy::Spin => (p.spin_wait_us * 1e3).round() as u64,
             _ => 0,
         };
@@ -151,7 +151,7 @@ impl Ctx {
             sub,
             self.endpoint.domain().run_id(),
             p.mode == Mode::Lockstep,
-            p.wait == scenario::WaitStrategy::Poll,
+            p.wait_strategy() == scenario::WaitStrategy::Poll,
             what,
         )
         .with_spin(spin_ns))
@@ -355,9 +355,12 @@ pub fn delivery(s: &Scenario) -> Delivery {
 
 /// The run's wake-up policy.
 pub fn wakeup(s: &Scenario) -> ipc::Wakeup {
-    match s.pipeline.wait {
-        scenario::WaitStrategy::Event | scenario::WaitStrategy::Spin => ipc::Wakeup::Event,
+    match s.pipeline.wait_strategy() {
+        scenario::WaitStrategy::Auto
+        | scenario::WaitStrategy::Event
+        | scenario::WaitStrategy::Spin => ipc::Wakeup::Event,
         scenario::WaitStrategy::Poll => ipc::Wakeup::Poll,
+        scenario::WaitStrategy::Futex => ipc::Wakeup::Futex,
     }
 }
 

@@ -18,8 +18,11 @@ pub enum Mode {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum WaitStrategy {
-    /// Sleep on an iceoryx2 event until the publisher notifies (no CPU while waiting).
+    /// `"futex"` in lockstep with the built-in controller, `"event"` otherwise (real time,
+    /// an external or a remote controller): [`Pipeline::wait_strategy`].
     #[default]
+    Auto,
+    /// Sleep on an iceoryx2 event until the publisher notifies (no CPU while waiting).
     Event,
     /// Poll the queue, yielding the CPU between polls (lockstep only: a measurement and
     /// throughput option that trades CPU for hop latency).
@@ -29,6 +32,11 @@ pub enum WaitStrategy {
     /// (probing again every 16th wait), so only the short waits spin. Pays only when the
     /// stages have cores of their own.
     Spin,
+    /// Sleep on a futex in the run's shared memory (lockstep, hil's own processes only): a
+    /// notify costs no system call unless the subscriber sleeps, a wake-up two instead of
+    /// an iceoryx2 event's three socket calls. External and remote controllers sleep on
+    /// iceoryx2 events, so they need `"event"`.
+    Futex,
 }
 
 /// One value per process of the frame chain.
@@ -387,11 +395,28 @@ fn default_connect() -> f64 {
     10.0
 }
 
+impl Pipeline {
+    /// The wait the processes use: `wait`, with `"auto"` resolved. Futex wake-ups need
+    /// every sleeper to be one of hil's processes and are kept out of real time, whose
+    /// figures were measured with events.
+    pub fn wait_strategy(&self) -> WaitStrategy {
+        match self.wait {
+            WaitStrategy::Auto
+                if self.mode == Mode::Lockstep && self.controller == ControllerSlot::Builtin =>
+            {
+                WaitStrategy::Futex
+            }
+            WaitStrategy::Auto => WaitStrategy::Event,
+            w => w,
+        }
+    }
+}
+
 impl Default for Pipeline {
     fn default() -> Self {
         Self {
             mode: Mode::Lockstep,
-            wait: WaitStrategy::Event,
+            wait: WaitStrategy::Auto,
             spin_wait_us: default_spin_wait(),
             batch_wakeups: true,
             max_misses: 0,

@@ -9,10 +9,11 @@ use std::time::{Duration, Instant};
 fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
     let _g = pipeline_lock();
     let s = Scratch::new("lockstep");
-    // Every waiting strategy must give the same run: the default (event wake-ups, once per
-    // batch), a wake-up per sample, the adaptive spin and polling.
-    let variants: [(&str, &str); 6] = [
+    // Every waiting strategy must give the same run: the default (futex wake-ups, once per
+    // batch), iceoryx2 events, a wake-up per sample, the adaptive spin and polling.
+    let variants: [(&str, &str); 7] = [
         ("case1", ""),
+        ("case1", "pipeline.wait=\"event\""),
         ("case1", "pipeline.batch_wakeups=false"),
         ("case1", "pipeline.wait=\"spin\""),
         ("case1", "pipeline.wait=\"poll\""),

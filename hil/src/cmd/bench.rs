@@ -24,7 +24,7 @@ struct Variant {
     batch_wakeups: bool,
 }
 
-const VARIANTS: [Variant; 6] = [
+const VARIANTS: [Variant; 8] = [
     Variant {
         name: "hil sim, recording",
         wait: None,
@@ -53,6 +53,18 @@ const VARIANTS: [Variant; 6] = [
         name: "lockstep, polling",
         wait: Some(WaitStrategy::Poll),
         record: false,
+        batch_wakeups: true,
+    },
+    Variant {
+        name: "lockstep, futex",
+        wait: Some(WaitStrategy::Futex),
+        record: false,
+        batch_wakeups: true,
+    },
+    Variant {
+        name: "lockstep, futex, recording",
+        wait: Some(WaitStrategy::Futex),
+        record: true,
         batch_wakeups: true,
     },
     Variant {

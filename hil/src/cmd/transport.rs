@@ -8,7 +8,7 @@
 
 use crate::args::{PongArgs, Transport, TransportBenchArgs};
 use crate::error::CliError;
-use ipc::{Delivery, Endpoint, PlantState, RunDomain, Topic, Wakeup, clock};
+use ipc::{Delivery, Endpoint, PlantState, RunDomain, Topic, clock};
 use latency::{Percentiles, histogram as hist};
 use std::io::{Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
@@ -44,11 +44,7 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
         }
         t => {
             let domain = RunDomain::new(a.run_id, &a.ipc_base).map_err(|e| fail(e.to_string()))?;
-            let wake = if t == Transport::Event {
-                Wakeup::Event
-            } else {
-                Wakeup::Poll
-            };
+            let wake = t.wakeup();
             let ep = Endpoint::open(&domain, "bench-pong", Delivery::DropOldest, wake)
                 .map_err(|e| fail(e.to_string()))?;
             let sub = ep
@@ -76,7 +72,7 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
                         if last.elapsed() > Duration::from_secs(10) {
                             break;
                         }
-                        if t == Transport::Event {
+                        if t != Transport::Poll {
                             sub.wait(Duration::from_millis(50))
                                 .map_err(|e| fail(e.to_string()))?;
                         } else {
@@ -115,6 +111,7 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
     cmd.args(["bench", "pong", "--transport"])
         .arg(match t {
             Transport::Event => "event",
+            Transport::Futex => "futex",
             Transport::Poll => "poll",
             Transport::Socket => "socket",
         })
@@ -153,6 +150,7 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
         "{} {}",
         match t {
             Transport::Event => "ipc, event wake-up",
+            Transport::Futex => "ipc, futex wake-up",
             Transport::Poll => "ipc, busy polling",
             Transport::Socket => "unix socket (baseline)",
         },
@@ -204,11 +202,7 @@ fn ping_ipc(
 ) -> Result<(), CliError> {
     let domain = RunDomain::new(run_id, &a.ipc_base).map_err(fail)?;
     let _lock = domain.lock().map_err(fail)?;
-    let wake = if t == Transport::Event {
-        Wakeup::Event
-    } else {
-        Wakeup::Poll
-    };
+    let wake = t.wakeup();
     let result = (|| {
         let ep = Endpoint::open(&domain, "bench-ping", Delivery::DropOldest, wake).map_err(fail)?;
         let publisher = ep.publisher::<PlantState>(Topic::BenchPing).map_err(fail)?;
@@ -230,7 +224,7 @@ fn ping_ipc(
                 if let Some(r) = sub.try_recv().map_err(fail)? {
                     break r;
                 }
-                if t == Transport::Event {
+                if t != Transport::Poll {
                     sub.wait(Duration::from_millis(100)).map_err(fail)?;
                 } else {
                     std::hint::spin_loop();
@@ -261,7 +255,12 @@ pub fn transport(a: &TransportBenchArgs) -> Result<ExitCode, CliError> {
             runtime::say!("(pinned rows skipped: only {cores} core available)");
             continue;
         }
-        for t in [Transport::Socket, Transport::Event, Transport::Poll] {
+        for t in [
+            Transport::Socket,
+            Transport::Event,
+            Transport::Futex,
+            Transport::Poll,
+        ] {
             rows.push((t, pinned, run_row(a, t, pinned)?));
         }
     }
