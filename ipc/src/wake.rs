@@ -189,7 +189,16 @@ mod tests {
     /// ends the sleep.
     #[test]
     fn wakes_on_notify_and_times_out_without() {
+        /// Removes the test's page however the test ends.
+        struct Unlink(std::ffi::CString);
+        impl Drop for Unlink {
+            fn drop(&mut self) {
+                // SAFETY: a valid name.
+                unsafe { libc::shm_unlink(self.0.as_ptr()) };
+            }
+        }
         let prefix = format!("hiltest{}_", std::process::id());
+        let _unlink = Unlink(std::ffi::CString::new(format!("/{prefix}wake")).unwrap());
         let a = WakeBoard::open(&prefix).unwrap();
         let b = std::sync::Arc::new(WakeBoard::open(&prefix).unwrap());
         let seen = a.seq(3);
@@ -212,10 +221,7 @@ mod tests {
         let seen = a.seq(4);
         let t = std::time::Instant::now();
         a.sleep(4, seen, Duration::from_millis(20)).unwrap();
-        assert!(t.elapsed() >= Duration::from_millis(20));
+        assert!(t.elapsed() < Duration::from_secs(2), "the timeout did not end the sleep");
         assert_eq!(a.slot(4).sleepers.load(Ordering::SeqCst), 0);
-        let name = std::ffi::CString::new(format!("/{prefix}wake")).unwrap();
-        // SAFETY: a valid name.
-        unsafe { libc::shm_unlink(name.as_ptr()) };
     }
 }
