@@ -487,7 +487,8 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sub<T> {
     /// pending; call [`Sub::try_recv`] first so that a sample already queued is not missed.
     /// A signal (SIGTERM, a debugger, job control) interrupting the sleep is not an error:
     /// the wait returns early and the caller checks its stop flag.
-    /// A polling subscriber just sleeps for `timeout`.
+    /// A polling subscriber just sleeps for `timeout`. With [`Wakeup::Futex`] it sleeps on
+    /// the topic's futex instead (one system call, none when a sample is already queued).
     ///
     /// The sleep is `ppoll` on the listener's socket, not iceoryx2's `timed_wait`: that one
     /// sets `SO_RCVTIMEO`, which the kernel counts in scheduler ticks (4 ms at 250 Hz, so

@@ -221,7 +221,10 @@ mod tests {
         let seen = a.seq(4);
         let t = std::time::Instant::now();
         a.sleep(4, seen, Duration::from_millis(20)).unwrap();
-        assert!(t.elapsed() < Duration::from_secs(2), "the timeout did not end the sleep");
+        assert!(
+            t.elapsed() < Duration::from_secs(2),
+            "the timeout did not end the sleep"
+        );
         assert_eq!(a.slot(4).sleepers.load(Ordering::SeqCst), 0);
     }
 }
