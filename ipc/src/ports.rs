@@ -92,20 +92,9 @@ impl Topic {
         }
     }
 
-    /// The topic's slot in the run's futex page.
+    /// The topic's slot in the run's futex page: its place in the declaration.
     fn index(self) -> usize {
-        match self {
-            Topic::State => 0,
-            Topic::Measurement => 1,
-            Topic::Command => 2,
-            Topic::Surfaces => 3,
-            Topic::Control => 4,
-            Topic::Stats => 5,
-            Topic::Link => 6,
-            Topic::SimFrames => 7,
-            Topic::BenchPing => 8,
-            Topic::BenchPong => 9,
-        }
+        self as usize
     }
 
     /// Service name of the companion event.

@@ -92,8 +92,8 @@ impl WakeBoard {
     }
 
     fn slot(&self, index: usize) -> &Slot {
-        // SAFETY: index < SLOTS (checked by the caller's topic table at compile time), the
-        // page holds SLOTS slots, zero is a valid Slot, and the mapping outlives &self.
+        // SAFETY: the index is taken modulo SLOTS, the page holds SLOTS slots, zero is a
+        // valid Slot, and the mapping outlives &self.
         unsafe { &*self.base.add(index % SLOTS) }
     }
 
