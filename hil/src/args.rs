@@ -207,6 +207,10 @@ pub struct PipelineBenchArgs {
     /// Runs of each variant; medians are reported.
     #[arg(long, default_value_t = 5)]
     pub runs: usize,
+    /// Only the rows whose name contains this text, e.g. `sim` or `futex` (the baseline
+    /// row always runs: the ratios need it).
+    #[arg(long, value_name = "TEXT")]
+    pub only: Option<String>,
     /// Base directory of iceoryx2's per-run files.
     #[arg(long, default_value = ipc::run::DEFAULT_BASE, hide = true)]
     pub ipc_base: std::path::PathBuf,
@@ -468,6 +472,10 @@ pub struct RecordArgs {
     /// Stream the run to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy.
     #[arg(long, value_name = "URL")]
     pub connect: Option<String>,
+    /// How the recording file is compressed: off (the default: less CPU beside the
+    /// chain, about 2.2x the size) or lz4.
+    #[arg(long, value_enum, default_value_t)]
+    pub rrd_compression: crate::recording::Compression,
 }
 
 impl RecordArgs {
@@ -481,6 +489,7 @@ impl RecordArgs {
             },
             spawn: self.spawn,
             connect: self.connect.clone(),
+            compression: self.rrd_compression,
         }
     }
 }

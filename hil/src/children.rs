@@ -253,6 +253,9 @@ impl Kid {
     /// Wait for the child to end by itself for up to `timeout`, then kill it.
     pub fn finish(&mut self, timeout: Duration) -> ChildExit {
         let until = Instant::now() + timeout;
+        // Short sleeps first: a child that is closing its files exits within milliseconds,
+        // and a fixed 5 ms sleep added 2.5 ms on average to every `hil sim` recording.
+        let mut nap = Duration::from_micros(100);
         loop {
             if let Ok(Some(s)) = self.child.try_wait() {
                 return ChildExit::from_status(s, false);
@@ -268,7 +271,8 @@ impl Kid {
                     },
                 };
             }
-            std::thread::sleep(Duration::from_millis(5));
+            std::thread::sleep(nap);
+            nap = (nap * 2).min(Duration::from_millis(5));
         }
     }
 

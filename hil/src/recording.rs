@@ -15,6 +15,19 @@ pub struct Recording {
     pub spawn: bool,
     /// Stream to a running viewer at this URL.
     pub connect: Option<String>,
+    /// How the file is compressed.
+    pub compression: Compression,
+}
+
+/// How the `.rrd` file's chunks are compressed (the recorder's `--compression`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Compression {
+    /// Not at all: the recorder's CPU is lower (encoding takes a third of LZ4's time) and
+    /// the file about 2.2x the size; `rerun rrd optimize` compresses it afterwards.
+    #[default]
+    Off,
+    /// LZ4, as rerun's own file sink writes.
+    Lz4,
 }
 
 impl Recording {
@@ -29,6 +42,14 @@ impl Recording {
         if let Some(f) = &self.file {
             a.push("--record".into());
             a.push(f.clone().into_os_string());
+            a.push("--compression".into());
+            a.push(
+                match self.compression {
+                    Compression::Off => "off",
+                    Compression::Lz4 => "lz4",
+                }
+                .into(),
+            );
         }
         if self.spawn {
             a.push("--spawn".into());

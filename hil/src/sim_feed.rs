@@ -10,9 +10,10 @@ use crate::recording::{Recording, RecordingSummary};
 use crate::sim::SimOutcome;
 use frame::{FrameRecord, Process, Schedule};
 use ipc::{
-    Command, Delivery, Endpoint, Header, Measurement, PlantState, Pub, RunControl, RunDomain,
-    RunLock, SimFrames, Surfaces, Topic, Wakeup, flags,
+    Command, Delivery, Endpoint, Measurement, PlantState, Pub, RunControl, RunDomain, RunLock,
+    SimFrames, Surfaces, Topic, Wakeup, flags,
 };
+use monitor::SimPacker;
 use scenario::Scenario;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -44,7 +45,7 @@ pub struct SimFeed {
     // Ports before the endpoint: they are dropped first.
     sim: Pub<SimFrames>,
     /// The batch being filled.
-    batch: Box<SimFrames>,
+    packer: SimPacker,
     state: Pub<PlantState>,
     measurement: Pub<Measurement>,
     command: Pub<Command>,
@@ -52,9 +53,7 @@ pub struct SimFeed {
     control: Pub<RunControl>,
     _endpoint: Endpoint,
     kid: Kid,
-    prev_surfaces: [f64; 4],
     dt_s: f64,
-    schedule: Schedule,
 }
 
 impl SimFeed {
@@ -125,7 +124,12 @@ impl SimFeed {
             domain,
             _lock: lock,
             sim,
-            batch: Box::default(),
+            packer: SimPacker::new(
+                run_id,
+                Schedule::of(scenario),
+                scenario.base_period_s(),
+                trim.control.as_array(),
+            ),
             state,
             measurement,
             command,
@@ -133,58 +137,14 @@ impl SimFeed {
             control,
             _endpoint: endpoint,
             kid,
-            prev_surfaces: trim.control.as_array(),
             dt_s: scenario.base_period_s(),
-            schedule: Schedule::of(scenario),
         })
     }
 
     /// Add one frame to the batch, as the four processes would publish it; a full batch
     /// is sent.
     pub fn frame(&mut self, r: &FrameRecord) -> std::io::Result<()> {
-        let k = r.frame;
-        let header = Header {
-            run_id: self.domain.run_id(),
-            frame: k,
-            sim_time_s: k as f64 * self.dt_s,
-            publish_ns: ipc::clock::monotonic_ns(),
-        };
-        let b = &mut *self.batch;
-        let i = b.count as usize;
-        b.states[i] = PlantState {
-            header,
-            state: r.state,
-            applied_prev: self.prev_surfaces,
-            ..PlantState::default()
-        };
-        b.measurements[i] = Measurement {
-            header,
-            measured: r.measured.unwrap_or(r.state),
-            ..Measurement::default()
-        };
-        // The command topic as the process set fills it (see `Schedule::publishes`).
-        let has_command = self.schedule.publishes(Process::Controller, k);
-        b.has_command[i] = u8::from(has_command);
-        b.commands[i] = if has_command {
-            let c = match &r.controller {
-                Some(o) => Command::from(o),
-                None => Command {
-                    command: r.command.as_array(),
-                    ..Command::default()
-                },
-            };
-            Command { header, ..c }
-        } else {
-            Command::default()
-        };
-        b.surfaces[i] = Surfaces {
-            header,
-            positions: r.surfaces.as_array(),
-            ..Surfaces::default()
-        };
-        b.count += 1;
-        self.prev_surfaces = r.surfaces.as_array();
-        if b.count as usize == SimFrames::CAPACITY {
+        if self.packer.push(r, ipc::clock::monotonic_ns()) {
             self.send_batch()?;
         }
         Ok(())
@@ -192,7 +152,7 @@ impl SimFeed {
 
     /// Send the batch (if it holds a frame) and start the next.
     fn send_batch(&mut self) -> std::io::Result<()> {
-        let b = &mut *self.batch;
+        let b = self.packer.batch();
         if b.count == 0 {
             return Ok(());
         }
@@ -200,13 +160,18 @@ impl SimFeed {
         self.sim
             .send(*b, k, t)
             .map_err(|e| std::io::Error::other(e.to_string()))?;
-        b.count = 0;
+        self.packer.clear();
         Ok(())
     }
 
     /// Publish the FINAL markers, stop the recorder, wait for it, and clean up. Returns what
-    /// it recorded.
-    pub fn finish(mut self, outcome: &SimOutcome, dir: &Path) -> RecordingSummary {
+    /// it recorded, and why the recording failed when it did (the recorder's own error, a
+    /// full disk say).
+    pub fn finish(
+        mut self,
+        outcome: &SimOutcome,
+        dir: &Path,
+    ) -> (RecordingSummary, Option<String>) {
         // The last frames before the FINAL markers (the recorder's monitor relies on it).
         let _ = self.send_batch();
         let k = outcome.flight.frames;
@@ -219,7 +184,7 @@ impl SimFeed {
             };
         let s = PlantState {
             state: outcome.final_state,
-            applied_prev: self.prev_surfaces,
+            applied_prev: self.packer.prev_surfaces(),
             flags: fin,
             ..PlantState::default()
         };
@@ -255,12 +220,28 @@ impl SimFeed {
             t0_ns: 0,
         });
         let exit = self.kid.finish(Duration::from_secs(60));
-        let report = std::fs::read_to_string(dir.join("proc").join("recorder.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok());
+        let report: Option<runtime::Report> =
+            std::fs::read_to_string(dir.join("proc").join("recorder.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str(&t).ok());
+        let failed = match (&exit, &report) {
+            (e, Some(r))
+                if e.exit_code == Some(0) && r.status == runtime::ReportStatus::Completed =>
+            {
+                None
+            }
+            (e, r) => Some(format!(
+                "recorder {}: {}",
+                e.describe(),
+                r.as_ref()
+                    .and_then(|r| r.error.clone())
+                    .or_else(|| self.kid.last_error())
+                    .unwrap_or_else(|| "no report".into())
+            )),
+        };
         let domain = self.domain.clone();
         drop(self);
         domain.remove_all();
-        RecordingSummary::new(&exit, report.as_ref())
+        (RecordingSummary::new(&exit, report.as_ref()), failed)
     }
 }

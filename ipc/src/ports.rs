@@ -472,6 +472,16 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sub<T> {
         }
     }
 
+    /// Hand the next queued sample to `f` where it lies in the shared memory, without a
+    /// copy (for large samples), and release it after; `None` when nothing is queued.
+    pub fn try_with<R>(&self, f: impl FnOnce(&T) -> R) -> Result<Option<R>, IpcError> {
+        match self.subscriber.receive() {
+            Ok(Some(s)) => Ok(Some(f(&s))),
+            Ok(None) => Ok(None),
+            Err(e) => Err(recv_err("receive", self.topic.service(), e)),
+        }
+    }
+
     /// Sleep until a publisher notifies or `timeout` passes. Returns at once if a wake-up is
     /// pending; call [`Sub::try_recv`] first so that a sample already queued is not missed.
     /// A signal (SIGTERM, a debugger, job control) interrupting the sleep is not an error:

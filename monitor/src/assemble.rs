@@ -240,6 +240,31 @@ impl Assembler {
         self.next
     }
 
+    /// Frame `k` is the next to rebuild and nothing is waiting here: a frame that came
+    /// whole (a `hil sim` batch) can be rebuilt at once, without the maps.
+    pub(crate) fn idle_at(&self, k: u64) -> bool {
+        self.next == k
+            && !self.closed
+            && self.states.is_empty()
+            && self.commands.is_empty()
+            && self.measurements.is_empty()
+            && self.surfaces.is_empty()
+    }
+
+    /// Frame `k` was rebuilt from a sample that carried it whole, with `c` in force.
+    pub(crate) fn rebuilt_whole(&mut self, k: u64, c: Command) {
+        self.next = k + 1;
+        self.last_command = Some(c);
+    }
+
+    /// Keep `c` for the frames of its controller period unless a command of that frame is
+    /// here already (a batch's command, when its frames stop coming whole).
+    pub(crate) fn keep_command(&mut self, c: Command) {
+        if c.header.frame >= self.command_frame(self.next) {
+            self.commands.entry(c.header.frame).or_insert(c);
+        }
+    }
+
     /// Frames that could not be rebuilt.
     pub fn dropped(&self) -> u64 {
         self.dropped

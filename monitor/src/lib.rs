@@ -6,9 +6,11 @@
 #![warn(missing_docs)]
 
 pub mod assemble;
+pub mod sim;
 pub mod timing;
 
 pub use assemble::{Assembler, Miss, Rebuilt};
+pub use sim::SimPacker;
 
 use frame::Schedule;
 use ipc::{
@@ -78,9 +80,7 @@ pub struct Monitor {
     link: Option<Sub<LinkTiming>>,
     /// `hil sim`'s batches of frames, when recording a simulation.
     sim: Option<Sub<SimFrames>>,
-    asm: Assembler,
-    seen: [TopicSeen; 4],
-    command_step: u64,
+    rebuilder: Rebuilder,
 }
 
 impl Monitor {
@@ -99,9 +99,7 @@ impl Monitor {
                 _ => None,
             },
             sim: None,
-            asm: Assembler::new(schedule),
-            seen: Default::default(),
-            command_step: schedule.command_step(),
+            rebuilder: Rebuilder::new(schedule),
         })
     }
 
@@ -122,58 +120,20 @@ impl Monitor {
         Ok(())
     }
 
-    fn on_state(&mut self, x: PlantState, obs: &mut impl Observer) {
-        self.seen[0].saw(x.header.frame, 1, is_final(&x));
-        obs.state(&x);
-        self.asm.push_state(x);
-    }
-
-    fn on_measurement(&mut self, m: Measurement, obs: &mut impl Observer) {
-        self.seen[1].saw(m.header.frame, 1, is_final(&m));
-        if !is_final(&m) {
-            obs.measurement(&m);
-            self.asm.push_measurement(m);
-        }
-    }
-
-    fn on_command(&mut self, c: Command, obs: &mut impl Observer) {
-        self.seen[2].saw(c.header.frame, self.command_step, is_final(&c));
-        if !is_final(&c) {
-            obs.command(&c);
-            self.asm.push_command(c);
-        }
-    }
-
-    fn on_surfaces(&mut self, s: Surfaces, obs: &mut impl Observer) {
-        self.seen[3].saw(s.header.frame, 1, is_final(&s));
-        if !is_final(&s) {
-            obs.surfaces(&s);
-            self.asm.push_surfaces(s);
-        }
-    }
-
     /// Unpack every queued batch of `hil sim` frames; returns whether one came.
     fn drain_sim(&mut self, obs: &mut impl Observer) -> Result<bool, IpcError> {
+        let Some(sub) = &self.sim else {
+            return Ok(false);
+        };
         let mut got = false;
-        loop {
-            // A copy out of the queue: the `on_*` below borrow the whole monitor.
-            let batch = match &self.sim {
-                Some(sub) => sub.try_recv()?,
-                None => None,
-            };
-            let Some(b) = batch else {
-                return Ok(got);
-            };
+        // Read in place in the shared memory: a batch is 30 KB.
+        while sub
+            .try_with(|b| self.rebuilder.sim_frames(b, obs))?
+            .is_some()
+        {
             got = true;
-            for i in 0..(b.count as usize).min(SimFrames::CAPACITY) {
-                self.on_state(b.states[i], obs);
-                self.on_measurement(b.measurements[i], obs);
-                if b.has_command[i] != 0 {
-                    self.on_command(b.commands[i], obs);
-                }
-                self.on_surfaces(b.surfaces[i], obs);
-            }
         }
+        Ok(got)
     }
 
     /// Take everything queued, hand it to `obs`, and rebuild the frames that are complete.
@@ -185,19 +145,19 @@ impl Monitor {
         let mut got = self.drain_sim(obs)?;
         while let Some(x) = self.state.try_recv()? {
             got = true;
-            self.on_state(x, obs);
+            self.rebuilder.state(x, obs);
         }
         while let Some(m) = self.measurement.try_recv()? {
             got = true;
-            self.on_measurement(m, obs);
+            self.rebuilder.measurement(m, obs);
         }
         while let Some(c) = self.command.try_recv()? {
             got = true;
-            self.on_command(c, obs);
+            self.rebuilder.command(c, obs);
         }
         while let Some(s) = self.surfaces.try_recv()? {
             got = true;
-            self.on_surfaces(s, obs);
+            self.rebuilder.surfaces(s, obs);
         }
         got |= self.drain_sim(obs)?;
         while let Some(st) = self.stats.try_recv()? {
@@ -210,6 +170,155 @@ impl Monitor {
                 obs.link(&t);
             }
         }
+        self.rebuilder.rebuild(obs);
+        Ok(got)
+    }
+
+    /// Nothing more will come (the run ended or was stopped): the next [`Monitor::poll`]
+    /// rebuilds every frame it can without waiting for samples that will not arrive.
+    pub fn close(&mut self) {
+        self.rebuilder.close();
+    }
+
+    /// Every chain topic's FINAL marker arrived.
+    pub fn all_final(&self) -> bool {
+        self.rebuilder.all_final()
+    }
+
+    /// What arrived per topic, in chain order.
+    pub fn seen(&self) -> &[TopicSeen; 4] {
+        self.rebuilder.seen()
+    }
+
+    /// The next frame to be rebuilt.
+    pub fn next_frame(&self) -> u64 {
+        self.rebuilder.next_frame()
+    }
+
+    /// Frames that could not be rebuilt.
+    pub fn frames_dropped(&self) -> u64 {
+        self.rebuilder.frames_dropped()
+    }
+
+    /// The plant's deadline misses so far, by its own count in the newest state.
+    pub fn plant_misses(&self) -> Option<u64> {
+        self.rebuilder.plant_misses()
+    }
+}
+
+/// The monitor without its subscribers: samples in, per-topic counts and rebuilt frames
+/// out, to an [`Observer`]. No IPC, so the recorder's path can be measured without a run.
+#[derive(Debug)]
+pub struct Rebuilder {
+    asm: Assembler,
+    seen: [TopicSeen; 4],
+    command_step: u64,
+    /// The last command of `hil sim`'s batches (the one in force).
+    sim_command: Option<Command>,
+}
+
+impl Rebuilder {
+    /// A rebuilder for a run of `schedule`.
+    pub fn new(schedule: &Schedule) -> Self {
+        Self {
+            asm: Assembler::new(schedule),
+            seen: Default::default(),
+            command_step: schedule.command_step(),
+            sim_command: None,
+        }
+    }
+
+    /// A plant state (the FINAL one too).
+    pub fn state(&mut self, x: PlantState, obs: &mut impl Observer) {
+        self.seen[0].saw(x.header.frame, 1, is_final(&x));
+        obs.state(&x);
+        self.asm.push_state(x);
+    }
+
+    /// A measurement (the FINAL marker only counts).
+    pub fn measurement(&mut self, m: Measurement, obs: &mut impl Observer) {
+        self.seen[1].saw(m.header.frame, 1, is_final(&m));
+        if !is_final(&m) {
+            obs.measurement(&m);
+            self.asm.push_measurement(m);
+        }
+    }
+
+    /// A command (the FINAL marker only counts).
+    pub fn command(&mut self, c: Command, obs: &mut impl Observer) {
+        self.seen[2].saw(c.header.frame, self.command_step, is_final(&c));
+        if !is_final(&c) {
+            obs.command(&c);
+            self.asm.push_command(c);
+        }
+    }
+
+    /// Surface positions (the FINAL marker only counts).
+    pub fn surfaces(&mut self, s: Surfaces, obs: &mut impl Observer) {
+        self.seen[3].saw(s.header.frame, 1, is_final(&s));
+        if !is_final(&s) {
+            obs.surfaces(&s);
+            self.asm.push_surfaces(s);
+        }
+    }
+
+    /// A batch of `hil sim` frames, each as if its samples had come on the chain topics.
+    /// A batch carries each frame whole (state, measurement, command in force, positions),
+    /// so while nothing else waits a frame is rebuilt from it at once, without the
+    /// assembler's maps (four inserts and removes a frame: half of what unpacking cost).
+    pub fn sim_frames(&mut self, b: &SimFrames, obs: &mut impl Observer) {
+        for i in 0..(b.count as usize).min(SimFrames::CAPACITY) {
+            let (x, m, s) = (&b.states[i], &b.measurements[i], &b.surfaces[i]);
+            let k = x.header.frame;
+            let fresh = b.has_command[i] != 0;
+            if fresh {
+                self.sim_command = Some(b.commands[i]);
+            }
+            let whole = x.flags == 0 && m.flags == 0 && s.flags == 0 && self.asm.idle_at(k);
+            let in_force = self
+                .sim_command
+                .filter(|c| fresh || c.header.frame == k - k % self.command_step)
+                .map(|c| if fresh { c } else { c.in_force() });
+            match in_force {
+                Some(c) if whole => {
+                    self.seen[0].saw(k, 1, false);
+                    self.seen[1].saw(k, 1, false);
+                    if fresh {
+                        self.seen[2].saw(k, self.command_step, false);
+                    }
+                    self.seen[3].saw(k, 1, false);
+                    obs.state(x);
+                    obs.measurement(m);
+                    if fresh {
+                        obs.command(&c);
+                    }
+                    obs.surfaces(s);
+                    let mut record = assemble::record(k, x, &c, s.positions);
+                    record.measured = Some(m.measured);
+                    self.asm.rebuilt_whole(k, c);
+                    obs.frame(&Rebuilt {
+                        record,
+                        published_ns: x.header.publish_ns,
+                    });
+                }
+                _ => {
+                    // The command of this period came in an earlier batch, rebuilt whole.
+                    if let (false, Some(c)) = (fresh, self.sim_command) {
+                        self.asm.keep_command(c);
+                    }
+                    self.state(*x, obs);
+                    self.measurement(*m, obs);
+                    if fresh {
+                        self.command(b.commands[i], obs);
+                    }
+                    self.surfaces(*s, obs);
+                }
+            }
+        }
+    }
+
+    /// Hand every frame that is complete to `obs`, with the misses in frame order.
+    pub fn rebuild(&mut self, obs: &mut impl Observer) {
         while let Some((frame, miss)) = self.asm.pop() {
             for m in self.asm.take_unrecorded_misses() {
                 obs.miss(&m);
@@ -222,11 +331,9 @@ impl Monitor {
         for m in self.asm.take_unrecorded_misses() {
             obs.miss(&m);
         }
-        Ok(got)
     }
 
-    /// Nothing more will come (the run ended or was stopped): the next [`Monitor::poll`]
-    /// rebuilds every frame it can without waiting for samples that will not arrive.
+    /// Nothing more will come: [`Rebuilder::rebuild`] no longer waits for samples.
     pub fn close(&mut self) {
         self.asm.close();
     }

@@ -9,17 +9,24 @@
 #![warn(missing_docs)]
 
 mod blueprint;
+pub mod sink;
 
 use f16_model::{CONTROL_LIMITS, RAD_TO_DEG, idx};
 use frame::Schedule;
 use ipc::ProcessStats;
 use monitor::{Miss, Monitor, Observer, Rebuilt, TOPICS};
 use report::metrics::AmeMeter;
-use rerun::{RecordingStream, Scalars, SeriesLines, TextDocument, TextLog, TimeColumn};
+use rerun::external::arrow::array::{ArrayRef, Float64Array};
+use rerun::sink::{LogSink, MultiSink};
+use rerun::{
+    RecordingStream, Scalars, SerializedComponentBatch, SeriesLines, TextDocument, TextLog,
+    TimeColumn,
+};
 use runtime::report::RecorderReport;
 use runtime::{Ctx, InboxCounters, Outcome, Process, ProcessError, StageReport};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Where the recording goes (extra arguments of the recorder binary).
@@ -34,6 +41,9 @@ pub struct SinkArgs {
     /// Stream to a running viewer, e.g. `rerun+http://127.0.0.1:9876/proxy`.
     #[arg(long, value_name = "URL")]
     pub connect: Option<String>,
+    /// How the file's chunks are compressed.
+    #[arg(long, value_enum, default_value_t)]
+    pub compression: sink::Compression,
 }
 
 /// Every entity path the recorder writes, with what it holds. A path with series in
@@ -127,7 +137,7 @@ const fn group(path: &'static str, names: &'static [&'static str]) -> Group {
 const TRACKING: &[&str] = &["state", "reference", "measured"];
 const SURFACE: &[&str] = &["commanded", "actual"];
 
-/// Every base frame, in the order [`Writer::frame`] fills the values.
+/// Every base frame, in the order [`FrameWriter::frame`] fills the values.
 const FRAME_GROUPS: [Group; 12] = [
     group("tracking/alpha_deg", TRACKING),
     group("tracking/beta_deg", TRACKING),
@@ -143,7 +153,7 @@ const FRAME_GROUPS: [Group; 12] = [
     group("flight/power_pct", &["power"]),
 ];
 
-/// Every controller frame, in the order [`Writer::frame`] fills the values.
+/// Every controller frame, in the order [`FrameWriter::frame`] fills the values.
 const CTRL_GROUPS: [Group; 10] = [
     group(
         "rates/virtual_deg_s",
@@ -227,11 +237,13 @@ impl Columns {
         ];
         for (g, col) in self.groups.iter().zip(self.values.iter_mut()) {
             let n = g.names.len();
-            rec.send_columns(
-                g.path,
-                times.clone(),
-                Scalars::new(col.drain(..)).columns(std::iter::repeat_n(n, rows))?,
-            )?;
+            // The buffer becomes the arrow array as it is (no per-value conversion), and
+            // the next flush starts a buffer of the same size.
+            let values = std::mem::replace(col, Vec::with_capacity(col.capacity()));
+            let array: ArrayRef = Arc::new(Float64Array::from(values));
+            let column = SerializedComponentBatch::new(array, Scalars::descriptor_scalars())
+                .partitioned(std::iter::repeat_n(n, rows))?;
+            rec.send_columns(g.path, times.clone(), [column])?;
         }
         self.t_s.clear();
         self.frame.clear();
@@ -244,7 +256,10 @@ fn rerr(e: impl std::fmt::Display) -> ProcessError {
     ProcessError::Model(format!("rerun: {e}"))
 }
 
-fn open_stream(ctx: &Ctx, sink: &SinkArgs) -> Result<RecordingStream, ProcessError> {
+fn open_stream(
+    ctx: &Ctx,
+    sink: &SinkArgs,
+) -> Result<(RecordingStream, Option<sink::RrdFileClosed>), ProcessError> {
     let run_id = format!("{:016x}", ctx.endpoint.domain().run_id());
     let builder = rerun::RecordingStreamBuilder::new("hil")
         .recording_id(run_id)
@@ -259,12 +274,12 @@ fn open_stream(ctx: &Ctx, sink: &SinkArgs) -> Result<RecordingStream, ProcessErr
     } else {
         sink.connect.clone()
     };
-    let file = match &sink.record {
-        Some(p) => Some(
-            rerun::sink::FileSink::new(p.clone())
-                .map_err(|e| rerr(format!("{}: {e}", p.display())))?,
-        ),
-        None => None,
+    let (file, closed) = match &sink.record {
+        Some(p) => {
+            let (f, closed) = sink::RrdFile::create(p, sink.compression).map_err(rerr)?;
+            (Some(f), Some(closed))
+        }
+        None => (None, None),
     };
     let grpc = match grpc_url {
         Some(u) => Some(rerun::sink::GrpcSink::new(
@@ -272,17 +287,27 @@ fn open_stream(ctx: &Ctx, sink: &SinkArgs) -> Result<RecordingStream, ProcessErr
         )),
         None => None,
     };
-    let stream = match (file, grpc) {
-        (Some(f), Some(g)) => builder.set_sinks((f, g)),
-        (Some(f), None) => builder.set_sinks((f,)),
-        (None, Some(g)) => builder.set_sinks((g,)),
-        (None, None) => {
+    let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+    if let Some(f) = file {
+        sinks.push(Box::new(f));
+    }
+    if let Some(g) = grpc {
+        sinks.push(Box::new(g));
+    }
+    let sink: Box<dyn LogSink> = match sinks.len() {
+        0 => {
             return Err(ProcessError::Config(
                 "nothing to record to: give --record, --spawn or --connect".into(),
             ));
         }
+        1 => sinks.remove(0),
+        _ => Box::new(MultiSink::new(sinks)),
     };
-    stream.map_err(rerr)
+    // rerun's `set_sinks` takes only its own sinks: the stream starts buffered (the
+    // blueprint waits there) and the buffer goes to the sinks when they are set.
+    let stream = builder.buffered().map_err(rerr)?;
+    stream.set_sink(sink);
+    Ok((stream, closed))
 }
 
 /// Record the run until every topic has delivered its FINAL marker and the launcher says
@@ -291,42 +316,13 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     // The stream first: the launcher starts the frames once every port is subscribed, so
     // rerun's start-up (threads, file) is over before frame 0.
     stay_off_the_chain(ctx);
-    let rec = open_stream(ctx, sink)?;
+    let (rec, closed) = open_stream(ctx, sink)?;
     let s = ctx.scenario.clone();
     let schedule = Schedule::of(&s);
     let mut monitor = Monitor::open(&ctx.endpoint, &schedule)?;
     // `hil sim` sends its frames in batches; a run never does, and the port costs nothing.
     monitor.accept_sim_frames(&ctx.endpoint)?;
-    let trim = s
-        .trim()
-        .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
-    log_static(&rec, &s)?;
-    for g in FRAME_GROUPS.iter().chain(&CTRL_GROUPS) {
-        // Each group's series names, once: the viewer's legend.
-        rec.log_static(
-            g.path,
-            &SeriesLines::new().with_names(g.names.iter().copied()),
-        )
-        .map_err(rerr)?;
-    }
-    // Wall-clock time of a frame: its state's CLOCK_MONOTONIC publish time, moved to the
-    // Unix epoch with one offset taken now.
-    let epoch_now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64());
-    let mut w = Writer {
-        rec,
-        frames: Columns::new(&FRAME_GROUPS),
-        ctrl: Columns::new(&CTRL_GROUPS),
-        rows: 0,
-        ame: AmeMeter::new(&s, trim.control.throttle),
-        dt_s: s.base_period_s(),
-        reference: trim.slow_state().map(|v| v * RAD_TO_DEG),
-        wall_offset_s: epoch_now - ipc::clock::monotonic_ns() as f64 * 1e-9,
-        stats_samples: 0,
-        misses_logged: 0,
-        error: None,
-    };
+    let mut w = FrameWriter::new(rec, &s)?;
     let mut last_flush = Instant::now();
     ctx.wait_start()?;
     let mut stop_seen = false;
@@ -341,7 +337,9 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         if let Some(e) = w.error.take() {
             return Err(e);
         }
-        if last_flush.elapsed() > Duration::from_millis(250) || w.frames.len() >= 5000 {
+        if last_flush.elapsed() > Duration::from_millis(250)
+            || w.buffered() >= FrameWriter::FLUSH_ROWS
+        {
             w.flush()?;
             last_flush = Instant::now();
         }
@@ -360,12 +358,18 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     let rows = w.rows;
     let stats_samples = w.stats_samples;
     let misses_logged = w.misses_logged;
+    // Dropping the stream closes the file (its footer); a write that failed fails the run.
     drop(w);
+    if let Some(c) = closed {
+        c.wait(Duration::from_secs(30)).map_err(rerr)?;
+    }
     let interrupted = runtime::signals::stop_requested();
     if !stop_seen && !interrupted {
         ctx.wait_stop(Duration::from_secs(10))?;
     }
-    let seen = monitor.seen();
+    let seen = *monitor.seen();
+    let frames_dropped = monitor.frames_dropped();
+    let complete = monitor.all_final();
     let mut samples_per_topic: BTreeMap<String, u64> = TOPICS
         .iter()
         .zip(seen)
@@ -378,8 +382,8 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         inbox: InboxCounters::default(),
         extra: StageReport::Recorder(RecorderReport {
             samples_per_topic,
-            dropped: monitor.frames_dropped() + gaps,
-            frames_dropped: monitor.frames_dropped(),
+            dropped: frames_dropped + gaps,
+            frames_dropped,
             gaps_per_topic: TOPICS
                 .iter()
                 .zip(seen)
@@ -387,7 +391,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
                 .collect(),
             rows,
             deadline_misses_logged: misses_logged,
-            complete: monitor.all_final(),
+            complete,
             file: sink.record.as_ref().map(|p| p.display().to_string()),
         }),
     })
@@ -435,8 +439,9 @@ fn log_static(rec: &RecordingStream, s: &scenario::Scenario) -> Result<(), Proce
 }
 
 /// The recorder's side of the monitor: frames into column buffers, misses and stats
-/// logged as they come. The first rerun error is kept and ends the run.
-struct Writer {
+/// logged as they come. The first rerun error is kept and ends the run. Public so the
+/// write path can be measured without a run (`cargo bench -p recorder`).
+pub struct FrameWriter {
     rec: RecordingStream,
     /// Base-frame series.
     frames: Columns,
@@ -454,9 +459,62 @@ struct Writer {
     error: Option<ProcessError>,
 }
 
-impl Writer {
+impl FrameWriter {
+    /// Base frames buffered before the recorder sends them (one chunk per entity).
+    pub const FLUSH_ROWS: usize = 5000;
+
+    /// A writer of `scenario`'s frames into `rec`. What is logged once (the configuration,
+    /// damage events, surface limits, the series' legends) is logged now.
+    pub fn new(rec: RecordingStream, scenario: &scenario::Scenario) -> Result<Self, ProcessError> {
+        let trim = scenario
+            .trim()
+            .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
+        log_static(&rec, scenario)?;
+        for g in FRAME_GROUPS.iter().chain(&CTRL_GROUPS) {
+            // Each group's series names, once: the viewer's legend.
+            rec.log_static(
+                g.path,
+                &SeriesLines::new().with_names(g.names.iter().copied()),
+            )
+            .map_err(rerr)?;
+        }
+        // Wall-clock time of a frame: its state's CLOCK_MONOTONIC publish time, moved to
+        // the Unix epoch with one offset taken now.
+        let epoch_now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64());
+        Ok(Self {
+            rec,
+            frames: Columns::new(&FRAME_GROUPS),
+            ctrl: Columns::new(&CTRL_GROUPS),
+            rows: 0,
+            ame: AmeMeter::new(scenario, trim.control.throttle),
+            dt_s: scenario.base_period_s(),
+            reference: trim.slow_state().map(|v| v * RAD_TO_DEG),
+            wall_offset_s: epoch_now - ipc::clock::monotonic_ns() as f64 * 1e-9,
+            stats_samples: 0,
+            misses_logged: 0,
+            error: None,
+        })
+    }
+
+    /// Base frames buffered and not yet sent.
+    pub fn buffered(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Base frames sent to rerun.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The stream written to.
+    pub fn stream(&self) -> &RecordingStream {
+        &self.rec
+    }
+
     /// Send both rates' buffered columns.
-    fn flush(&mut self) -> Result<(), ProcessError> {
+    pub fn flush(&mut self) -> Result<(), ProcessError> {
         self.rows += self.frames.flush(&self.rec).map_err(rerr)?;
         self.ctrl.flush(&self.rec).map_err(rerr)?;
         Ok(())
@@ -471,7 +529,7 @@ impl Writer {
     }
 }
 
-impl Observer for Writer {
+impl Observer for FrameWriter {
     fn stats(&mut self, st: &ProcessStats) {
         self.stats_samples += 1;
         let r = log_stats(&self.rec, st);

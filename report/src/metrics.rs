@@ -570,7 +570,7 @@ pub struct TrajectoryWriter<W: std::io::Write> {
     /// `[|W1|, |V1|, |W2|, |V2|, eps1 (3), eps2 (3)]` of the last controller step.
     nn: [f64; 10],
     line: String,
-    ryu: ryu::Buffer,
+    dtoa: zmij::Buffer,
 }
 
 impl<W: std::io::Write> TrajectoryWriter<W> {
@@ -583,7 +583,7 @@ impl<W: std::io::Write> TrajectoryWriter<W> {
             reference: initial_reference,
             nn: [0.0; 10],
             line: String::with_capacity(1024),
-            ryu: ryu::Buffer::new(),
+            dtoa: zmij::Buffer::new(),
         })
     }
 
@@ -608,8 +608,8 @@ impl<W: std::io::Write> TrajectoryWriter<W> {
             .chain(&self.nn);
         for v in values {
             self.line.push(',');
-            // ryu: shortest round-trip form, several times faster than `Display`.
-            self.line.push_str(self.ryu.format(*v));
+            // zmij: the shortest round-trip form, like `Display` (and ryu), faster than both.
+            self.line.push_str(self.dtoa.format(*v));
         }
         self.line.push('\n');
         self.out.write_all(self.line.as_bytes())

@@ -95,6 +95,71 @@ fn hil_sim_records_the_same_entities() {
 }
 
 #[test]
+fn the_file_is_compressed_on_request_and_reads_back_the_same() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rec-lz4");
+    let mut sizes = Vec::new();
+    for c in ["off", "lz4"] {
+        let out = s.join(c);
+        let o = run_hil(&[
+            "sim",
+            "--scenario",
+            "case1",
+            "--set",
+            "duration_s=2",
+            "--rrd-compression",
+            c,
+            "--out",
+            &out,
+            "--ipc-base",
+            &s.ipc_base(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(check_recording(&out, &[])["frames"], 2000, "{c}");
+        sizes.push(
+            std::fs::metadata(std::path::Path::new(&out).join("run.rrd"))
+                .unwrap()
+                .len(),
+        );
+    }
+    // Measured: 12.2 MB against 6.2 MB for the whole of case1.
+    assert!(
+        (sizes[1] as f64) < 0.8 * sizes[0] as f64,
+        "LZ4 {} B, off {} B",
+        sizes[1],
+        sizes[0]
+    );
+}
+
+#[test]
+fn a_recording_that_cannot_be_written_fails_the_command_and_says_why() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rec-full");
+    for cmd in ["sim", "run"] {
+        let out = s.join(cmd);
+        let o = run_hil(&[
+            cmd,
+            "--scenario",
+            "case1",
+            "--set",
+            "duration_s=1",
+            "--record",
+            "/dev/full",
+            "--out",
+            &out,
+            "--ipc-base",
+            &s.ipc_base(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{cmd}: {err}");
+        assert!(
+            err.contains("/dev/full") && err.contains("No space left on device"),
+            "{cmd}: {err}"
+        );
+    }
+}
+
+#[test]
 fn an_interrupted_run_leaves_a_valid_recording_up_to_that_point() {
     let _g = pipeline_lock();
     let s = Scratch::new("rec-int");

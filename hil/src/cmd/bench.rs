@@ -6,7 +6,7 @@
 use crate::args::PipelineBenchArgs;
 use crate::error::CliError;
 use crate::launcher::{Status, launch};
-use crate::recording::Recording;
+use crate::recording::{Compression, Recording};
 use crate::rundir::write_config;
 use crate::sim::simulate_to_csv_and;
 use crate::sim_feed::SimFeed;
@@ -22,56 +22,73 @@ struct Variant {
     wait: Option<WaitStrategy>,
     record: bool,
     batch_wakeups: bool,
+    /// The recording file compressed with LZ4 (else not at all, the default).
+    lz4: bool,
 }
 
-const VARIANTS: [Variant; 8] = [
+const VARIANTS: [Variant; 9] = [
     Variant {
         name: "hil sim, recording",
         wait: None,
         record: true,
         batch_wakeups: true,
+        lz4: false,
+    },
+    Variant {
+        name: "hil sim, recording, LZ4",
+        wait: None,
+        record: true,
+        batch_wakeups: true,
+        lz4: true,
     },
     Variant {
         name: "lockstep, events",
         wait: Some(WaitStrategy::Event),
         record: false,
         batch_wakeups: true,
+        lz4: false,
     },
     Variant {
         name: "lockstep, events per sample",
         wait: Some(WaitStrategy::Event),
         record: false,
         batch_wakeups: false,
+        lz4: false,
     },
     Variant {
         name: "lockstep, spin 50 us, events",
         wait: Some(WaitStrategy::Spin),
         record: false,
         batch_wakeups: true,
+        lz4: false,
     },
     Variant {
         name: "lockstep, polling",
         wait: Some(WaitStrategy::Poll),
         record: false,
         batch_wakeups: true,
+        lz4: false,
     },
     Variant {
         name: "lockstep, futex",
         wait: Some(WaitStrategy::Futex),
         record: false,
         batch_wakeups: true,
+        lz4: false,
     },
     Variant {
         name: "lockstep, futex, recording",
         wait: Some(WaitStrategy::Futex),
         record: true,
         batch_wakeups: true,
+        lz4: false,
     },
     Variant {
         name: "lockstep, events, recording",
         wait: Some(WaitStrategy::Event),
         record: true,
         batch_wakeups: true,
+        lz4: false,
     },
 ];
 
@@ -91,6 +108,11 @@ fn time_one(
     s.pipeline.batch_wakeups = v.batch_wakeups;
     let recording = Recording {
         file: v.record.then(|| out.join("run.rrd")),
+        compression: if v.lz4 {
+            Compression::Lz4
+        } else {
+            Compression::Off
+        },
         ..Default::default()
     };
     let Some(wait) = v.wait else {
@@ -110,7 +132,7 @@ fn time_one(
         })
         .map_err(|e| failed(e.to_string()))?;
         if let Some(f) = feed {
-            let r = f.finish(&o, out);
+            let (r, _) = f.finish(&o, out);
             if !r.complete || r.dropped > 0 || r.rows != o.flight.frames {
                 return Err(failed(format!(
                     "the recording is incomplete: {} of {} rows, {} dropped ({})",
@@ -145,9 +167,22 @@ pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         wait: None,
         record: false,
         batch_wakeups: true,
+        lz4: false,
     };
+    let variants: Vec<&Variant> = VARIANTS
+        .iter()
+        .filter(|v| a.only.as_ref().is_none_or(|o| v.name.contains(o.as_str())))
+        .collect();
+    if variants.is_empty() {
+        let names: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();
+        return Err(CliError::usage(format!(
+            "--only: no row's name contains {:?} (rows: {})",
+            a.only.as_deref().unwrap_or_default(),
+            names.join("; ")
+        )));
+    }
     let mut sim = Vec::new();
-    let mut runs: Vec<Vec<f64>> = vec![Vec::new(); VARIANTS.len()];
+    let mut runs: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
     let mut digests = std::collections::BTreeSet::new();
     let mut measure = || {
         for i in 0..a.runs {
@@ -156,7 +191,7 @@ pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
             let (t, d) = time_one(&base, &baseline, &out, &a.ipc_base)?;
             sim.push(t);
             digests.insert(d);
-            for (j, v) in VARIANTS.iter().enumerate() {
+            for (j, v) in variants.iter().enumerate() {
                 let out = dir.join(format!("run-{i}-{j}"));
                 let (t, d) = time_one(&base, v, &out, &a.ipc_base)?;
                 runs[j].push(t);
@@ -193,7 +228,7 @@ pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         );
     };
     row(baseline.name, sim_s);
-    for (v, mut r) in VARIANTS.iter().zip(runs) {
+    for (v, mut r) in variants.iter().zip(runs) {
         row(v.name, median(&mut r));
     }
     if digests.len() == 1 {

@@ -97,7 +97,10 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
         None
     };
     let outcome = run_one(&s, &dir, feed.as_mut())?;
-    let recorded = feed.map(|f| f.finish(&outcome, &dir));
+    let (recorded, recording_failed) = match feed.map(|f| f.finish(&outcome, &dir)) {
+        Some((r, failed)) => (Some(r), failed),
+        None => (None, None),
+    };
     let (baseline, improvement) = if a.compare_baseline {
         let (b, i) = baseline(&s, &dir, &outcome)?;
         (Some(b), Some(i))
@@ -112,6 +115,9 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
     };
     write_json(&dir.join("summary.json"), &summary)?;
     crate::table::print_sim(&summary, &dir);
+    if let Some(e) = &recording_failed {
+        runtime::complain!("error: output: {e}");
+    }
     if a.plot {
         let compare: Vec<_> = a
             .compare_baseline
@@ -120,7 +126,7 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
             .collect();
         crate::cmd::plot::draw(&dir, &compare, None, crate::args::PlotFormat::Both)?;
     }
-    Ok(if summary.diverged {
+    Ok(if summary.diverged || recording_failed.is_some() {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
