@@ -57,6 +57,14 @@ fn final_state(records: &[FrameRecord]) -> PlantState {
     x
 }
 
+/// The end of a `hil sim`: the FINAL state, then nothing more; every frame rebuilt.
+fn finish(rb: &mut Rebuilder, got: &mut Frames, records: &[FrameRecord]) {
+    rb.state(final_state(records), got);
+    rb.close();
+    rb.rebuild(got);
+    assert_eq!(rb.frames_dropped(), 0);
+}
+
 /// The first frame where `got` and `want` differ, for a short failure message.
 fn same(got: &[Rebuilt], want: &[Rebuilt]) {
     assert_eq!(got.len(), want.len(), "frames rebuilt");
@@ -100,10 +108,7 @@ fn batches_rebuild_the_frames_the_topics_do() {
         rb.sim_frames(b, &mut got);
         rb.rebuild(&mut got);
     }
-    rb.state(final_state(&records), &mut got);
-    rb.close();
-    rb.rebuild(&mut got);
-    assert_eq!(rb.frames_dropped(), 0);
+    finish(&mut rb, &mut got, &records);
     same(&got.0, &expected);
     for (f, r) in got.0.iter().zip(&records) {
         assert_eq!(f.record.frame, r.frame);
@@ -137,9 +142,6 @@ fn a_sample_waiting_on_a_topic_sends_the_batches_through_the_assembler_unchanged
         rb.sim_frames(b, &mut got);
         rb.rebuild(&mut got);
     }
-    rb.state(final_state(&records), &mut got);
-    rb.close();
-    rb.rebuild(&mut got);
-    assert_eq!(rb.frames_dropped(), 0);
+    finish(&mut rb, &mut got, &records);
     same(&got.0, &expected);
 }

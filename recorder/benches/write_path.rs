@@ -121,29 +121,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Its floats alone, the frame's 13 states formatted three times (about the CSV's 38
     // values a row), with the formatter it used before (ryu) and the one it uses (zmij).
     let mut line = String::with_capacity(1024);
-    let mut ryu_buf = ryu::Buffer::new();
-    rows.push(measure("  its floats, ryu (before)", n, || {
+    let mut floats = |push: &mut dyn FnMut(&mut String, f64)| {
         for r in &records {
             line.clear();
             for _ in 0..3 {
                 for v in &r.state {
-                    line.push_str(ryu_buf.format(*v));
+                    push(&mut line, *v);
                 }
             }
             std::hint::black_box(&line);
         }
+    };
+    let mut ryu_buf = ryu::Buffer::new();
+    rows.push(measure("  its floats, ryu (before)", n, || {
+        floats(&mut |l, v| l.push_str(ryu_buf.format(v)))
     }));
     let mut zmij_buf = zmij::Buffer::new();
     rows.push(measure("  its floats, zmij (now)", n, || {
-        for r in &records {
-            line.clear();
-            for _ in 0..3 {
-                for v in &r.state {
-                    line.push_str(zmij_buf.format(*v));
-                }
-            }
-            std::hint::black_box(&line);
-        }
+        floats(&mut |l, v| l.push_str(zmij_buf.format(v)))
     }));
 
     // The batches `hil sim` sends.
