@@ -177,8 +177,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = std::env::temp_dir().join(format!("hil-bench-write-path-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let result = (|| -> Result<(), Box<dyn std::error::Error>> {
-        rows.push(measure("columns + rerun, memory sink", n, || {
-            let (rec, _storage) = rerun::RecordingStreamBuilder::new("bench")
+        // The recording into rerun's memory sink: no encoding, no file.
+        let into_memory = || {
+            let (rec, storage) = rerun::RecordingStreamBuilder::new("bench")
                 .memory()
                 .expect("a memory stream");
             let mut w = FrameWriter::new(rec, &s).expect("a writer");
@@ -187,18 +188,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             w.flush().ok();
             w.stream().flush_blocking().ok();
+            storage
+        };
+        rows.push(measure("columns + rerun, memory sink", n, || {
+            into_memory();
         }));
         // The messages the memory sink kept, encoded as the file sink does (LZ4) and
         // without compression, into memory.
-        let (rec, storage) = rerun::RecordingStreamBuilder::new("bench")
-            .memory()
-            .expect("a memory stream");
-        let mut w = FrameWriter::new(rec, &s).expect("a writer");
-        for f in &rebuilt.0 {
-            ToWriter(&mut w, FrameWriter::FLUSH_ROWS).frame(f);
-        }
-        w.flush().ok();
-        let msgs = storage.take();
+        let msgs = into_memory().take();
         let version = rerun::build_info().version;
         let mut sizes = [0usize; 2];
         for (i, (name, opts)) in [
