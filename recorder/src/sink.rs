@@ -110,16 +110,20 @@ impl RrdFile {
             Compression::Off => EncodingOptions::PROTOBUF_UNCOMPRESSED,
             Compression::Lz4 => EncodingOptions::PROTOBUF_COMPRESSED,
         };
-        // Messages are whole chunks (hundreds of KB): a large buffer makes one system call
-        // of several.
+        // Buffered: with a `write` per chunk, as rerun's `FileSink` does, the same bytes
+        // cost 0.06-0.13 µs more CPU a case1 frame here (`cargo bench -p recorder`, three
+        // alternating pairs). A killed recorder loses up to the buffer's 1 MB besides the
+        // frames it had not sent yet. The header goes through at once, so a file that
+        // cannot be written fails here.
+        let header_error =
+            |e: rerun::external::re_log_encoding::EncodeError| RrdFileError::Header {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            };
         let out = BufWriter::with_capacity(1 << 20, file);
         let mut encoder =
-            Encoder::new_eager(rerun::build_info().version, options, out).map_err(|e| {
-                RrdFileError::Header {
-                    path: path.to_path_buf(),
-                    message: e.to_string(),
-                }
-            })?;
+            Encoder::new_eager(rerun::build_info().version, options, out).map_err(header_error)?;
+        encoder.flush_blocking().map_err(header_error)?;
         // A queue of whole chunks: a full one makes the recorder wait, as the `FileSink` does.
         let (tx, rx) = std::sync::mpsc::sync_channel::<Cmd>(256);
         let (done_tx, done) = std::sync::mpsc::sync_channel(1);

@@ -1,9 +1,8 @@
 //! The recorder's `.rrd` file sink: both encodings read back with rerun's own decoder, and
-//! a write that fails (a full disk) is reported, not lost.
+//! a write that fails (a full disk) is reported.
 
 use recorder::sink::{Compression, RrdFile};
 use rerun::external::re_log_encoding::DecoderApp;
-use rerun::sink::LogSink;
 use rerun::{RecordingStream, Scalars, TimeColumn};
 use std::time::Duration;
 
@@ -60,17 +59,15 @@ fn both_encodings_read_back_and_lz4_is_smaller() {
 }
 
 #[test]
-fn a_full_disk_is_reported_at_the_flush_and_at_the_close() {
-    let (sink, closed) = RrdFile::create(std::path::Path::new("/dev/full"), Compression::Off)
-        .expect("/dev/full opens; its writes fail");
-    let err = sink.flush_blocking(Duration::from_secs(10)).unwrap_err();
-    assert!(err.to_string().contains("No space left"), "{err}");
-    let rec = record(sink, 1000);
-    assert!(rec.flush_blocking().is_err());
-    drop(rec);
-    let err = closed.wait(Duration::from_secs(30)).unwrap_err();
+fn a_full_disk_is_reported() {
+    // The stream's header is written at once: on /dev/full (which opens, and whose writes
+    // fail) the file cannot even start, and the error names it.
+    let err = RrdFile::create(std::path::Path::new("/dev/full"), Compression::Off)
+        .err()
+        .expect("no space for the header");
+    let text = err.to_string();
     assert!(
-        err.contains("/dev/full") && err.contains("No space left"),
-        "{err}"
+        text.contains("/dev/full") && text.contains("No space left"),
+        "{text}"
     );
 }

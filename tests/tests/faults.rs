@@ -345,6 +345,9 @@ fn a_full_disk_is_reported_and_does_not_disturb_the_run() {
         stderr.contains("No space left on device") && stderr.contains("trajectory.csv"),
         "{stderr}"
     );
+    // The recording fills the same disk, mid-run, and fails (its log and report are on
+    // that disk too, so the launcher can only say how it ended).
+    assert!(stderr.contains("recorder exited with code 1"), "{stderr}");
     assert!(!stderr.contains("panicked") && !stdout.contains("panicked"));
     // The chain ran every frame undisturbed: the printed digest is the reference.
     let reference = sim_digest(&s, "case1");
