@@ -149,12 +149,7 @@ pub fn print_sim(sum: &SimSummary, dir: &Path) {
     }
     runtime::say!("trajectory_digest {}", sum.trajectory_digest);
     if let Some(r) = &sum.recording {
-        runtime::say!(
-            "recording {} ({} rows, {} dropped)",
-            r.file.as_deref().unwrap_or("(live only)"),
-            r.rows,
-            r.dropped
-        );
+        print_recording(r);
     }
     runtime::say!("wrote {}", dir.display());
 }
@@ -188,12 +183,7 @@ pub fn print_run(s: &RunSummary, dir: &Path) {
         runtime::say!("warning: {w}");
     }
     if let Some(rec) = &s.recording {
-        runtime::say!(
-            "recording {} ({} rows, {} dropped)",
-            rec.file.as_deref().unwrap_or("(live only)"),
-            rec.rows,
-            rec.dropped
-        );
+        print_recording(rec);
     }
     if s.monitor.frames_dropped > 0 {
         runtime::say!(
@@ -236,4 +226,14 @@ pub fn print_run(s: &RunSummary, dir: &Path) {
             crate::summary::Verdict::Fail => "FAIL",
         }
     );
+}
+
+/// The recording's line: its file (none when it only streamed), or that it failed.
+fn print_recording(r: &crate::recording::RecordingSummary) {
+    let what = match (&r.file, r.status) {
+        (Some(f), _) => f.clone(),
+        (None, Some(runtime::ReportStatus::Completed)) => "(live only)".into(),
+        (None, _) => format!("FAILED (recorder {})", r.exit),
+    };
+    runtime::say!("recording {what} ({} rows, {} dropped)", r.rows, r.dropped);
 }

@@ -156,6 +156,14 @@ fn a_recording_that_cannot_be_written_fails_the_command_and_says_why() {
             err.contains("/dev/full") && err.contains("No space left on device"),
             "{cmd}: {err}"
         );
+        if cmd == "run" {
+            // The run's table does not pass a failed recording off as a live-only one.
+            let stdout = String::from_utf8_lossy(&o.stdout);
+            assert!(
+                stdout.contains("recording FAILED (recorder exited with code 1)"),
+                "{stdout}"
+            );
+        }
     }
 }
 
