@@ -473,7 +473,7 @@ pub struct RecordArgs {
     #[arg(long, value_name = "URL")]
     pub connect: Option<String>,
     /// How the recording file is compressed: off (the default: less CPU beside the
-    /// chain, about 2.2x the size) or lz4.
+    /// chain, about twice the size) or lz4.
     #[arg(long, value_enum, default_value_t)]
     pub rrd_compression: crate::recording::Compression,
 }

@@ -22,8 +22,8 @@ pub struct Recording {
 /// How the `.rrd` file's chunks are compressed (the recorder's `--compression`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Compression {
-    /// Not at all: the recorder's CPU is lower (encoding takes a third of LZ4's time) and
-    /// the file about 2.2x the size; `rerun rrd optimize` compresses it afterwards.
+    /// Not at all: the recorder's CPU is lower (encoding costs about 40 % of LZ4's) and
+    /// the file about twice the size; `rerun rrd optimize` compresses it afterwards.
     #[default]
     Off,
     /// LZ4, as rerun's own file sink writes.

@@ -17,7 +17,7 @@ use std::time::Duration;
 /// How the chunks of the file are compressed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Compression {
-    /// Not at all: about 2.2x the size of LZ4 and a third of its CPU time to encode.
+    /// Not at all: about twice the size of LZ4, and about 40 % of its CPU time to encode.
     #[default]
     Off,
     /// LZ4, as rerun's own file sink writes.
