@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+pub use runtime::rrd::RrdCompression as Compression;
+
 /// Where the recorder sends the run (no recorder when all are off).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Recording {
@@ -17,17 +19,6 @@ pub struct Recording {
     pub connect: Option<String>,
     /// How the file is compressed.
     pub compression: Compression,
-}
-
-/// How the `.rrd` file's chunks are compressed (the recorder's `--compression`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
-pub enum Compression {
-    /// Not at all: the recorder's CPU is lower (encoding costs about 40 % of LZ4's) and
-    /// the file about twice the size; `rerun rrd optimize` compresses it afterwards.
-    #[default]
-    Off,
-    /// LZ4, as rerun's own file sink writes.
-    Lz4,
 }
 
 impl Recording {
@@ -43,13 +34,7 @@ impl Recording {
             a.push("--record".into());
             a.push(f.clone().into_os_string());
             a.push("--compression".into());
-            a.push(
-                match self.compression {
-                    Compression::Off => "off",
-                    Compression::Lz4 => "lz4",
-                }
-                .into(),
-            );
+            a.push(self.compression.arg().into());
         }
         if self.spawn {
             a.push("--spawn".into());

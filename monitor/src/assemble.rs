@@ -199,7 +199,7 @@ impl Assembler {
     }
 
     /// The frame of the command in force during frame `k`.
-    fn command_frame(&self, k: u64) -> u64 {
+    pub(crate) fn command_frame(&self, k: u64) -> u64 {
         k - k % self.command_step.max(1)
     }
 

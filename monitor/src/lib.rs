@@ -277,7 +277,7 @@ impl Rebuilder {
             let whole = x.flags == 0 && m.flags == 0 && s.flags == 0 && self.asm.idle_at(k);
             let in_force = self
                 .sim_command
-                .filter(|c| fresh || c.header.frame == k - k % self.command_step)
+                .filter(|c| fresh || c.header.frame == self.asm.command_frame(k))
                 .map(|c| if fresh { c } else { c.in_force() });
             match in_force {
                 Some(c) if whole => {

@@ -14,15 +14,7 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
-/// How the chunks of the file are compressed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
-pub enum Compression {
-    /// Not at all: about twice the size of LZ4, and about 40 % of its CPU time to encode.
-    #[default]
-    Off,
-    /// LZ4, as rerun's own file sink writes.
-    Lz4,
-}
+pub use runtime::rrd::RrdCompression as Compression;
 
 /// Why the file could not be started.
 #[derive(Debug, thiserror::Error)]
@@ -73,7 +65,6 @@ pub struct RrdFile {
     tx: Mutex<Option<SyncSender<Cmd>>>,
     thread: Mutex<Option<std::thread::JoinHandle<()>>>,
     error: FirstError,
-    path: PathBuf,
 }
 
 /// Tells when the file is complete (footer written, file closed), and how it ended.
@@ -173,15 +164,9 @@ impl RrdFile {
                 tx: Mutex::new(Some(tx)),
                 thread: Mutex::new(Some(thread)),
                 error,
-                path: path.to_path_buf(),
             },
             RrdFileClosed { done },
         ))
-    }
-
-    /// The file being written.
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 
     fn send_cmd(&self, cmd: Cmd) -> bool {

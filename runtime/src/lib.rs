@@ -9,6 +9,7 @@
 pub mod drive;
 mod inbox;
 pub mod report;
+pub mod rrd;
 pub mod sched;
 pub mod signals;
 pub mod stats;
