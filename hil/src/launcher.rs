@@ -13,7 +13,7 @@ use crate::watch::send_control;
 use frame::Process;
 use ipc::{Delivery, Endpoint, RunControl, RunDomain};
 use runtime::report::Report;
-use scenario::{ControllerSlot, Mode, Scenario};
+use scenario::{ControllerSlot, Mode, Scenario, WaitStrategy};
 use std::path::Path;
 use std::time::Duration;
 
@@ -50,7 +50,10 @@ pub fn launch(
             ipc_base,
             run_id,
         };
-        let mut kids = start_children(&args, scenario, recording)?;
+        // Held until the children are stopped: no other run takes the chain's core meanwhile.
+        let claim = claim_chain_core(scenario);
+        let chain_core = claim.as_ref().map(runtime::sched::CoreClaim::core);
+        let mut kids = start_children(&args, scenario, recording, chain_core)?;
         keep_off_the_chain(scenario);
         match scenario.pipeline.controller {
             ControllerSlot::External => crate::attach::write(&domain, scenario, config, dir)?,
@@ -66,7 +69,9 @@ pub fn launch(
         // Whatever happened, no child outlives the run.
         send_control(&watch.control, run_id, RunControl::STOP, 0);
         kids.stop_all(Duration::from_secs(5));
+        drop(claim);
         let mut r = watch.into_result(run_id, stale.runs.len(), outcome);
+        r.chain_core = chain_core;
         collect_children(&mut r, &kids, dir);
         r
     };
@@ -85,18 +90,38 @@ pub fn delivery(mode: Mode) -> Delivery {
     }
 }
 
+/// Lockstep with `pipeline.lockstep.share_core`: a core for the chain that no other run
+/// on this machine holds, from the cores the launcher may use. `None` in real time (its
+/// cores are `pipeline.realtime.cores`), with `share_core = false` or `wait = "spin"`, or
+/// when other runs hold every core: then the chain runs unpinned.
+fn claim_chain_core(scenario: &Scenario) -> Option<runtime::sched::CoreClaim> {
+    let p = &scenario.pipeline;
+    // A spinning stage needs a core of its own: on the chain's core it would spin while
+    // the stage it waits for cannot run.
+    if p.mode != Mode::Lockstep || !p.lockstep.share_core || p.wait_strategy() == WaitStrategy::Spin
+    {
+        return None;
+    }
+    runtime::sched::CoreClaim::take(&runtime::sched::allowed_cores())
+}
+
 fn start_children(
     args: &ChildArgs<'_>,
     scenario: &Scenario,
     recording: &Recording,
+    chain_core: Option<usize>,
 ) -> Result<Children, LaunchError> {
     let mut kids = Children(Vec::new());
     let slot = scenario.pipeline.controller;
+    let core_arg: Vec<std::ffi::OsString> = chain_core
+        .map(|c| vec!["--chain-core".into(), c.to_string().into()])
+        .unwrap_or_default();
     for p in Process::CHAIN {
         if p == Process::Controller && slot != ControllerSlot::Builtin {
             continue;
         }
-        kids.0.push(crate::children::spawn_child(args, p, &[])?);
+        kids.0
+            .push(crate::children::spawn_child(args, p, &core_arg)?);
     }
     if slot == ControllerSlot::Remote {
         // The link stands in the controller's place.

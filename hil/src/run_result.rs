@@ -63,6 +63,8 @@ pub struct RunResult {
     pub miss_list: Vec<Miss>,
     /// Output files that could not be written completely.
     pub file_errors: Vec<String>,
+    /// Lockstep: the core the chain's stages shared (`None`: unpinned).
+    pub chain_core: Option<usize>,
     /// An external controller's name for itself (its iceoryx2 node).
     pub controller_name: Option<String>,
     /// The external controller never attached (bad input: exit code 2).

@@ -240,6 +240,11 @@ pub struct RunSummary {
     pub machine: Option<crate::doctor::MachineFacts>,
     /// Scheduling warnings of the processes (deduplicated).
     pub warnings: Vec<String>,
+    /// Lockstep: the core the chain's four stages shared, held for the run
+    /// (`pipeline.lockstep.share_core`; each process's `placement` says where it ran).
+    /// Null: unpinned (real time, `share_core = false`, or other runs held every core).
+    #[serde(default)]
+    pub chain_core: Option<usize>,
     /// Stale runs cleaned up before this one started.
     pub stale_runs_removed: usize,
     /// Files of this run left behind after clean-up (should be empty).
@@ -358,6 +363,7 @@ impl RunSummary {
             link: LinkSummary::of(r),
             machine: Some(crate::doctor::MachineFacts::gather()),
             warnings: warnings(r),
+            chain_core: r.chain_core,
             stale_runs_removed: r.stale_removed,
             leftover_files: r
                 .leftovers

@@ -264,6 +264,7 @@ impl Watch {
             file_errors,
             controller_name: self.external_name,
             attach_failed: end.attach_failed,
+            chain_core: None,
         }
     }
 }

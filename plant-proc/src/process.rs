@@ -53,7 +53,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         ],
         ctx.scenario.rates.base_rate_hz,
     )?;
-    ctx.enter_realtime();
+    ctx.enter_schedule();
     let t0 = ctx.wait_start()?;
     let watchdog = ctx.watchdog();
     let batched = schedule.batches_wakeups();

@@ -67,7 +67,7 @@ pub fn drive<S: Shell>(
         ctx.scenario.rates.base_rate_hz,
     )?;
     let dt = ctx.scenario.base_period_s();
-    ctx.enter_realtime();
+    ctx.enter_schedule();
     ctx.wait_start()?;
     let watchdog = ctx.watchdog();
     let batched = schedule.batches_wakeups();

@@ -45,6 +45,10 @@ pub struct ProcessArgs {
     /// (a controller host's, `hil controller`).
     #[arg(long, value_enum, default_value = "plant")]
     pub site: SiteArg,
+    /// Lockstep: the core the chain's stages share, which the launcher holds for the run
+    /// (`pipeline.lockstep.share_core`); absent = unpinned.
+    #[arg(long)]
+    pub chain_core: Option<usize>,
 }
 
 /// The `--site` of a process.
@@ -119,6 +123,8 @@ pub struct Ctx {
     pub control: Sub<RunControl>,
     /// Warnings from the scheduling set-up.
     pub warnings: Vec<String>,
+    /// Lockstep: the core the chain shares (`--chain-core`).
+    pub chain_core: Option<usize>,
 }
 
 impl Ctx {
@@ -229,10 +235,19 @@ impl Ctx {
         })
     }
 
-    /// Apply the real-time settings of this process (real-time mode only); call after every
-    /// port is open, so start-up allocation is done before memory is locked.
-    pub fn enter_realtime(&mut self) {
+    /// Apply the mode's scheduling to this process: in real time its `pipeline.realtime`
+    /// settings, in lockstep the chain's shared core ([`sched::share_core`]) when the
+    /// launcher gave one. Call after every port is open, so start-up allocation is done
+    /// before memory is locked.
+    pub fn enter_schedule(&mut self) {
         if self.mode() != Mode::Realtime {
+            if let Some(core) = self.chain_core {
+                let w = sched::share_core(core);
+                for line in &w {
+                    complain!("warning: {}: {line}", self.name.binary());
+                }
+                self.warnings.extend(w);
+            }
             return;
         }
         let rt = &self.scenario.pipeline.realtime;
@@ -300,6 +315,7 @@ pub fn main_with<A: clap::Args>(
         inbox: InboxCounters::default(),
         warnings: Vec::new(),
         cpu_s: Default::default(),
+        placement: Default::default(),
         extra: StageReport::None,
     };
     let code = match setup(name, &args) {
@@ -330,6 +346,7 @@ pub fn main_with<A: clap::Args>(
         }
     };
     report.cpu_s = report::CpuTime::of_self();
+    report.placement = sched::Placement::of_self();
     let written =
         std::fs::create_dir_all(report_path.parent().unwrap_or(&args.out)).and_then(|_| {
             let text = serde_json::to_string_pretty(&report).unwrap_or_default();
@@ -382,6 +399,7 @@ fn setup(name: Process, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
         out: args.out.clone(),
         control,
         warnings: Vec::new(),
+        chain_core: args.chain_core,
     })
 }
 

@@ -35,6 +35,9 @@ pub struct Report {
     /// what a stage costs per frame (`hil bench pipeline` and the README quote it).
     #[serde(default)]
     pub cpu_s: CpuTime,
+    /// Where it ran at the end (cores allowed, scheduling policy).
+    #[serde(default)]
+    pub placement: crate::sched::Placement,
     /// What only this stage knows.
     pub extra: StageReport,
 }

@@ -89,8 +89,9 @@ pub fn allowed_cores() -> Vec<usize> {
         .collect()
 }
 
-/// Let the calling thread run on `cores` again (e.g. after [`pin`]).
-pub fn set_affinity(cores: &[usize]) {
+/// Let the calling thread run on `cores` (any the cpuset allows, also outside its current
+/// mask, unlike [`pin`]); false if the kernel refused.
+pub fn set_affinity(cores: &[usize]) -> bool {
     // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET and sched_setaffinity get a
     // valid set of the size passed.
     unsafe {
@@ -98,7 +99,7 @@ pub fn set_affinity(cores: &[usize]) {
         for c in cores {
             libc::CPU_SET(*c, &mut set);
         }
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
     }
 }
 
@@ -119,5 +120,114 @@ pub fn sleep_until(deadline_ns: u64, spin_ns: u64) {
     ipc::clock::sleep_until_ns(deadline_ns.saturating_sub(spin_ns));
     while ipc::clock::monotonic_ns() < deadline_ns {
         std::hint::spin_loop();
+    }
+}
+
+/// A core this run holds on this machine for its lockstep chain, until dropped.
+///
+/// The claim is an abstract Unix socket named `hil-core-<N>`: binding it succeeds for one
+/// process only, leaves no file behind, and the kernel releases it when the holder exits,
+/// however it exits. Runs in other network namespaces (containers) do not see it.
+#[derive(Debug)]
+pub struct CoreClaim {
+    core: usize,
+    _socket: std::os::unix::net::UnixListener,
+}
+
+impl CoreClaim {
+    /// The first core of `cores` that no other run holds; `None` when all are held.
+    pub fn take(cores: &[usize]) -> Option<Self> {
+        use std::os::linux::net::SocketAddrExt;
+        cores.iter().find_map(|&core| {
+            let name = format!("hil-core-{core}");
+            let addr = std::os::unix::net::SocketAddr::from_abstract_name(name.as_bytes()).ok()?;
+            let socket = std::os::unix::net::UnixListener::bind_addr(&addr).ok()?;
+            Some(Self {
+                core,
+                _socket: socket,
+            })
+        })
+    }
+
+    /// The core held.
+    pub fn core(&self) -> usize {
+        self.core
+    }
+}
+
+/// Lockstep's placement of a chain stage: pinned to the run's `core`, at `SCHED_BATCH`.
+///
+/// The chain is serial (each stage waits for the one before it), so on one core it loses
+/// no parallelism and saves the cross-core wake-ups. `SCHED_BATCH` turns off wake-up
+/// preemption: a woken stage waits for its waker to go to sleep instead of preempting it
+/// and switching back, so a hop costs one context switch instead of two. Needs no
+/// privilege; a refusal becomes a warning.
+pub fn share_core(core: usize) -> Vec<String> {
+    let mut warnings = Vec::new();
+    // Not `pin`: the launcher hands its children a mask without the chain's core.
+    if !set_affinity(&[core]) {
+        warnings.push(format!(
+            "could not pin to core {core} ({}); running on cores {:?}",
+            errno(),
+            allowed_cores()
+        ));
+    }
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: a plain syscall on the calling thread with a valid parameter.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_BATCH, &param) } != 0 {
+        warnings.push(format!(
+            "SCHED_BATCH refused ({}); running at the default policy",
+            errno()
+        ));
+    }
+    warnings
+}
+
+/// Where a process ran, as the OS has it: what `proc/<name>.json` reports.
+#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Placement {
+    /// The cores it may run on (`sched_getaffinity`).
+    pub cores: Vec<usize>,
+    /// Its scheduling policy: `other`, `batch`, `idle`, `fifo` or `rr`.
+    pub policy: String,
+}
+
+impl Placement {
+    /// The calling thread's placement now.
+    pub fn of_self() -> Self {
+        // SAFETY: a plain syscall on the calling thread.
+        let policy = match unsafe { libc::sched_getscheduler(0) } {
+            libc::SCHED_OTHER => "other",
+            libc::SCHED_BATCH => "batch",
+            libc::SCHED_IDLE => "idle",
+            libc::SCHED_FIFO => "fifo",
+            libc::SCHED_RR => "rr",
+            _ => "unknown",
+        };
+        Self {
+            cores: allowed_cores(),
+            policy: policy.into(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two claims never hold the same core; a dropped claim frees its core.
+    #[test]
+    fn a_core_is_held_by_one_claim_at_a_time() {
+        // High core numbers no machine running the tests has, so that the claims of runs
+        // the suite starts meanwhile are not disturbed.
+        let cores = [4000, 4001];
+        let a = CoreClaim::take(&cores).expect("a free core");
+        let b = CoreClaim::take(&cores).expect("the other core");
+        assert_ne!(a.core(), b.core());
+        assert!(CoreClaim::take(&cores).is_none(), "both cores are held");
+        let freed = a.core();
+        drop(a);
+        let c = CoreClaim::take(&cores).expect("the freed core");
+        assert_eq!(c.core(), freed);
     }
 }

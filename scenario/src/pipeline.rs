@@ -144,8 +144,26 @@ impl std::fmt::Display for Process {
     }
 }
 
-/// Scheduling of the real-time mode (lockstep runs unpinned at the default policy: it
-/// keeps every core busy, and FIFO tasks that saturate a core get throttled).
+/// Scheduling of the lockstep mode.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LockstepSettings {
+    /// The four stages of the chain share one core, which the launcher holds for the run
+    /// so that no other lockstep run on the machine takes it, at `SCHED_BATCH` (no
+    /// wake-up preemption). `false`: unpinned, at the default policy. Ignored with
+    /// `wait = "spin"`, which needs cores of their own.
+    #[serde(default = "yes")]
+    pub share_core: bool,
+}
+
+impl Default for LockstepSettings {
+    fn default() -> Self {
+        Self { share_core: true }
+    }
+}
+
+/// Scheduling of the real-time mode (lockstep is [`LockstepSettings`]: never FIFO, since
+/// it keeps a core busy and FIFO tasks that saturate a core get throttled).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RealtimeSettings {
@@ -240,6 +258,9 @@ pub struct Pipeline {
     /// Time allowed for every process to start and connect its ports [s].
     #[serde(default = "default_connect")]
     pub connect_timeout_s: f64,
+    /// Lockstep scheduling.
+    #[serde(default)]
+    pub lockstep: LockstepSettings,
     /// Real-time scheduling.
     #[serde(default)]
     pub realtime: RealtimeSettings,
@@ -424,6 +445,7 @@ impl Default for Pipeline {
             plant_budget_us: default_budget(),
             watchdog_s: default_watchdog(),
             connect_timeout_s: default_connect(),
+            lockstep: LockstepSettings::default(),
             realtime: RealtimeSettings::default(),
             controller: ControllerSlot::Builtin,
             attach_timeout_s: default_attach(),

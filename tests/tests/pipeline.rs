@@ -10,9 +10,11 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
     let _g = pipeline_lock();
     let s = Scratch::new("lockstep");
     // Every waiting strategy must give the same run: the default (futex wake-ups, once per
-    // batch), iceoryx2 events, a wake-up per sample, the adaptive spin and polling.
-    let variants: [(&str, &str); 7] = [
+    // batch, the chain on one core), the chain unpinned, iceoryx2 events, a wake-up per
+    // sample, the adaptive spin and polling.
+    let variants: [(&str, &str); 8] = [
         ("case1", ""),
+        ("case1", "pipeline.lockstep.share_core=false"),
         ("case1", "pipeline.wait=\"event\""),
         ("case1", "pipeline.batch_wakeups=false"),
         ("case1", "pipeline.wait=\"spin\""),
@@ -56,14 +58,91 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
         assert_eq!(v.monitor.trajectory_digest, reference);
         assert_eq!(v.monitor.frames_dropped, 0);
         assert_eq!(v.deadline.verdict, Verdict::Pass);
+        // The chain shares a core unless told not to, or spinning (which needs cores of
+        // its own); the processes say where the OS had them.
+        let shared = !set.contains("share_core=false") && !set.contains("spin");
+        assert_eq!(v.chain_core.is_some(), shared, "{scenario} {set}");
         for p in Process::CHAIN {
             let exit = v.processes[&p].exit.as_ref().expect("exit");
-            assert_eq!(exit.exit_code, Some(0), "{scenario} {p}");
+            assert_eq!(exit.exit_code, Some(0), "{scenario} {set} {p}");
             assert_eq!(report(&v, p).inbox.wrong_run, 0);
             assert_eq!(report(&v, p).inbox.non_finite, 0);
+            let placement = &report(&v, p).placement;
+            match v.chain_core {
+                Some(c) => {
+                    assert_eq!(placement.cores, vec![c], "{scenario} {set} {p}");
+                    assert_eq!(placement.policy, "batch", "{scenario} {set} {p}");
+                }
+                None => {
+                    assert_eq!(placement.cores, allowed_cores(), "{scenario} {set} {p}");
+                    assert_eq!(placement.policy, "other", "{scenario} {set} {p}");
+                }
+            }
         }
         assert_clean(&v);
     }
+}
+
+/// The cores this test may use, as a run's launcher sees them.
+fn allowed_cores() -> Vec<usize> {
+    runtime::sched::allowed_cores()
+}
+
+#[test]
+fn a_lockstep_chain_takes_a_core_no_other_run_holds() {
+    use std::os::linux::net::SocketAddrExt;
+    let _g = pipeline_lock();
+    let s = Scratch::new("core-claim");
+    let cores = allowed_cores();
+    // Hold the first core as another run would (the launcher's claim is this abstract
+    // socket name).
+    let name = format!("hil-core-{}", cores[0]);
+    let addr = std::os::unix::net::SocketAddr::from_abstract_name(name.as_bytes()).unwrap();
+    let held = std::os::unix::net::UnixListener::bind_addr(&addr)
+        .expect("the first core is free while this test holds the pipeline lock");
+    let out = s.join("run");
+    let o = run_hil(&[
+        "run",
+        "--duration",
+        "0.5",
+        "--no-record",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = summary(&out);
+    // Another free core if there is one; else the chain runs unpinned.
+    let expected = cores.get(1).copied();
+    assert_eq!(
+        v.chain_core, expected,
+        "cores {cores:?}, core {} held",
+        cores[0]
+    );
+    for p in Process::CHAIN {
+        let placement = &report(&v, p).placement;
+        match expected {
+            Some(c) => assert_eq!(placement.cores, vec![c], "{p}"),
+            None => assert_eq!(placement.cores, cores, "{p}"),
+        }
+    }
+    drop(held);
+    // Released, the first core is the next run's.
+    let out = s.join("run2");
+    let o = run_hil(&[
+        "run",
+        "--duration",
+        "0.5",
+        "--no-record",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&out).chain_core, Some(cores[0]));
+    assert_clean(&summary(&out));
 }
 
 #[test]

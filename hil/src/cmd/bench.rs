@@ -24,15 +24,18 @@ struct Variant {
     batch_wakeups: bool,
     /// The recording file compressed with LZ4 (else not at all, the default).
     lz4: bool,
+    /// `pipeline.lockstep.share_core` (the default) or the chain unpinned.
+    share_core: bool,
 }
 
-const VARIANTS: [Variant; 9] = [
+const VARIANTS: [Variant; 10] = [
     Variant {
         name: "hil sim, recording",
         wait: None,
         record: true,
         batch_wakeups: true,
         lz4: false,
+        share_core: true,
     },
     Variant {
         name: "hil sim, recording, LZ4",
@@ -40,6 +43,7 @@ const VARIANTS: [Variant; 9] = [
         record: true,
         batch_wakeups: true,
         lz4: true,
+        share_core: true,
     },
     Variant {
         name: "lockstep, events",
@@ -47,6 +51,7 @@ const VARIANTS: [Variant; 9] = [
         record: false,
         batch_wakeups: true,
         lz4: false,
+        share_core: true,
     },
     Variant {
         name: "lockstep, events per sample",
@@ -54,6 +59,7 @@ const VARIANTS: [Variant; 9] = [
         record: false,
         batch_wakeups: false,
         lz4: false,
+        share_core: true,
     },
     Variant {
         name: "lockstep, spin 50 us, events",
@@ -61,6 +67,7 @@ const VARIANTS: [Variant; 9] = [
         record: false,
         batch_wakeups: true,
         lz4: false,
+        share_core: true,
     },
     Variant {
         name: "lockstep, polling",
@@ -68,6 +75,7 @@ const VARIANTS: [Variant; 9] = [
         record: false,
         batch_wakeups: true,
         lz4: false,
+        share_core: true,
     },
     Variant {
         name: "lockstep, futex",
@@ -75,6 +83,15 @@ const VARIANTS: [Variant; 9] = [
         record: false,
         batch_wakeups: true,
         lz4: false,
+        share_core: true,
+    },
+    Variant {
+        name: "lockstep, futex, unpinned",
+        wait: Some(WaitStrategy::Futex),
+        record: false,
+        batch_wakeups: true,
+        lz4: false,
+        share_core: false,
     },
     Variant {
         name: "lockstep, futex, recording",
@@ -82,6 +99,7 @@ const VARIANTS: [Variant; 9] = [
         record: true,
         batch_wakeups: true,
         lz4: false,
+        share_core: true,
     },
     Variant {
         name: "lockstep, events, recording",
@@ -89,6 +107,7 @@ const VARIANTS: [Variant; 9] = [
         record: true,
         batch_wakeups: true,
         lz4: false,
+        share_core: true,
     },
 ];
 
@@ -106,6 +125,7 @@ fn time_one(
     std::fs::create_dir_all(out).map_err(|e| CliError::Failed(e.into()))?;
     let mut s = base.clone();
     s.pipeline.batch_wakeups = v.batch_wakeups;
+    s.pipeline.lockstep.share_core = v.share_core;
     let recording = Recording {
         file: v.record.then(|| out.join("run.rrd")),
         compression: if v.lz4 {
@@ -168,6 +188,7 @@ pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         record: false,
         batch_wakeups: true,
         lz4: false,
+        share_core: true,
     };
     let variants: Vec<&Variant> = VARIANTS
         .iter()
