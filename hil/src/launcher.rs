@@ -54,7 +54,7 @@ pub fn launch(
         let claim = claim_chain_core(scenario);
         let chain_core = claim.as_ref().map(runtime::sched::CoreClaim::core);
         let mut kids = start_children(&args, scenario, recording, chain_core)?;
-        keep_off_the_chain(scenario);
+        keep_off_the_chain(scenario, chain_core);
         match scenario.pipeline.controller {
             ControllerSlot::External => crate::attach::write(&domain, scenario, config, dir)?,
             ControllerSlot::Remote => runtime::say!(
@@ -139,8 +139,21 @@ fn start_children(
     Ok(kids)
 }
 
-/// In real time, keep the launcher (the monitor) off the chain's cores.
-fn keep_off_the_chain(scenario: &Scenario) {
+/// Keep the launcher (the monitor) off the chain's cores once the children are started
+/// (they inherit its mask at start): in lockstep off the shared core, on the other cores
+/// (measured: medians 117 against 150 ms and 140 against 156 with recording, 123 against
+/// 119 in a third set; README, Benchmarks); in real time on a core no stage is pinned to.
+fn keep_off_the_chain(scenario: &Scenario, chain_core: Option<usize>) {
+    if let Some(c) = chain_core {
+        let others: Vec<usize> = runtime::sched::allowed_cores()
+            .into_iter()
+            .filter(|&o| o != c)
+            .collect();
+        if !others.is_empty() {
+            runtime::sched::set_affinity(&others);
+        }
+        return;
+    }
     if scenario.pipeline.mode != Mode::Realtime {
         return;
     }
