@@ -53,6 +53,7 @@ pub fn launch(
         // Held until the children are stopped: no other run takes the chain's core meanwhile.
         let claim = claim_chain_core(scenario);
         let chain_core = claim.as_ref().map(runtime::sched::CoreClaim::core);
+        let realtime_claims = hold_realtime_cores(scenario);
         let mut kids = start_children(&args, scenario, recording, chain_core)?;
         keep_off_the_chain(scenario, chain_core);
         match scenario.pipeline.controller {
@@ -70,6 +71,7 @@ pub fn launch(
         send_control(&watch.control, run_id, RunControl::STOP, 0);
         kids.stop_all(Duration::from_secs(5));
         drop(claim);
+        drop(realtime_claims);
         let mut r = watch.into_result(run_id, stale.runs.len(), outcome);
         r.chain_core = chain_core;
         collect_children(&mut r, &kids, dir);
@@ -103,6 +105,26 @@ fn claim_chain_core(scenario: &Scenario) -> Option<runtime::sched::CoreClaim> {
         return None;
     }
     runtime::sched::CoreClaim::take(&runtime::sched::allowed_cores())
+}
+
+/// Real time: hold the cores the stages are pinned to (those no other run holds), so that
+/// a lockstep run started meanwhile puts its chain elsewhere. A core another run holds is
+/// still used: real time pins where its configuration says.
+fn hold_realtime_cores(scenario: &Scenario) -> Vec<runtime::sched::CoreClaim> {
+    if scenario.pipeline.mode != Mode::Realtime {
+        return Vec::new();
+    }
+    let cores = &scenario.pipeline.realtime.cores;
+    let mut wanted: Vec<usize> = Process::CHAIN
+        .iter()
+        .filter_map(|p| cores.get(*p))
+        .collect();
+    wanted.sort_unstable();
+    wanted.dedup();
+    wanted
+        .into_iter()
+        .filter_map(runtime::sched::CoreClaim::hold)
+        .collect()
 }
 
 fn start_children(

@@ -242,7 +242,8 @@ pub struct RunSummary {
     pub warnings: Vec<String>,
     /// Lockstep: the core the chain's four stages shared, held for the run
     /// (`pipeline.lockstep.share_core`; each process's `placement` says where it ran).
-    /// Null: unpinned (real time, `share_core = false`, or other runs held every core).
+    /// Null: unpinned (real time, `share_core = false`, `wait = "spin"`, or other runs held
+    /// every core).
     #[serde(default)]
     pub chain_core: Option<usize>,
     /// Stale runs cleaned up before this one started.

@@ -137,15 +137,18 @@ pub struct CoreClaim {
 impl CoreClaim {
     /// The first core of `cores` that no other run holds; `None` when all are held.
     pub fn take(cores: &[usize]) -> Option<Self> {
+        cores.iter().find_map(|&core| Self::hold(core))
+    }
+
+    /// `core`, unless another run holds it.
+    pub fn hold(core: usize) -> Option<Self> {
         use std::os::linux::net::SocketAddrExt;
-        cores.iter().find_map(|&core| {
-            let name = format!("hil-core-{core}");
-            let addr = std::os::unix::net::SocketAddr::from_abstract_name(name.as_bytes()).ok()?;
-            let socket = std::os::unix::net::UnixListener::bind_addr(&addr).ok()?;
-            Some(Self {
-                core,
-                _socket: socket,
-            })
+        let name = format!("hil-core-{core}");
+        let addr = std::os::unix::net::SocketAddr::from_abstract_name(name.as_bytes()).ok()?;
+        let socket = std::os::unix::net::UnixListener::bind_addr(&addr).ok()?;
+        Some(Self {
+            core,
+            _socket: socket,
         })
     }
 

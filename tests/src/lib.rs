@@ -248,6 +248,28 @@ pub fn wait_exit(
     }
 }
 
+/// A 0.5 s lockstep case1 run without a recording into `s/<tag>`, which must succeed; its
+/// summary.
+pub fn short_lockstep_run(s: &Scratch, tag: &str) -> RunSummary {
+    let out = s.join(tag);
+    let o = run_hil(&[
+        "run",
+        "--duration",
+        "0.5",
+        "--no-record",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(
+        o.status.success(),
+        "{tag}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    summary(&out)
+}
+
 /// A short run after a failure starts and completes cleanly.
 pub fn next_run_is_clean(s: &Scratch, tag: &str) {
     let out = s.join(tag);

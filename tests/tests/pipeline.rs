@@ -90,59 +90,32 @@ fn allowed_cores() -> Vec<usize> {
 
 #[test]
 fn a_lockstep_chain_takes_a_core_no_other_run_holds() {
-    use std::os::linux::net::SocketAddrExt;
     let _g = pipeline_lock();
     let s = Scratch::new("core-claim");
     let cores = allowed_cores();
-    // Hold the first core as another run would (the launcher's claim is this abstract
-    // socket name).
-    let name = format!("hil-core-{}", cores[0]);
-    let addr = std::os::unix::net::SocketAddr::from_abstract_name(name.as_bytes()).unwrap();
-    let held = std::os::unix::net::UnixListener::bind_addr(&addr)
-        .expect("the first core is free while this test holds the pipeline lock");
-    let out = s.join("run");
-    let o = run_hil(&[
-        "run",
-        "--duration",
-        "0.5",
-        "--no-record",
-        "--out",
-        &out,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v = summary(&out);
-    // Another free core if there is one; else the chain runs unpinned.
-    let expected = cores.get(1).copied();
-    assert_eq!(
-        v.chain_core, expected,
-        "cores {cores:?}, core {} held",
-        cores[0]
-    );
+    // Hold a core as another run would (the launcher's claim, an abstract socket name):
+    // the first one free, normally the first core.
+    let held = runtime::sched::CoreClaim::take(&cores).expect("a free core");
+    let held_core = held.core();
+    let v = short_lockstep_run(&s, "run");
+    // Another free core if there is one (the next one when no other run is about); else
+    // the chain runs unpinned.
+    assert_ne!(v.chain_core, Some(held_core), "cores {cores:?}");
+    if cores.len() > 1 && held_core == cores[0] {
+        assert_eq!(v.chain_core, Some(cores[1]), "cores {cores:?}");
+    }
     for p in Process::CHAIN {
         let placement = &report(&v, p).placement;
-        match expected {
+        match v.chain_core {
             Some(c) => assert_eq!(placement.cores, vec![c], "{p}"),
             None => assert_eq!(placement.cores, cores, "{p}"),
         }
     }
     drop(held);
-    // Released, the first core is the next run's.
-    let out = s.join("run2");
-    let o = run_hil(&[
-        "run",
-        "--duration",
-        "0.5",
-        "--no-record",
-        "--out",
-        &out,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(summary(&out).chain_core, Some(cores[0]));
-    assert_clean(&summary(&out));
+    // Released, the core is the next run's.
+    let v = short_lockstep_run(&s, "run2");
+    assert_eq!(v.chain_core, Some(held_core));
+    assert_clean(&v);
 }
 
 #[test]
@@ -436,4 +409,44 @@ fn lockstep_with_long_controller_periods_matches_hil_sim() {
         );
         assert_clean(&v);
     }
+}
+
+#[test]
+fn a_lockstep_run_keeps_off_the_cores_of_a_real_time_run() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rt-cores");
+    let cores = allowed_cores();
+    let rt_out = s.join("rt");
+    let base = s.ipc_base();
+    // Its misses do not matter here: it runs beside another run on purpose.
+    let mut rt = spawn_hil(&[
+        "run",
+        "--mode",
+        "realtime",
+        "--duration",
+        "3",
+        "--max-misses",
+        "3000",
+        "--no-record",
+        "--out",
+        &rt_out,
+        "--ipc-base",
+        &base,
+    ]);
+    // The launcher holds its stages' cores before it starts them.
+    wait_for_process(&mut rt, "plant-proc", &rt_out);
+    let v = short_lockstep_run(&s, "lockstep");
+    let still_running = rt.try_wait().expect("poll hil").is_none();
+    let _ = rt.wait();
+    assert!(
+        still_running,
+        "the real-time run ended before the lockstep run"
+    );
+    // Real time pins its stages to core 0 by default; the lockstep chain takes another
+    // core, or none when there is no other.
+    assert_ne!(v.chain_core, Some(0), "cores {cores:?}");
+    if cores.len() > 1 {
+        assert!(v.chain_core.is_some(), "cores {cores:?}: a core was free");
+    }
+    assert_clean(&v);
 }
