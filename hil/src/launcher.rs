@@ -54,6 +54,9 @@ pub fn launch(
         let claim = claim_chain_core(scenario);
         let chain_core = claim.as_ref().map(runtime::sched::CoreClaim::core);
         let realtime_claims = hold_realtime_cores(scenario);
+        // Restored at the end: a process that launches several runs (`hil bench pipeline`)
+        // must not start the next one confined to this one's other cores.
+        let launcher_cores = runtime::sched::allowed_cores();
         let mut kids = start_children(&args, scenario, recording, chain_core)?;
         keep_off_the_chain(scenario, chain_core);
         match scenario.pipeline.controller {
@@ -72,6 +75,7 @@ pub fn launch(
         kids.stop_all(Duration::from_secs(5));
         drop(claim);
         drop(realtime_claims);
+        runtime::sched::set_affinity(&launcher_cores);
         let mut r = watch.into_result(run_id, stale.runs.len(), outcome);
         r.chain_core = chain_core;
         collect_children(&mut r, &kids, dir);
