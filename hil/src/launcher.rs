@@ -54,9 +54,7 @@ pub fn launch(
         let claim = claim_chain_core(scenario);
         let chain_core = claim.as_ref().map(runtime::sched::CoreClaim::core);
         let realtime_claims = hold_realtime_cores(scenario);
-        // Restored at the end: a process that launches several runs (`hil bench pipeline`)
-        // must not start the next one confined to this one's other cores.
-        let launcher_cores = runtime::sched::allowed_cores();
+        let restore = RestoreAffinity(runtime::sched::allowed_cores());
         let mut kids = start_children(&args, scenario, recording, chain_core)?;
         keep_off_the_chain(scenario, chain_core);
         match scenario.pipeline.controller {
@@ -75,7 +73,7 @@ pub fn launch(
         kids.stop_all(Duration::from_secs(5));
         drop(claim);
         drop(realtime_claims);
-        runtime::sched::set_affinity(&launcher_cores);
+        drop(restore);
         let mut r = watch.into_result(run_id, stale.runs.len(), outcome);
         r.chain_core = chain_core;
         collect_children(&mut r, &kids, dir);
@@ -165,10 +163,21 @@ fn start_children(
     Ok(kids)
 }
 
+/// The launcher's CPU mask, put back when dropped, however the run ends: a process that
+/// launches several runs (`hil bench pipeline`) must not start the next one confined to
+/// this one's other cores.
+struct RestoreAffinity(Vec<usize>);
+
+impl Drop for RestoreAffinity {
+    fn drop(&mut self) {
+        runtime::sched::set_affinity(&self.0);
+    }
+}
+
 /// Keep the launcher (the monitor) off the chain's cores once the children are started
-/// (they inherit its mask at start): in lockstep off the shared core, on the other cores
-/// (measured: medians 117 against 150 ms and 140 against 156 with recording, 123 against
-/// 119 in a third set; README, Benchmarks); in real time on a core no stage is pinned to.
+/// (they inherit its mask at start, which measured slower): in lockstep off the shared
+/// core, on the other cores (measured faster than floating; README, Benchmarks); in real
+/// time on a core no stage is pinned to.
 fn keep_off_the_chain(scenario: &Scenario, chain_core: Option<usize>) {
     if let Some(c) = chain_core {
         let others: Vec<usize> = runtime::sched::allowed_cores()
