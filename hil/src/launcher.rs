@@ -116,16 +116,21 @@ fn hold_realtime_cores(scenario: &Scenario) -> Vec<runtime::sched::CoreClaim> {
     if scenario.pipeline.mode != Mode::Realtime {
         return Vec::new();
     }
-    let cores = &scenario.pipeline.realtime.cores;
-    let mut wanted: Vec<usize> = Process::CHAIN
-        .iter()
-        .filter_map(|p| cores.get(*p))
-        .collect();
+    let mut wanted = realtime_chain_cores(scenario);
     wanted.sort_unstable();
     wanted.dedup();
     wanted
         .into_iter()
         .filter_map(runtime::sched::CoreClaim::hold)
+        .collect()
+}
+
+/// The cores the real-time configuration pins the chain's stages to.
+fn realtime_chain_cores(scenario: &Scenario) -> Vec<usize> {
+    let cores = &scenario.pipeline.realtime.cores;
+    Process::CHAIN
+        .iter()
+        .filter_map(|p| cores.get(*p))
         .collect()
 }
 
@@ -192,9 +197,7 @@ fn keep_off_the_chain(scenario: &Scenario, chain_core: Option<usize>) {
     if scenario.pipeline.mode != Mode::Realtime {
         return;
     }
-    let rt = &scenario.pipeline.realtime.cores;
-    let taken: Vec<usize> = Process::CHAIN.iter().filter_map(|p| rt.get(*p)).collect();
-    if let Some(c) = runtime::sched::free_core(&taken) {
+    if let Some(c) = runtime::sched::free_core(&realtime_chain_cores(scenario)) {
         runtime::sched::pin(c);
     }
 }

@@ -74,7 +74,11 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
                     assert_eq!(placement.policy, "batch", "{scenario} {set} {p}");
                 }
                 None => {
-                    assert_eq!(placement.cores, allowed_cores(), "{scenario} {set} {p}");
+                    assert_eq!(
+                        placement.cores,
+                        runtime::sched::allowed_cores(),
+                        "{scenario} {set} {p}"
+                    );
                     assert_eq!(placement.policy, "other", "{scenario} {set} {p}");
                 }
             }
@@ -83,16 +87,11 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
     }
 }
 
-/// The cores this test may use, as a run's launcher sees them.
-fn allowed_cores() -> Vec<usize> {
-    runtime::sched::allowed_cores()
-}
-
 #[test]
 fn a_lockstep_chain_takes_a_core_no_other_run_holds() {
     let _g = pipeline_lock();
     let s = Scratch::new("core-claim");
-    let cores = allowed_cores();
+    let cores = runtime::sched::allowed_cores();
     // Hold a core as another run would (the launcher's claim, an abstract socket name):
     // the first one free, normally the first core.
     let held = runtime::sched::CoreClaim::take(&cores).expect("a free core");
@@ -415,7 +414,7 @@ fn lockstep_with_long_controller_periods_matches_hil_sim() {
 fn a_lockstep_run_keeps_off_the_cores_of_a_real_time_run() {
     let _g = pipeline_lock();
     let s = Scratch::new("rt-cores");
-    let cores = allowed_cores();
+    let cores = runtime::sched::allowed_cores();
     let rt_out = s.join("rt");
     let base = s.ipc_base();
     // Its misses do not matter here: it runs beside another run on purpose.
