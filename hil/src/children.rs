@@ -249,16 +249,54 @@ pub fn spawn_child(
     })
 }
 
+/// A child's exit as a file descriptor to sleep on (`pidfd_open`, Linux 5.3).
+struct ExitWatch(std::os::fd::OwnedFd);
+
+impl ExitWatch {
+    /// `None` where the kernel has no pidfd: the caller then polls.
+    fn open(pid: u32) -> Option<Self> {
+        // SAFETY: pidfd_open takes a pid and flags and returns a new descriptor or -1.
+        let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0) };
+        let fd = i32::try_from(fd).ok().filter(|fd| *fd >= 0)?;
+        // SAFETY: the descriptor was just returned to us and nothing else owns it.
+        Some(Self(unsafe { std::os::fd::FromRawFd::from_raw_fd(fd) }))
+    }
+
+    /// Sleep until the process has exited or `timeout` passed.
+    fn wait(&self, timeout: Duration) {
+        let mut pfd = libc::pollfd {
+            fd: std::os::fd::AsRawFd::as_raw_fd(&self.0),
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ts = libc::timespec {
+            tv_sec: libc::time_t::try_from(timeout.as_secs()).unwrap_or(libc::time_t::MAX),
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: one valid pollfd and a valid timespec; an error or EINTR just returns.
+        unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+    }
+}
+
 impl Kid {
     /// Wait for the child to end by itself for up to `timeout`, then kill it.
     pub fn finish(&mut self, timeout: Duration) -> ChildExit {
         let until = Instant::now() + timeout;
-        // Short sleeps first: a child that is closing its files exits within milliseconds,
-        // and a fixed 5 ms sleep added 2.5 ms on average to every `hil sim` recording.
+        // Woken by the exit itself (a pidfd), where the kernel has them: a recorded `hil
+        // sim` waits for its recorder, and the sleeps below (doubling to 5 ms) came 2-7 ms
+        // after its exit. Without: short sleeps first, since a child that is closing its
+        // files exits within milliseconds.
+        let exited = ExitWatch::open(self.child.id());
         let mut nap = Duration::from_micros(100);
         loop {
             if let Ok(Some(s)) = self.child.try_wait() {
                 return ChildExit::from_status(s, false);
+            }
+            if let Some(w) = &exited {
+                w.wait(until.saturating_duration_since(Instant::now()));
+                if let Ok(Some(s)) = self.child.try_wait() {
+                    return ChildExit::from_status(s, false);
+                }
             }
             if Instant::now() > until {
                 let _ = self.child.kill();

@@ -11,7 +11,7 @@ use crate::sim::SimOutcome;
 use frame::{FrameRecord, Process, Schedule};
 use ipc::{
     Command, Delivery, Endpoint, Measurement, PlantState, Pub, RunControl, RunDomain, RunLock,
-    SimFrames, Surfaces, Topic, Wakeup, flags,
+    SimFrames, Surfaces, Topic, flags,
 };
 use monitor::SimPacker;
 use scenario::Scenario;
@@ -38,18 +38,39 @@ pub enum FeedError {
     Trim(#[from] f16_model::TrimError),
 }
 
-/// The recorder of one `hil sim` run and the publishers feeding it.
-pub struct SimFeed {
-    domain: RunDomain,
-    _lock: RunLock,
-    // Ports before the endpoint: they are dropped first.
+/// The publishers of the frames: the batches, and the chain topics for the FINAL markers.
+struct FramePubs {
     sim: Pub<SimFrames>,
-    /// The batch being filled.
-    packer: SimPacker,
     state: Pub<PlantState>,
     measurement: Pub<Measurement>,
     command: Pub<Command>,
     surfaces: Pub<Surfaces>,
+}
+
+impl FramePubs {
+    /// Whether a subscriber (the recorder's) is still on any of them.
+    fn read_by_someone(&self) -> bool {
+        [
+            self.sim.connections(),
+            self.state.connections(),
+            self.measurement.connections(),
+            self.command.connections(),
+            self.surfaces.connections(),
+        ]
+        .iter()
+        .any(|c| c.1 > 0)
+    }
+}
+
+/// The recorder of one `hil sim` run and the publishers feeding it.
+pub struct SimFeed {
+    domain: RunDomain,
+    _lock: RunLock,
+    // Ports before the endpoint: they are dropped first. `None` once the recorder has
+    // read every frame and they are gone.
+    frames: Option<FramePubs>,
+    /// The batch being filled.
+    packer: SimPacker,
     control: Pub<RunControl>,
     _endpoint: Endpoint,
     kid: Kid,
@@ -71,8 +92,18 @@ impl SimFeed {
         let run_id = crate::children::random_run_id();
         let domain = RunDomain::new(run_id, ipc_base)?;
         let lock = domain.lock()?;
-        // Lossless: the simulation waits for the recorder rather than dropping frames.
-        let endpoint = Endpoint::open(&domain, "hil-sim", Delivery::Lossless, Wakeup::Poll)?;
+        // Lossless: the simulation waits for the recorder rather than dropping frames. The
+        // run's own wake-up policy, as the launcher's: the recorder sleeps on its control
+        // topic until START, and with no wake-up it saw START only at the end of its 20 ms
+        // wait, while the frames it was not reading yet filled its queue and stopped the
+        // simulation (a recorded case1 `hil sim` took 20 ms longer). Its frame topics have
+        // no listener (the recorder polls them), so their notifications cost nothing.
+        let endpoint = Endpoint::open(
+            &domain,
+            "hil-sim",
+            Delivery::Lossless,
+            runtime::wakeup(scenario),
+        )?;
         let sim = endpoint.publisher(Topic::SimFrames)?;
         let state = endpoint.publisher(Topic::State)?;
         let measurement = endpoint.publisher(Topic::Measurement)?;
@@ -123,17 +154,19 @@ impl SimFeed {
         Ok(Self {
             domain,
             _lock: lock,
-            sim,
+            frames: Some(FramePubs {
+                sim,
+                state,
+                measurement,
+                command,
+                surfaces,
+            }),
             packer: SimPacker::new(
                 run_id,
                 Schedule::of(scenario),
                 scenario.base_period_s(),
                 trim.control.as_array(),
             ),
-            state,
-            measurement,
-            command,
-            surfaces,
             control,
             _endpoint: endpoint,
             kid,
@@ -157,7 +190,10 @@ impl SimFeed {
             return Ok(());
         }
         let (k, t) = (b.states[0].header.frame, b.states[0].header.sim_time_s);
-        self.sim
+        let Some(f) = &self.frames else {
+            return Err(std::io::Error::other("the frame publishers are gone"));
+        };
+        f.sim
             .send(*b, k, t)
             .map_err(|e| std::io::Error::other(e.to_string()))?;
         self.packer.clear();
@@ -188,38 +224,53 @@ impl SimFeed {
             flags: fin,
             ..PlantState::default()
         };
-        let _ = self.state.send(s, k, t);
-        let _ = self.measurement.send(
-            Measurement {
-                flags: flags::FINAL,
-                ..Measurement::default()
-            },
-            k,
-            t,
-        );
-        let _ = self.command.send(
-            Command {
-                flags: flags::FINAL,
-                ..Command::default()
-            },
-            k,
-            t,
-        );
-        let _ = self.surfaces.send(
-            Surfaces {
-                flags: flags::FINAL,
-                ..Surfaces::default()
-            },
-            k,
-            t,
-        );
+        if let Some(f) = &self.frames {
+            let _ = f.state.send(s, k, t);
+            let _ = f.measurement.send(
+                Measurement {
+                    flags: flags::FINAL,
+                    ..Measurement::default()
+                },
+                k,
+                t,
+            );
+            let _ = f.command.send(
+                Command {
+                    flags: flags::FINAL,
+                    ..Command::default()
+                },
+                k,
+                t,
+            );
+            let _ = f.surfaces.send(
+                Surfaces {
+                    flags: flags::FINAL,
+                    ..Surfaces::default()
+                },
+                k,
+                t,
+            );
+        }
         let _ = self.control.send_raw(RunControl {
             run_id: self.domain.run_id(),
             command: RunControl::STOP,
             reserved: 0,
             t0_ns: 0,
         });
-        let exit = self.kid.finish(Duration::from_secs(60));
+        // The recorder lets go of the frame topics once it has read them all, and then
+        // closes its file: the publishers are torn down meanwhile (six ports took 3-6 ms
+        // after its exit). The control topic stays until it exits.
+        let until = Instant::now() + Duration::from_secs(60);
+        while self.frames.as_ref().is_some_and(FramePubs::read_by_someone)
+            && matches!(self.kid.child.try_wait(), Ok(None))
+            && Instant::now() < until
+        {
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        self.frames = None;
+        let exit = self
+            .kid
+            .finish(until.saturating_duration_since(Instant::now()));
         let report: Option<runtime::Report> =
             std::fs::read_to_string(dir.join("proc").join("recorder.json"))
                 .ok()

@@ -184,6 +184,13 @@ const fn width(groups: &[Group]) -> usize {
     n
 }
 
+/// [`FrameWriter::flush_due`] for `buffered` frames waiting, `sent` sent, `total` in the run.
+fn flush_due(buffered: u64, sent: u64, total: u64) -> bool {
+    let left = total.saturating_sub(sent + buffered);
+    buffered >= FrameWriter::FLUSH_ROWS as u64
+        || (left <= FrameWriter::TAIL_ROWS && buffered >= FrameWriter::TAIL_ROWS)
+}
+
 /// Column buffers of one rate (base or controller frames), flushed with one
 /// `send_columns` per group.
 struct Columns {
@@ -316,6 +323,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     // The stream first: the launcher starts the frames once every port is subscribed, so
     // rerun's start-up (threads, file) is over before frame 0.
     stay_off_the_chain(ctx);
+    keep_freed_memory();
     let (rec, closed) = open_stream(ctx, sink)?;
     let s = ctx.scenario.clone();
     let schedule = Schedule::of(&s);
@@ -337,9 +345,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         if let Some(e) = w.error.take() {
             return Err(e);
         }
-        if last_flush.elapsed() > Duration::from_millis(250)
-            || w.buffered() >= FrameWriter::FLUSH_ROWS
-        {
+        if last_flush.elapsed() > Duration::from_millis(250) || w.flush_due() {
             w.flush()?;
             last_flush = Instant::now();
         }
@@ -354,6 +360,12 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         }
     }
     w.flush()?;
+    // Everything is read: the subscribers go now, while rerun's threads encode the last
+    // chunks (dropping them took 1.3-1.9 ms of the main thread, after the file).
+    let seen = *monitor.seen();
+    let frames_dropped = monitor.frames_dropped();
+    let complete = monitor.all_final();
+    drop(monitor);
     w.rec.flush_blocking().map_err(rerr)?;
     let rows = w.rows;
     let stats_samples = w.stats_samples;
@@ -367,9 +379,6 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     if !stop_seen && !interrupted {
         ctx.wait_stop(Duration::from_secs(10))?;
     }
-    let seen = *monitor.seen();
-    let frames_dropped = monitor.frames_dropped();
-    let complete = monitor.all_final();
     let mut samples_per_topic: BTreeMap<String, u64> = TOPICS
         .iter()
         .zip(seen)
@@ -449,6 +458,8 @@ pub struct FrameWriter {
     ctrl: Columns,
     /// Base frames sent to rerun.
     rows: u64,
+    /// Base frames of the whole run.
+    frames_total: u64,
     ame: AmeMeter,
     dt_s: f64,
     /// x1d [deg] in force (it changes on controller frames).
@@ -462,6 +473,10 @@ pub struct FrameWriter {
 impl FrameWriter {
     /// Base frames buffered before the recorder sends them (one chunk per entity).
     pub const FLUSH_ROWS: usize = 5000;
+    /// At most this many base frames are left to send once the last frame arrived: they
+    /// are encoded while the run waits for the file (5000 rows took 3-8 ms of `hil sim`'s
+    /// recorded case1 after its last frame). One chunk more per run.
+    pub const TAIL_ROWS: u64 = 1000;
 
     /// A writer of `scenario`'s frames into `rec`. What is logged once (the configuration,
     /// damage events, surface limits, the series' legends) is logged now.
@@ -488,6 +503,7 @@ impl FrameWriter {
             frames: Columns::new(&FRAME_GROUPS),
             ctrl: Columns::new(&CTRL_GROUPS),
             rows: 0,
+            frames_total: scenario.frames(),
             ame: AmeMeter::new(scenario, trim.control.throttle),
             dt_s: scenario.base_period_s(),
             reference: trim.slow_state().map(|v| v * RAD_TO_DEG),
@@ -501,6 +517,12 @@ impl FrameWriter {
     /// Base frames buffered and not yet sent.
     pub fn buffered(&self) -> usize {
         self.frames.len()
+    }
+
+    /// Whether the buffered frames should be sent now: [`Self::FLUSH_ROWS`] of them, or
+    /// [`Self::TAIL_ROWS`] of them with no more than that left to come.
+    pub fn flush_due(&self) -> bool {
+        flush_due(self.frames.len() as u64, self.rows, self.frames_total)
     }
 
     /// Base frames sent to rerun.
@@ -636,6 +658,23 @@ impl Observer for FrameWriter {
     }
 }
 
+/// Keep freed memory in the heap for reuse. Every flush allocates and frees buffers of
+/// hundreds of kilobytes (the columns, rerun's chunks, the encoder's output): above
+/// glibc's mmap threshold each was a new mapping, faulted in page by page and unmapped
+/// again. With this, the recorder of a case1 `hil sim` used 40-49 ms of CPU instead of
+/// 43-58 ms (medians 44 and 49 ms, eight alternating runs). The heap stays near the run's
+/// peak (about 27 MB).
+fn keep_freed_memory() {
+    // SAFETY: mallopt only sets allocator parameters; it is called before the threads of
+    // the stream start, and glibc serialises it against allocations anyway.
+    // 32 MB is glibc's largest mmap threshold; a refused setting just leaves the default.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
+        libc::mallopt(libc::M_TOP_PAD, 16 << 20);
+    }
+}
+
 /// In real-time mode, keep off the chain's cores: take the first allowed core none of the
 /// four processes is pinned to.
 fn stay_off_the_chain(ctx: &Ctx) {
@@ -675,4 +714,42 @@ fn log_stats(rec: &RecordingStream, st: &ProcessStats) -> Result<(), ProcessErro
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{FrameWriter, flush_due};
+
+    /// The frames sent in one go, as the recorder's loop sends them: it checks after
+    /// every frame here.
+    fn chunks(total: u64) -> Vec<u64> {
+        let (mut buffered, mut sent, mut out) = (0, 0, Vec::new());
+        for _ in 0..total {
+            buffered += 1;
+            if flush_due(buffered, sent, total) {
+                out.push(buffered);
+                sent += buffered;
+                buffered = 0;
+            }
+        }
+        if buffered > 0 {
+            out.push(buffered);
+        }
+        out
+    }
+
+    #[test]
+    fn the_last_chunk_of_a_run_is_small() {
+        // case1: 15 000 frames.
+        assert_eq!(chunks(15_000), [5000, 5000, 4000, 1000]);
+        // A multiple of the chunk plus the tail: no extra chunk.
+        assert_eq!(chunks(6000), [5000, 1000]);
+        assert_eq!(chunks(800), [800]);
+        assert_eq!(chunks(1001), [1000, 1]);
+        assert_eq!(chunks(2500), [1500, 1000]);
+        let long = chunks(60_001);
+        assert_eq!(long.iter().sum::<u64>(), 60_001);
+        assert!(long.iter().all(|c| *c <= FrameWriter::FLUSH_ROWS as u64));
+        assert!(*long.last().unwrap_or(&0) <= FrameWriter::TAIL_ROWS);
+    }
 }
