@@ -117,7 +117,9 @@ impl SimFeed {
             ipc_base,
             run_id,
         };
-        let mut kid = spawn_child(&args, Process::Recorder, &rec.args())?;
+        let mut extra = rec.args();
+        extra.push("--lossless".into());
+        let mut kid = spawn_child(&args, Process::Recorder, &extra)?;
         let until = Instant::now() + Duration::from_secs_f64(scenario.pipeline.connect_timeout_s);
         let subscribed = |p: (usize, usize)| p.1 >= 1;
         while !(subscribed(sim.connections())

@@ -49,6 +49,10 @@ pub struct ProcessArgs {
     /// (`pipeline.lockstep.share_core`); absent = unpinned.
     #[arg(long)]
     pub chain_core: Option<usize>,
+    /// Lose nothing whatever the mode: the recorder of a `hil sim`, which waits for it
+    /// (a real-time scenario otherwise drops the oldest, and its ports would not match).
+    #[arg(long)]
+    pub lossless: bool,
 }
 
 /// The `--site` of a process.
@@ -388,7 +392,11 @@ fn setup(name: Process, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
     let endpoint = Endpoint::open(
         &domain,
         name.binary(),
-        delivery(&scenario),
+        if args.lossless {
+            Delivery::Lossless
+        } else {
+            delivery(&scenario)
+        },
         wakeup(&scenario),
     )?;
     let control = endpoint.subscriber::<RunControl>(Topic::Control, 8)?;

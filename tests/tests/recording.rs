@@ -77,6 +77,30 @@ fn hil_sim_records_the_same_entities() {
         "{rec:?}"
     );
     assert_eq!(check_recording(&odd, &[])["frames"], 1013);
+    // A real-time scenario simulated in one process is recorded like any other (its
+    // recorder drops nothing, and wakes by events, not the futex): the recorder once
+    // refused it, its ports opened to drop the oldest while hil sim's lose nothing.
+    let rt = s.join("realtime");
+    let o = run_hil(&[
+        "sim",
+        "--scenario",
+        "case1",
+        "--set",
+        "duration_s=1",
+        "--set",
+        "pipeline.mode=\"realtime\"",
+        "--out",
+        &rt,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec = sim_summary(&rt).recording.expect("recording");
+    assert_eq!(
+        (rec.rows, rec.dropped, rec.complete),
+        (1000, 0, true),
+        "{rec:?}"
+    );
     // --no-record writes nothing.
     let none = s.join("none");
     let o = run_hil(&[
