@@ -92,6 +92,28 @@ impl SimFeed {
         let run_id = crate::children::random_run_id();
         let domain = RunDomain::new(run_id, ipc_base)?;
         let lock = domain.lock()?;
+        let started = Self::connect(scenario, config, dir, ipc_base, rec, &bins, &domain, lock);
+        if started.is_err() {
+            // What the ports and a recorder that failed at start-up left (its global
+            // management segment stayed in /dev/shm).
+            domain.remove_all();
+        }
+        started
+    }
+
+    /// [`SimFeed::start`] once the run's domain is held.
+    #[allow(clippy::too_many_arguments)]
+    fn connect(
+        scenario: &Scenario,
+        config: &Path,
+        dir: &Path,
+        ipc_base: &Path,
+        rec: &Recording,
+        bins: &Path,
+        domain: &RunDomain,
+        lock: RunLock,
+    ) -> Result<Self, FeedError> {
+        let run_id = domain.run_id();
         // Lossless: the simulation waits for the recorder rather than dropping frames. The
         // run's own wake-up policy, as the launcher's: the recorder sleeps on its control
         // topic until START, and with no wake-up it saw START only at the end of its 20 ms
@@ -99,7 +121,7 @@ impl SimFeed {
         // simulation (a recorded case1 `hil sim` took 20 ms longer). Its frame topics have
         // no listener (the recorder polls them), so their notifications cost nothing.
         let endpoint = Endpoint::open(
-            &domain,
+            domain,
             "hil-sim",
             Delivery::Lossless,
             runtime::wakeup(scenario),
@@ -111,7 +133,7 @@ impl SimFeed {
         let surfaces = endpoint.publisher(Topic::Surfaces)?;
         let control = endpoint.publisher(Topic::Control)?;
         let args = ChildArgs {
-            bins: &bins,
+            bins,
             config,
             dir,
             ipc_base,
@@ -154,7 +176,7 @@ impl SimFeed {
         })?;
         let trim = scenario.trim()?;
         Ok(Self {
-            domain,
+            domain: domain.clone(),
             _lock: lock,
             frames: Some(FramePubs {
                 sim,

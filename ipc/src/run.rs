@@ -18,8 +18,11 @@ use iceoryx2::prelude::*;
 use std::fs::File;
 use std::path::{Path as StdPath, PathBuf};
 
-/// Default base directory of the runs' iceoryx2 files.
-pub const DEFAULT_BASE: &str = "/tmp/iceoryx2/hil";
+/// Default base directory of the runs' iceoryx2 files (their static configs, node
+/// records, event sockets and locks). On tmpfs: iceoryx2 creates, fsyncs and removes a
+/// dozen small files per port, and under `/tmp` on this project's ext4 VMs the ports of a
+/// recorded `hil sim` took 20-27 ms to open instead of 9-10 ms.
+pub const DEFAULT_BASE: &str = "/dev/shm/iceoryx2/hil";
 
 /// Where shared memory segments live on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
