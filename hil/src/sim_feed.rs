@@ -92,7 +92,14 @@ impl SimFeed {
         let run_id = crate::children::random_run_id();
         let domain = RunDomain::new(run_id, ipc_base)?;
         let lock = domain.lock()?;
-        let started = Self::connect(scenario, config, dir, ipc_base, rec, &bins, &domain, lock);
+        let args = ChildArgs {
+            bins: &bins,
+            config,
+            dir,
+            ipc_base,
+            run_id,
+        };
+        let started = Self::connect(scenario, rec, &args, &domain, lock);
         if started.is_err() {
             // What the ports and a recorder that failed at start-up left (its global
             // management segment stayed in /dev/shm).
@@ -101,15 +108,11 @@ impl SimFeed {
         started
     }
 
-    /// [`SimFeed::start`] once the run's domain is held.
-    #[allow(clippy::too_many_arguments)]
+    /// [`SimFeed::start`] once the run's domain is held: the recorder started with `args`.
     fn connect(
         scenario: &Scenario,
-        config: &Path,
-        dir: &Path,
-        ipc_base: &Path,
         rec: &Recording,
-        bins: &Path,
+        args: &ChildArgs<'_>,
         domain: &RunDomain,
         lock: RunLock,
     ) -> Result<Self, FeedError> {
@@ -132,16 +135,9 @@ impl SimFeed {
         let command = endpoint.publisher(Topic::Command)?;
         let surfaces = endpoint.publisher(Topic::Surfaces)?;
         let control = endpoint.publisher(Topic::Control)?;
-        let args = ChildArgs {
-            bins,
-            config,
-            dir,
-            ipc_base,
-            run_id,
-        };
         let mut extra = rec.args();
         extra.push("--lossless".into());
-        let mut kid = spawn_child(&args, Process::Recorder, &extra)?;
+        let mut kid = spawn_child(args, Process::Recorder, &extra)?;
         let until = Instant::now() + Duration::from_secs_f64(scenario.pipeline.connect_timeout_s);
         let subscribed = |p: (usize, usize)| p.1 >= 1;
         while !(subscribed(sim.connections())
