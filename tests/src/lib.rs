@@ -194,6 +194,23 @@ pub fn check_figures(dir: &str) -> serde_json::Value {
     serde_json::from_str(text.trim()).expect("check_figures.py prints JSON")
 }
 
+/// `hil sim ARGS` into `s/<tag>` with the scratch's iceoryx2 base, which must succeed; the
+/// output directory.
+pub fn sim_in(s: &Scratch, tag: &str, args: &[&str]) -> String {
+    let out = s.join(tag);
+    let base = s.ipc_base();
+    let mut all = vec!["sim"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", &out, "--ipc-base", &base]);
+    let o = run_hil(&all);
+    assert!(
+        o.status.success(),
+        "{tag}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
 /// The trajectory digest `hil sim` gives for a built-in scenario (no recording).
 pub fn sim_digest(s: &Scratch, scenario: &str) -> String {
     let out = s.join(&format!("sim-{scenario}"));

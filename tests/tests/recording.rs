@@ -42,34 +42,16 @@ fn a_lockstep_run_records_every_frame_and_reads_back() {
 fn hil_sim_records_the_same_entities() {
     let _g = pipeline_lock();
     let s = Scratch::new("rec-sim");
-    let out = s.join("sim");
-    let o = run_hil(&[
-        "sim",
-        "--scenario",
-        "sensor_noise",
-        "--out",
-        &out,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = sim_in(&s, "sim", &["--scenario", "sensor_noise"]);
     assert_eq!(sim_summary(&out).recording.map(|r| r.dropped), Some(0));
     assert_eq!(check_recording(&out, &[])["frames"], 15000);
     // hil sim sends its frames in batches of 32: a run whose last batch is partial (1013 =
     // 31 x 32 + 21 frames) still records every frame, none lost behind the FINAL markers.
-    let odd = s.join("odd");
-    let o = run_hil(&[
-        "sim",
-        "--scenario",
-        "case1",
-        "--set",
-        "duration_s=1.013",
-        "--out",
-        &odd,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let odd = sim_in(
+        &s,
+        "odd",
+        &["--scenario", "case1", "--set", "duration_s=1.013"],
+    );
     let rec = sim_summary(&odd).recording.expect("recording");
     assert_eq!(
         (rec.rows, rec.dropped, rec.complete),
@@ -80,21 +62,18 @@ fn hil_sim_records_the_same_entities() {
     // A real-time scenario simulated in one process is recorded like any other (its
     // recorder drops nothing, and wakes by events, not the futex): the recorder once
     // refused it, its ports opened to drop the oldest while hil sim's lose nothing.
-    let rt = s.join("realtime");
-    let o = run_hil(&[
-        "sim",
-        "--scenario",
-        "case1",
-        "--set",
-        "duration_s=1",
-        "--set",
-        "pipeline.mode=\"realtime\"",
-        "--out",
-        &rt,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rt = sim_in(
+        &s,
+        "realtime",
+        &[
+            "--scenario",
+            "case1",
+            "--set",
+            "duration_s=1",
+            "--set",
+            "pipeline.mode=\"realtime\"",
+        ],
+    );
     let rec = sim_summary(&rt).recording.expect("recording");
     assert_eq!(
         (rec.rows, rec.dropped, rec.complete),
@@ -102,18 +81,7 @@ fn hil_sim_records_the_same_entities() {
         "{rec:?}"
     );
     // --no-record writes nothing.
-    let none = s.join("none");
-    let o = run_hil(&[
-        "sim",
-        "--scenario",
-        "case3",
-        "--no-record",
-        "--out",
-        &none,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(o.status.success());
+    let none = sim_in(&s, "none", &["--scenario", "case3", "--no-record"]);
     assert!(!std::path::Path::new(&none).join("run.rrd").exists());
     assert!(sim_summary(&none).recording.is_none());
 }
@@ -124,21 +92,18 @@ fn the_file_is_compressed_on_request_and_reads_back_the_same() {
     let s = Scratch::new("rec-lz4");
     let mut sizes = Vec::new();
     for c in ["off", "lz4"] {
-        let out = s.join(c);
-        let o = run_hil(&[
-            "sim",
-            "--scenario",
-            "case1",
-            "--set",
-            "duration_s=2",
-            "--rrd-compression",
+        let out = sim_in(
+            &s,
             c,
-            "--out",
-            &out,
-            "--ipc-base",
-            &s.ipc_base(),
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            &[
+                "--scenario",
+                "case1",
+                "--set",
+                "duration_s=2",
+                "--rrd-compression",
+                c,
+            ],
+        );
         assert_eq!(check_recording(&out, &[])["frames"], 2000, "{c}");
         sizes.push(
             std::fs::metadata(std::path::Path::new(&out).join("run.rrd"))
