@@ -371,8 +371,12 @@ impl Assembler {
 
     /// A miss right after a missed frame whose own chain took less than half the budget
     /// everywhere was not made by this frame: its positions queued behind the previous
-    /// frame's late ones. It takes that frame's cause, saying so.
+    /// frame's late ones. It takes that frame's cause, saying so. Positions that never came,
+    /// with none after them either, queued behind nothing: the chain stopped, and that is
+    /// the miss's own cause whatever ended the frame before it.
     fn queued_behind(&mut self, mut m: Miss) -> Miss {
+        let chain_stopped =
+            m.cause == "no_positions" && self.surfaces.range(m.frame + 1..).next().is_none();
         let own_max = m
             .hops_ns
             .iter()
@@ -386,6 +390,7 @@ impl Assembler {
             && prev.frame + 1 == m.frame
             && own_max < self.budget_ns / 2
             && m.cause != "hop_actuator_plant"
+            && !chain_stopped
         {
             m.cause = prev.cause.clone();
             m.explanation = if prev.explanation.starts_with("its positions queued") {

@@ -200,6 +200,38 @@ fn missed_frames_without_a_command_hold_the_last_one() {
 }
 
 #[test]
+fn a_chain_that_stops_on_a_late_wake_up_misses_for_want_of_positions() {
+    // The plant woke 3 ms late on frame 2, and the sensor stopped at that frame: frame 2's
+    // miss is the wake-up's, the ones after it are the stopped chain's, not queued behind it.
+    let mut a = Assembler::with(900_000, 1);
+    for k in 0..2 {
+        a.push_command(command(k));
+        let mut p = Surfaces::default();
+        p.header.frame = k;
+        a.push_surfaces(p);
+    }
+    for k in 0..=70 {
+        let mut s = state(k);
+        if k == 2 {
+            s.wake_late_ns = 3_000_000;
+        }
+        if k >= 3 {
+            s.flags = flags::PREV_MISSED;
+        }
+        a.push_state(s);
+    }
+    let missed: Vec<Miss> = std::iter::from_fn(|| a.pop())
+        .filter_map(|(_, m)| m)
+        .collect();
+    assert!(missed.len() > 10, "{}", missed.len());
+    assert_eq!(missed[0].cause, "plant_woke_late", "{:?}", missed[0]);
+    assert!(
+        missed[1..].iter().all(|m| m.cause == "no_positions"),
+        "{missed:?}"
+    );
+}
+
+#[test]
 fn across_the_link_a_slow_round_trip_is_the_links_and_the_next_frame_queued_behind_it() {
     let budget = 900_000;
     let mut a = Assembler {
