@@ -251,10 +251,13 @@ impl Assembler {
             && self.surfaces.is_empty()
     }
 
-    /// Frame `k` was rebuilt from a sample that carried it whole, with `c` in force.
-    pub(crate) fn rebuilt_whole(&mut self, k: u64, c: Command) {
+    /// Frame `k` was rebuilt from a sample that carried it whole; `fresh` is its command
+    /// when it brought one (otherwise the one kept is still in force).
+    pub(crate) fn rebuilt_whole(&mut self, k: u64, fresh: Option<&Command>) {
         self.next = k + 1;
-        self.last_command = Some(c);
+        if let Some(c) = fresh {
+            self.last_command = Some(*c);
+        }
     }
 
     /// Keep `c` for the frames of its controller period unless a command of that frame is
@@ -454,12 +457,23 @@ enum Next {
 /// The frame record of state `s` and command `c` of frame `k`, with the positions the plant
 /// applied over it.
 pub fn record(k: u64, s: &PlantState, c: &Command, applied: [f64; 4]) -> FrameRecord {
+    record_of(k, s, c, applied, c.flags & flags::FRESH != 0)
+}
+
+/// [`record`] with the controller's output when `fresh` says, whatever `c`'s flags.
+pub(crate) fn record_of(
+    k: u64,
+    s: &PlantState,
+    c: &Command,
+    applied: [f64; 4],
+    fresh: bool,
+) -> FrameRecord {
     FrameRecord {
         frame: k,
         state: s.state,
         command: Control::from_array(c.command),
         surfaces: Control::from_array(applied),
-        controller: (c.flags & flags::FRESH != 0).then(|| c.output()),
+        controller: fresh.then(|| c.output()),
         measured: None,
     }
 }

@@ -275,10 +275,12 @@ impl Rebuilder {
                 self.sim_command = Some(b.commands[i]);
             }
             let whole = x.flags == 0 && m.flags == 0 && s.flags == 0 && self.asm.idle_at(k);
+            // The command in force, by reference: a `Command` is about 500 bytes, and
+            // copying it a few times a frame was most of this loop's memory traffic.
             let in_force = self
                 .sim_command
-                .filter(|c| fresh || c.header.frame == self.asm.command_frame(k))
-                .map(|c| if fresh { c } else { c.in_force() });
+                .as_ref()
+                .filter(|c| fresh || c.header.frame == self.asm.command_frame(k));
             match in_force {
                 Some(c) if whole => {
                     self.seen[0].saw(k, 1, false);
@@ -290,12 +292,14 @@ impl Rebuilder {
                     obs.state(x);
                     obs.measurement(m);
                     if fresh {
-                        obs.command(&c);
+                        obs.command(c);
                     }
                     obs.surfaces(s);
-                    let mut record = assemble::record(k, x, &c, s.positions);
+                    let mut record = assemble::record_of(k, x, c, s.positions, fresh);
                     record.measured = Some(m.measured);
-                    self.asm.rebuilt_whole(k, c);
+                    // The assembler keeps the fresh command (it applies `in_force` where
+                    // it holds one): a copy a controller period, not a frame.
+                    self.asm.rebuilt_whole(k, fresh.then_some(c));
                     obs.frame(&Rebuilt {
                         record,
                         published_ns: x.header.publish_ns,

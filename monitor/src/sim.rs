@@ -90,3 +90,56 @@ impl SimPacker {
         self.prev_surfaces
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Observer, Rebuilder, Rebuilt};
+
+    #[derive(Default)]
+    struct Frames(Vec<Rebuilt>);
+
+    impl Observer for Frames {
+        fn frame(&mut self, f: &Rebuilt) {
+            self.0.push(*f);
+        }
+    }
+
+    /// What the recorder rebuilds from `hil sim`'s batches is what `hil sim` ran, frame for
+    /// frame: the controller's output on controller frames only (the controller-rate
+    /// series have a row per controller frame), the command in force on the others.
+    #[test]
+    fn batches_unpack_to_the_frames_that_were_packed() {
+        let mut s = scenario::builtin("case1").expect("case1");
+        s.duration_s = 1.0;
+        let schedule = Schedule::of(&s);
+        let trim = s.trim().expect("trim");
+        let mut sent = Vec::new();
+        sim::simulate(&s, |r| {
+            sent.push(*r);
+            Ok(())
+        })
+        .expect("simulated");
+        let mut packer = SimPacker::new(7, schedule, s.base_period_s(), trim.control.as_array());
+        let mut rb = Rebuilder::new(&schedule);
+        let mut got = Frames::default();
+        for (i, r) in sent.iter().enumerate() {
+            if packer.push(r, 1_000 + i as u64) || i + 1 == sent.len() {
+                rb.sim_frames(packer.batch(), &mut got);
+                rb.rebuild(&mut got);
+                packer.clear();
+            }
+        }
+        rb.close();
+        rb.rebuild(&mut got);
+        assert_eq!(got.0.len(), sent.len());
+        let controller_frames = got.0.iter().filter(|f| f.record.controller.is_some());
+        assert_eq!(
+            controller_frames.count() as u64,
+            sent.len() as u64 / schedule.decimation
+        );
+        for (g, r) in got.0.iter().zip(&sent) {
+            assert_eq!(g.record, *r, "frame {}", r.frame);
+        }
+    }
+}

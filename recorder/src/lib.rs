@@ -2,8 +2,8 @@
 //! writes the run through the rerun SDK, to a `.rrd` file and/or a live viewer.
 //!
 //! It watches the run with the same [`monitor::Monitor`] as the launcher (polling, so
-//! nobody in the chain wakes it or waits for it), and sends columns in batches
-//! (`send_columns`), so one rerun call covers thousands of frames. Entity paths are listed
+//! nobody in the chain wakes it or waits for it), and sends columns in batches (a chunk
+//! per entity), so one rerun call covers thousands of frames. Entity paths are listed
 //! in [`ENTITIES`] and in the README. The blueprint travels inside the recording, so the
 //! viewer opens on the seed's views.
 #![warn(missing_docs)]
@@ -17,10 +17,11 @@ use ipc::ProcessStats;
 use monitor::{Miss, Monitor, Observer, Rebuilt, TOPICS};
 use report::metrics::AmeMeter;
 use rerun::external::arrow::array::{ArrayRef, Float64Array};
+use rerun::log::{Chunk, ChunkId, RowId};
 use rerun::sink::{LogSink, MultiSink};
 use rerun::{
-    RecordingStream, Scalars, SerializedComponentBatch, SeriesLines, TextDocument, TextLog,
-    TimeColumn,
+    RecordingStream, Scalars, SerializedComponentBatch, SerializedComponentColumn, SeriesLines,
+    TextDocument, TextLog, TimeColumn,
 };
 use runtime::report::RecorderReport;
 use runtime::{Ctx, InboxCounters, Outcome, Process, ProcessError, StageReport};
@@ -250,13 +251,42 @@ impl Columns {
             let array: ArrayRef = Arc::new(Float64Array::from(values));
             let column = SerializedComponentBatch::new(array, Scalars::descriptor_scalars())
                 .partitioned(std::iter::repeat_n(n, rows))?;
-            rec.send_columns(g.path, times.clone(), [column])?;
+            rec.send_chunk(sorted_chunk(g.path, rows, &times, column)?);
         }
         self.t_s.clear();
         self.frame.clear();
         self.wall_s.clear();
         Ok(rows as u64)
     }
+}
+
+/// One entity's rows as a chunk, marked sorted: they come in frame order. `send_columns`
+/// would sort them first (a stable sort of the rows by every timeline, per chunk) and
+/// collect the row ids into a vector grown as it goes (`cargo bench -p recorder`).
+fn sorted_chunk(
+    path: &str,
+    rows: usize,
+    times: &[TimeColumn],
+    column: SerializedComponentColumn,
+) -> Result<Chunk, rerun::log::ChunkError> {
+    let id = ChunkId::new();
+    let mut row_ids = Vec::with_capacity(rows);
+    let mut row = RowId::from_tuid(id.as_tuid().next());
+    for _ in 0..rows {
+        row_ids.push(row);
+        row = row.next();
+    }
+    Chunk::new(
+        id,
+        path.into(),
+        Some(true),
+        RowId::arrow_from_slice(&row_ids),
+        times
+            .iter()
+            .map(|t| (*t.timeline().name(), t.clone()))
+            .collect(),
+        std::iter::once((column.descriptor, column.list_array)).collect(),
+    )
 }
 
 fn rerr(e: impl std::fmt::Display) -> ProcessError {
