@@ -112,11 +112,14 @@ fn fifo_allowed() -> bool {
     .unwrap_or(false)
 }
 
-/// Try mlockall, then undo it.
+/// Try mlockall, then undo it. `MCL_ONFAULT` asks the kernel the same question (its
+/// limit check is that of `MCL_CURRENT` alone) without faulting in every page of the
+/// process first: `MCL_CURRENT` alone took 3 ms here, and 1.1 ms more to undo (`strace`),
+/// in every `hil sim` and `hil run`.
 fn mlock_allowed() -> bool {
     // SAFETY: mlockall/munlockall take flags only.
     unsafe {
-        let ok = libc::mlockall(libc::MCL_CURRENT) == 0;
+        let ok = libc::mlockall(libc::MCL_CURRENT | libc::MCL_ONFAULT) == 0;
         if ok {
             libc::munlockall();
         }
