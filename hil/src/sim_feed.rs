@@ -75,6 +75,8 @@ pub struct SimFeed {
     _endpoint: Endpoint,
     kid: Kid,
     dt_s: f64,
+    /// The FINAL markers and STOP are sent.
+    ended: bool,
 }
 
 impl SimFeed {
@@ -191,6 +193,7 @@ impl SimFeed {
             _endpoint: endpoint,
             kid,
             dt_s: scenario.base_period_s(),
+            ended: false,
         })
     }
 
@@ -214,20 +217,20 @@ impl SimFeed {
             return Err(std::io::Error::other("the frame publishers are gone"));
         };
         f.sim
-            .send(*b, k, t)
+            .send_ref(b, k, t)
             .map_err(|e| std::io::Error::other(e.to_string()))?;
         self.packer.clear();
         Ok(())
     }
 
-    /// Publish the FINAL markers, stop the recorder, wait for it, and clean up. Returns what
-    /// it recorded, and why the recording failed when it did (the recorder's own error, a
-    /// full disk say).
-    pub fn finish(
-        mut self,
-        outcome: &SimOutcome,
-        dir: &Path,
-    ) -> (RecordingSummary, Option<String>) {
+    /// Send the last frames and the FINAL markers, and tell the recorder to stop: it closes
+    /// its file while the caller goes on (its summary, a baseline run); [`SimFeed::finish`]
+    /// then waits for it.
+    pub fn end_frames(&mut self, outcome: &SimOutcome) {
+        if self.ended {
+            return;
+        }
+        self.ended = true;
         // The last frames before the FINAL markers (the recorder's monitor relies on it).
         let _ = self.send_batch();
         let k = outcome.flight.frames;
@@ -277,6 +280,17 @@ impl SimFeed {
             reserved: 0,
             t0_ns: 0,
         });
+    }
+
+    /// Wait for the recorder (after [`SimFeed::end_frames`], which this calls if it was
+    /// not), and clean up. Returns what it recorded, and why the recording failed when it
+    /// did (the recorder's own error, a full disk say).
+    pub fn finish(
+        mut self,
+        outcome: &SimOutcome,
+        dir: &Path,
+    ) -> (RecordingSummary, Option<String>) {
+        self.end_frames(outcome);
         // The recorder lets go of the frame topics once it has read them all, and then
         // closes its file: the publishers are torn down meanwhile (six ports took 3-6 ms
         // after its exit). The control topic stays until it exits.

@@ -97,21 +97,25 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
         None
     };
     let outcome = run_one(&s, &dir, feed.as_mut())?;
+    // The recorder closes its file while the baseline runs and the summary is made.
+    if let Some(f) = feed.as_mut() {
+        f.end_frames(&outcome);
+    }
+    let compared = a
+        .compare_baseline
+        .then(|| baseline(&s, &dir, &outcome))
+        .transpose();
+    let own = summary_of(&s, &outcome);
     let (recorded, recording_failed) = match feed.map(|f| f.finish(&outcome, &dir)) {
         Some((r, failed)) => (Some(r), failed),
         None => (None, None),
     };
-    let (baseline, improvement) = if a.compare_baseline {
-        let (b, i) = baseline(&s, &dir, &outcome)?;
-        (Some(b), Some(i))
-    } else {
-        (None, None)
-    };
+    let (baseline, improvement) = compared?.unzip();
     let summary = SimSummary {
         baseline,
         improvement,
         recording: recorded,
-        ..summary_of(&s, &outcome)
+        ..own
     };
     write_json(&dir.join("summary.json"), &summary)?;
     crate::table::print_sim(&summary, &dir);
