@@ -115,11 +115,15 @@ fn fifo_allowed() -> bool {
 /// Try mlockall, then undo it. `MCL_ONFAULT` asks the kernel the same question (its
 /// limit check is that of `MCL_CURRENT` alone) without faulting in every page of the
 /// process first: `MCL_CURRENT` alone took 3 ms here, and 1.1 ms more to undo (`strace`),
-/// in every `hil sim` and `hil run`.
+/// in every `hil sim` and `hil run`. A kernel older than 4.4 refuses the flag (EINVAL) and
+/// is asked without it.
 fn mlock_allowed() -> bool {
     // SAFETY: mlockall/munlockall take flags only.
     unsafe {
-        let ok = libc::mlockall(libc::MCL_CURRENT | libc::MCL_ONFAULT) == 0;
+        let mut ok = libc::mlockall(libc::MCL_CURRENT | libc::MCL_ONFAULT) == 0;
+        if !ok && std::io::Error::last_os_error().raw_os_error() == Some(libc::EINVAL) {
+            ok = libc::mlockall(libc::MCL_CURRENT) == 0;
+        }
         if ok {
             libc::munlockall();
         }
