@@ -386,7 +386,9 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
             stop_seen |= c.command == ipc::RunControl::STOP;
         }
         if !got {
-            std::thread::sleep(Duration::from_millis(1));
+            // On the control topic: STOP (sent after the last FINAL marker) wakes it at
+            // once; a plain sleep left the end of a run up to 1 ms later.
+            ctx.control.wait(Duration::from_millis(1))?;
         }
     }
     w.flush()?;
