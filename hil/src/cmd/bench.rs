@@ -111,16 +111,21 @@ const VARIANTS: [Variant; 10] = [
     },
 ];
 
-/// One timed run of `v`: wall time [s] and trajectory digest. A `hil sim` run is timed
-/// from its first frame to its last sample written (the CSV, and with recording the
-/// recorder's file), without the recorder's start-up; a lockstep run from START to the
-/// last FINAL marker, as its `summary.json` reports it.
-fn time_one(
-    base: &Scenario,
-    v: &Variant,
-    out: &Path,
-    ipc_base: &Path,
-) -> Result<(f64, String), CliError> {
+/// One timed run of a row.
+struct Timed {
+    /// Wall time [s]. A `hil sim` run is timed from its first frame to its last sample
+    /// written (the CSV, and with recording the recorder's file and exit), without the
+    /// recorder's start-up; a lockstep run from START to the last FINAL marker, as its
+    /// `summary.json` reports it.
+    wall_s: f64,
+    /// Of that, a recorded `hil sim`'s wait for its recorder after the last frame and the
+    /// CSV [s]: what recording costs beyond the frame loop.
+    tail_s: Option<f64>,
+    digest: String,
+}
+
+/// One timed run of `v`.
+fn time_one(base: &Scenario, v: &Variant, out: &Path, ipc_base: &Path) -> Result<Timed, CliError> {
     let failed = |e: String| CliError::Failed(anyhow::anyhow!(e));
     std::fs::create_dir_all(out).map_err(|e| CliError::Failed(e.into()))?;
     let mut s = base.clone();
@@ -151,6 +156,8 @@ fn time_one(
             None => Ok(()),
         })
         .map_err(|e| failed(e.to_string()))?;
+        let frames_done = t.elapsed().as_secs_f64();
+        let recorded = feed.is_some();
         if let Some(f) = feed {
             let (r, _) = f.finish(&o, out);
             if !r.complete || r.dropped > 0 || r.rows != o.flight.frames {
@@ -160,7 +167,12 @@ fn time_one(
                 )));
             }
         }
-        return Ok((t.elapsed().as_secs_f64(), o.flight.trajectory_digest));
+        let wall_s = t.elapsed().as_secs_f64();
+        return Ok(Timed {
+            wall_s,
+            tail_s: recorded.then_some(wall_s - frames_done),
+            digest: o.flight.trajectory_digest,
+        });
     };
     s.pipeline.mode = Mode::Lockstep;
     s.pipeline.wait = wait;
@@ -172,7 +184,11 @@ fn time_one(
             r.reason.unwrap_or_default()
         )));
     }
-    Ok((r.wall_time_s, r.flight.trajectory_digest))
+    Ok(Timed {
+        wall_s: r.wall_time_s,
+        tail_s: None,
+        digest: r.flight.trajectory_digest,
+    })
 }
 
 /// `hil bench pipeline`.
@@ -204,19 +220,21 @@ pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
     }
     let mut sim = Vec::new();
     let mut runs: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
+    let mut tails: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
     let mut digests = std::collections::BTreeSet::new();
     let mut measure = || {
         for i in 0..a.runs {
             // The rows alternate, so a slow minute of the machine hits them all alike.
             let out = dir.join(format!("sim-{i}"));
-            let (t, d) = time_one(&base, &baseline, &out, &a.ipc_base)?;
-            sim.push(t);
-            digests.insert(d);
+            let r = time_one(&base, &baseline, &out, &a.ipc_base)?;
+            sim.push(r.wall_s);
+            digests.insert(r.digest);
             for (j, v) in variants.iter().enumerate() {
                 let out = dir.join(format!("run-{i}-{j}"));
-                let (t, d) = time_one(&base, v, &out, &a.ipc_base)?;
-                runs[j].push(t);
-                digests.insert(d);
+                let r = time_one(&base, v, &out, &a.ipc_base)?;
+                runs[j].push(r.wall_s);
+                tails[j].extend(r.tail_s);
+                digests.insert(r.digest);
             }
             let _ = std::fs::remove_dir_all(&dir);
         }
@@ -233,24 +251,27 @@ pub fn pipeline(a: &PipelineBenchArgs) -> Result<ExitCode, CliError> {
         a.runs
     );
     runtime::say!(
-        "{:<30} {:>12} {:>14} {:>14}",
+        "{:<30} {:>12} {:>14} {:>14} {:>22}",
         "",
         "wall [ms]",
         "x real time",
-        "x hil sim"
+        "x hil sim",
+        "after last frame [ms]"
     );
-    let row = |name: &str, m: f64| {
+    let row = |name: &str, m: f64, tail: Option<f64>| {
         runtime::say!(
-            "{:<30} {:>12.1} {:>14.1} {:>14.2}",
+            "{:<30} {:>12.1} {:>14.1} {:>14.2} {:>22}",
             name,
             m * 1e3,
             t / m,
-            m / sim_s
+            m / sim_s,
+            tail.map_or_else(|| "-".into(), |s| format!("{:.1}", s * 1e3))
         );
     };
-    row(baseline.name, sim_s);
-    for (v, mut r) in variants.iter().zip(runs) {
-        row(v.name, median(&mut r));
+    row(baseline.name, sim_s, None);
+    for ((v, mut r), mut tail) in variants.iter().zip(runs).zip(tails) {
+        let tail = (!tail.is_empty()).then(|| median(&mut tail));
+        row(v.name, median(&mut r), tail);
     }
     if digests.len() == 1 {
         runtime::say!("every run had the same trajectory digest");
