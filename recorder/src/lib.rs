@@ -192,8 +192,8 @@ fn flush_due(buffered: u64, sent: u64, total: u64) -> bool {
         || (left <= FrameWriter::TAIL_ROWS && buffered >= FrameWriter::TAIL_ROWS)
 }
 
-/// Column buffers of one rate (base or controller frames), flushed with one
-/// `send_columns` per group.
+/// Column buffers of one rate (base or controller frames), flushed as one chunk per
+/// group.
 struct Columns {
     groups: &'static [Group],
     t_s: Vec<f64>,
