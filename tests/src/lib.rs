@@ -213,9 +213,11 @@ pub fn sim_in(s: &Scratch, tag: &str, args: &[&str]) -> String {
 
 /// The trajectory digest `hil sim` gives for a built-in scenario (no recording).
 pub fn sim_digest(s: &Scratch, scenario: &str) -> String {
-    let out = s.join(&format!("sim-{scenario}"));
-    let o = run_hil(&["sim", "--scenario", scenario, "--no-record", "--out", &out]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = sim_in(
+        s,
+        &format!("sim-{scenario}"),
+        &["--scenario", scenario, "--no-record"],
+    );
     sim_summary(&out).trajectory_digest
 }
 

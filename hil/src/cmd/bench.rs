@@ -157,7 +157,6 @@ fn time_one(base: &Scenario, v: &Variant, out: &Path, ipc_base: &Path) -> Result
         })
         .map_err(|e| failed(e.to_string()))?;
         let frames_done = t.elapsed().as_secs_f64();
-        let recorded = feed.is_some();
         if let Some(f) = feed {
             let (r, _) = f.finish(&o, out);
             if !r.complete || r.dropped > 0 || r.rows != o.flight.frames {
@@ -170,7 +169,7 @@ fn time_one(base: &Scenario, v: &Variant, out: &Path, ipc_base: &Path) -> Result
         let wall_s = t.elapsed().as_secs_f64();
         return Ok(Timed {
             wall_s,
-            tail_s: recorded.then_some(wall_s - frames_done),
+            tail_s: v.record.then_some(wall_s - frames_done),
             digest: o.flight.trajectory_digest,
         });
     };
