@@ -222,7 +222,7 @@ pub fn spawn_child(
         path: log.clone(),
         source,
     };
-    let out = std::fs::File::create(&log).map_err(log_err)?;
+    let out = runtime::files::create_replacing(&log).map_err(log_err)?;
     let err = out.try_clone().map_err(log_err)?;
     let binary = a.bins.join(name.binary());
     let child = std::process::Command::new(&binary)

@@ -77,13 +77,15 @@ pub fn prepare_out_dir(dir: &Path) -> Result<(), CliError> {
 /// Write the resolved scenario (defaults filled in) as `DIR/config.toml`.
 pub fn write_config(s: &Scenario, dir: &Path) -> Result<PathBuf, CliError> {
     let path = dir.join("config.toml");
-    std::fs::write(&path, s.to_toml()).with_context(|| format!("writing {}", path.display()))?;
+    runtime::files::write_replacing(&path, s.to_toml())
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(path)
 }
 
 /// Pretty-print `v` as JSON to `path`.
 pub fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<(), CliError> {
     let text = serde_json::to_string_pretty(v).context("serialising the summary")?;
-    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+    runtime::files::write_replacing(path, text + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

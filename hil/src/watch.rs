@@ -121,7 +121,8 @@ impl Watch {
         let trim = scenario.trim()?;
         let schedule = Schedule::of(scenario);
         let csv_path = dir.join("trajectory.csv");
-        let file = std::fs::File::create(&csv_path).map_err(io_err("creating", &csv_path))?;
+        let file =
+            runtime::files::create_replacing(&csv_path).map_err(io_err("creating", &csv_path))?;
         let csv = TrajectoryWriter::new(
             BufWriter::new(file),
             scenario.base_period_s(),

@@ -93,10 +93,11 @@ impl RrdFile {
         path: &Path,
         compression: Compression,
     ) -> Result<(Self, RrdFileClosed), RrdFileError> {
-        let file = std::fs::File::create(path).map_err(|source| RrdFileError::Create {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let file =
+            runtime::files::create_replacing(path).map_err(|source| RrdFileError::Create {
+                path: path.to_path_buf(),
+                source,
+            })?;
         let options = match compression {
             Compression::Off => EncodingOptions::PROTOBUF_UNCOMPRESSED,
             Compression::Lz4 => EncodingOptions::PROTOBUF_COMPRESSED,

@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod drive;
+pub mod files;
 mod inbox;
 pub mod report;
 pub mod rrd;
@@ -354,7 +355,7 @@ pub fn main_with<A: clap::Args>(
     let written =
         std::fs::create_dir_all(report_path.parent().unwrap_or(&args.out)).and_then(|_| {
             let text = serde_json::to_string_pretty(&report).unwrap_or_default();
-            std::fs::write(&report_path, text)
+            files::write_replacing(&report_path, text)
         });
     if let Err(e) = written {
         // The process did its job; the launcher notices the missing report and says so.

@@ -14,8 +14,8 @@ use std::process::ExitCode;
 
 fn run_one(s: &Scenario, dir: &Path, feed: Option<&mut SimFeed>) -> Result<SimOutcome, CliError> {
     let path = dir.join("trajectory.csv");
-    let file =
-        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let file = runtime::files::create_replacing(&path)
+        .with_context(|| format!("creating {}", path.display()))?;
     let csv = std::io::BufWriter::new(file);
     let (outcome, _) = match feed {
         Some(f) => simulate_to_csv_and(s, csv, |r| f.frame(r)),
