@@ -125,7 +125,7 @@ pub fn write(
     };
     let path = dir.join("attach.json");
     let text = serde_json::to_string_pretty(&a).unwrap_or_default();
-    std::fs::write(&path, text + "\n").map_err(io_err("writing", &path))?;
+    runtime::files::write_replacing(&path, text + "\n").map_err(io_err("writing", &path))?;
     runtime::say!(
         "waiting up to {:.0} s for an external controller: attach with hil_client.attach({:?}) (see {})",
         s.pipeline.attach_timeout_s,
