@@ -352,6 +352,22 @@ impl Children {
         None
     }
 
+    /// What each chain stage's process is doing now, in chain order (`None` for one the
+    /// launcher did not start, such as an external controller, or that has ended). The
+    /// controller slot is the link's on a run with the controller on another host.
+    pub fn chain_states(&self) -> [Option<monitor::stall::ProcState>; 4] {
+        std::array::from_fn(|i| {
+            let slot = Process::CHAIN[i];
+            self.0
+                .iter()
+                .find(|k| {
+                    k.name == slot || (slot == Process::Controller && k.name == Process::Link)
+                })
+                .filter(|k| k.exit.is_none())
+                .and_then(|k| monitor::stall::ProcState::of_pid(k.child.id()))
+        })
+    }
+
     /// `name`'s last error line, as ": <line>" (empty when it wrote none).
     pub fn detail(&self, name: Process) -> String {
         self.0

@@ -3,13 +3,15 @@
 //!
 //! - [`args`]: the command line (types only); [`dispatch`] runs it; [`cmd`]: one module per
 //!   command; [`error`]: how a command fails.
-//! - [`rundir`]: scenario resolution and the run directory; [`summary`]: `summary.json`;
+//! - [`rundir`]: scenario resolution and the run directory; [`summary`]: `summary.json`,
+//!   with [`accounting`] (every measurement's expected, measured and missing samples);
 //!   [`table`]: what is printed.
 //! - [`sim`]: the in-process chain (`hil sim`); [`sim_feed`]: feeding it to the recorder.
 //! - [`launcher`]: the process set (`hil run`), with [`children`] (starting and stopping
 //!   them), the watch loop, [`status_line`] and [`recording`].
 #![warn(missing_docs)]
 
+pub mod accounting;
 pub mod args;
 pub mod attach;
 pub mod children;

@@ -33,6 +33,10 @@ pub struct RunResult {
     pub frames_dropped: u64,
     /// Samples received per topic.
     pub samples_per_topic: BTreeMap<String, u64>,
+    /// Samples missing between received ones per chain topic, in chain order.
+    pub topic_gaps: [u64; 4],
+    /// The same for the link's timing samples.
+    pub link_gaps: u64,
     /// Wall time from START to the last frame [s].
     pub wall_time_s: f64,
     /// Completed or aborted.

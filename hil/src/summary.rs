@@ -173,6 +173,10 @@ pub struct MonitorFigures {
     pub frames_dropped: u64,
     /// Samples received per topic.
     pub samples_per_topic: BTreeMap<String, u64>,
+    /// Samples missing between received ones per chain topic (a stage skipped them, or
+    /// the launcher's queue lost them; `accounting` tells which).
+    #[serde(default)]
+    pub gaps_per_topic: BTreeMap<String, u64>,
     /// The trajectory digest of the states the monitor received.
     pub trajectory_digest: String,
 }
@@ -221,6 +225,10 @@ pub struct RunSummary {
     pub deadline: Deadline,
     /// Latency percentiles per measurement [ns].
     pub latency_ns: BTreeMap<String, Percentiles>,
+    /// Per measurement: samples expected, measured, and why each missing one is missing
+    /// (`measured + missing = expected` unless `unexplained` says otherwise).
+    #[serde(default)]
+    pub accounting: BTreeMap<String, crate::accounting::Accounting>,
     /// The HdrHistogram interval logs, one per measurement (`latency/<name>.hlog`).
     pub latency_logs: Vec<String>,
     /// Flight figures (from the monitor's frames).
@@ -344,6 +352,16 @@ impl RunSummary {
             diverged_reason: plant.and_then(|p| p.2.diverged_reason.clone()),
             deadline: Deadline::new(r, budget, status),
             latency_ns: r.latency.clone(),
+            accounting: crate::accounting::account(&crate::accounting::Counts {
+                schedule: frame::Schedule::of(s),
+                frames,
+                completed: status == Status::Completed,
+                latency: &r.latency,
+                misses: r.misses,
+                reports: &r.reports,
+                topic_gaps: r.topic_gaps,
+                link_gaps: r.link_gaps,
+            }),
             latency_logs: r
                 .latency_logs
                 .iter()
@@ -354,6 +372,11 @@ impl RunSummary {
                 frames_seen: r.frames_seen,
                 frames_dropped: r.frames_dropped,
                 samples_per_topic: r.samples_per_topic.clone(),
+                gaps_per_topic: monitor::TOPICS
+                    .iter()
+                    .zip(r.topic_gaps)
+                    .map(|(n, g)| (n.to_string(), g))
+                    .collect(),
                 trajectory_digest: r.flight.trajectory_digest.clone(),
             },
             recording: r

@@ -61,6 +61,10 @@ struct Sink {
     wall_time_s: f64,
     /// The newest link timing (its counters are the link's totals).
     link: Option<ipc::LinkTiming>,
+    /// What arrived of the link's timing samples (one per controller frame).
+    link_seen: monitor::TopicSeen,
+    /// Base frames per controller period.
+    decimation: u64,
 }
 
 impl Observer for Sink {
@@ -82,6 +86,7 @@ impl Observer for Sink {
     fn link(&mut self, t: &ipc::LinkTiming) {
         monitor::timing::link(&mut self.latency, t);
         self.link = Some(*t);
+        self.link_seen.saw(t.header.frame, self.decimation, false);
     }
     fn stats(&mut self, s: &ProcessStats) {
         self.status.update(s);
@@ -161,21 +166,31 @@ impl Watch {
                 started: Instant::now(),
                 wall_time_s: 0.0,
                 link: None,
+                link_seen: monitor::TopicSeen::default(),
+                decimation: schedule.decimation,
             },
         })
     }
 
-    /// The stage that stopped, when nothing progresses: topic i is published by process i,
-    /// so the first topic that lags is the output of the stage that stopped. A command
-    /// covers the frames up to the next one.
-    fn stuck_stage(&self) -> Process {
-        let step = self.schedule.command_step();
-        let covers = |i: usize| if i == 2 { step } else { 1 };
-        let seen = self.monitor.seen();
-        (0..4)
-            .min_by_key(|&i| seen[i].latest.map_or(0, |f| f + covers(i)))
-            .and_then(Process::from_index)
-            .unwrap_or(Process::Plant)
+    /// The stage that stopped the chain, when nothing progresses ([`monitor::stall`]): the
+    /// stage, its name and why ("its process is stopped (SIGSTOP or a debugger)").
+    fn stall(&self, kids: &Children) -> (Process, String, String) {
+        let states = kids.chain_states();
+        let stall = monitor::stall::stuck_stage(&self.schedule, self.monitor.seen(), &states);
+        let why = stall.explain(|p| self.stage_name(p));
+        (stall.stage, self.stage_name(stall.stage), why)
+    }
+
+    /// A chain stage as the user knows it: the controller slot may be theirs, or the link.
+    fn stage_name(&self, p: Process) -> String {
+        match p {
+            Process::Controller if self.external => match &self.external_name {
+                Some(n) => format!("the external controller {n}"),
+                None => "the external controller".into(),
+            },
+            Process::Controller if self.remote => "link-proc (the controller host's link)".into(),
+            p => p.binary().into(),
+        }
     }
 
     /// Ports not yet connected, by name. Each chain topic: its publisher, and its next
@@ -248,6 +263,8 @@ impl Watch {
                 .zip(seen)
                 .map(|(n, t)| (n.to_string(), t.count))
                 .collect(),
+            topic_gaps: seen.map(|t| t.gaps),
+            link_gaps: s.link_seen.gaps,
             wall_time_s: s.wall_time_s,
             status: end.status,
             reason: end.reason,
@@ -458,13 +475,21 @@ fn check_end(
         }
     }
     if let Some((name, e)) = kids.check() {
-        let what = format!(
+        let mut what = format!(
             "{} {} at frame {}{}",
             name.binary(),
             e.describe(),
             w.monitor.next_frame(),
             kids.detail(name)
         );
+        if e.exit_code == Some(i32::from(runtime::EXIT_PEER_STALLED)) {
+            // It gave up on a peer (the real-time plant when the positions stop coming):
+            // say which stage stopped the chain, unless that is the one that gave up.
+            let (stage, stuck, why) = w.stall(kids);
+            if stage != name {
+                what.push_str(&format!("; the chain stops at {stuck}: {why}"));
+            }
+        }
         if name == Process::Recorder {
             // The recording is lost from here on, not the run: the chain goes on and the
             // launcher still writes the summary, trajectory and latency logs.
@@ -484,12 +509,9 @@ fn check_end(
         return Some(Ending::aborted(interrupted()));
     }
     if last_progress.elapsed() > Duration::from_secs_f64(w.watchdog_s) {
-        let stuck = match w.stuck_stage() {
-            Process::Controller if w.external => "the external controller",
-            p => p.binary(),
-        };
+        let (_, stuck, why) = w.stall(kids);
         let reason = format!(
-            "no progress for {:.1} s at frame {} (watchdog): {stuck} is not answering",
+            "no progress for {:.1} s at frame {} (watchdog): {stuck} is not answering: {why}",
             w.watchdog_s,
             w.monitor.next_frame(),
         );

@@ -173,6 +173,9 @@ fn receive(
                 let k = m.header.frame;
                 shared.times.put(k, now, 0);
                 measurements.send(m, k, m.header.sim_time_s)?;
+                if m.flags & ipc::flags::FINAL == 0 {
+                    shared.frames_received.fetch_add(1, Ordering::Relaxed);
+                }
                 frames = k;
                 last_frame = Some(k);
             }
@@ -251,6 +254,7 @@ fn send_commands(
             shared.done.store(true, Ordering::Release);
             return;
         }
+        shared.frames_sent.fetch_add(1, Ordering::Relaxed);
         frame = k + step;
     }
 }

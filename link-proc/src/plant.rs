@@ -128,7 +128,13 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         move |(commands, timing)| receive(&rx_shared, &up, &alive, &commands, &timing),
     )
     .map_err(ProcessError::Link)?;
-    let mut inbox = ctx.input::<Measurement>(Topic::Measurement, "measurement")?;
+    // In the controller's place: it forwards the measurements of controller frames.
+    let mut inbox = ctx
+        .input::<Measurement>(Topic::Measurement, "measurement")?
+        .skips_of(
+            frame::Schedule::of(&ctx.scenario),
+            runtime::Process::Controller,
+        );
     let result = forward(ctx, &shared, &down, &mut inbox);
     shared.quit.store(true, Ordering::Release);
     let _ = receiver.join();
@@ -213,6 +219,7 @@ fn forward(
         if r.is_final() {
             break;
         }
+        shared.frames_sent.fetch_add(1, Ordering::Relaxed);
     }
     // Wait for the last command to come back, then for the launcher's STOP.
     let until = Instant::now() + watchdog;
@@ -300,6 +307,7 @@ fn receive(
             shared.done.store(true, Ordering::Release);
             continue;
         }
+        shared.frames_received.fetch_add(1, Ordering::Relaxed);
         let t = LinkTiming {
             rtt_ns,
             far_ns: e.a_ns,

@@ -61,6 +61,10 @@ pub struct Shared {
     pub received: AtomicU64,
     /// Messages missing between received ones.
     pub gaps: AtomicU64,
+    /// Frame samples sent (measurements or commands; the FINAL marker not counted).
+    pub frames_sent: AtomicU64,
+    /// Frame samples received (likewise).
+    pub frames_received: AtomicU64,
     /// The FINAL marker went through the receiving thread.
     pub done: AtomicBool,
     /// Leave now (the run is over, or the other thread failed).
@@ -111,6 +115,8 @@ impl Shared {
             sent: self.sent.load(Ordering::Relaxed),
             received: self.received.load(Ordering::Relaxed),
             gaps: self.gaps.load(Ordering::Relaxed),
+            frames_sent: self.frames_sent.load(Ordering::Relaxed),
+            frames_received: self.frames_received.load(Ordering::Relaxed),
             tls,
         }
     }

@@ -7,6 +7,7 @@
 
 pub mod assemble;
 pub mod sim;
+pub mod stall;
 pub mod timing;
 
 pub use assemble::{Assembler, Miss, Rebuilt};
@@ -53,7 +54,8 @@ pub struct TopicSeen {
 }
 
 impl TopicSeen {
-    fn saw(&mut self, frame: u64, step: u64, fin: bool) {
+    /// One more sample, of `frame`, on a topic that carries one every `step` frames.
+    pub fn saw(&mut self, frame: u64, step: u64, fin: bool) {
         self.count += 1;
         if let Some(l) = self.latest
             && frame > l + step

@@ -155,7 +155,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     stats.tick(k, plant.time_s(), true)?;
     if let Some(why) = stalled {
         // Everyone downstream got the FINAL state and ends normally; the plant fails.
-        return Err(ProcessError::Model(why));
+        return Err(ProcessError::Stalled(why));
     }
     ctx.wait_stop(Duration::from_secs(10))?;
     Ok(Outcome {

@@ -58,7 +58,9 @@ pub fn drive<S: Shell>(
 ) -> Result<Outcome, ProcessError> {
     let schedule = Schedule::of(&ctx.scenario);
     let role = S::PROCESS;
-    let mut inbox = ctx.input::<S::In>(S::In::TOPIC, S::INPUT)?;
+    let mut inbox = ctx
+        .input::<S::In>(S::In::TOPIC, S::INPUT)?
+        .skips_of(schedule, role);
     let out = ctx.endpoint.publisher::<S::Out>(S::Out::TOPIC)?;
     let mut stats = LiveStats::new(
         &ctx.endpoint,

@@ -55,6 +55,15 @@ pub struct InboxCounters {
     pub late: u64,
     /// Frames skipped because a newer one arrived first (real-time only).
     pub skipped: u64,
+    /// Of the skipped frames, those on which the stage waits for an input
+    /// ([`frame::Schedule::consumes`]): inputs that never came. With [`Inbox::skips_of`].
+    #[serde(default)]
+    pub skipped_inputs: u64,
+    /// Of the skipped frames, those on which the stage's model steps
+    /// ([`frame::Schedule::runs`]; the controller's controller frames). With
+    /// [`Inbox::skips_of`].
+    #[serde(default)]
+    pub skipped_steps: u64,
 }
 
 impl InboxCounters {
@@ -96,6 +105,8 @@ pub struct Inbox<T: Sample> {
     /// Waits left before the next spin probe when the last wait outlasted the spin.
     skip_spins: u32,
     what: &'static str,
+    /// The schedule and the stage whose skipped inputs and steps to count.
+    stage: Option<(frame::Schedule, frame::Process)>,
     /// Counters so far.
     pub counters: InboxCounters,
 }
@@ -118,8 +129,17 @@ impl<T: Sample> Inbox<T> {
             spin_ns: 0,
             skip_spins: 0,
             what,
+            stage: None,
             counters: InboxCounters::default(),
         }
+    }
+
+    /// Count, of the frames skipped, the inputs `role` waits for and the steps its model
+    /// takes under `schedule` ([`InboxCounters::skipped_inputs`], `skipped_steps`): what the
+    /// run's accounting explains missing measurements with.
+    pub fn skips_of(mut self, schedule: frame::Schedule, role: frame::Process) -> Self {
+        self.stage = Some((schedule, role));
+        self
     }
 
     /// Spin up to `spin_ns` on the queue before sleeping on the event (`wait = "spin"`).
@@ -264,6 +284,13 @@ impl<T: Sample> Inbox<T> {
                 });
             }
             self.counters.skipped += h.frame - expected;
+            if let Some((schedule, role)) = &self.stage {
+                // Rare (a queue overflowed), and as long as the frames skipped.
+                for k in expected..h.frame {
+                    self.counters.skipped_inputs += u64::from(schedule.consumes(*role, k));
+                    self.counters.skipped_steps += u64::from(schedule.runs(*role, k));
+                }
+            }
         }
         self.counters.accepted += 1;
         Ok(Some(Received { sample: s, recv_ns }))

@@ -100,15 +100,26 @@ pub enum ProcessError {
     /// asked for.
     #[error("{0}")]
     NoPeer(String),
+    /// The chain stopped answering this process: the real-time plant's rule on consecutive
+    /// misses (the positions stopped coming). The fault is a peer's, not this process's.
+    #[error("{0}")]
+    Stalled(String),
 }
+
+/// The exit code of a process that gave up on a peer ([`ProcessError::Stalled`], or its own
+/// watchdog): the launcher then says which stage stopped the chain.
+pub const EXIT_PEER_STALLED: u8 = 4;
 
 impl ProcessError {
     /// Exit code: 2 for configuration or a peer that never came, 3 when stopped by a
-    /// signal, 1 otherwise.
+    /// signal, [`EXIT_PEER_STALLED`] when a peer stopped answering, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
             ProcessError::Config(_) | ProcessError::NoPeer(_) => 2,
             ProcessError::Wait(WaitError::Stopped) => 3,
+            ProcessError::Stalled(_) | ProcessError::Wait(WaitError::Watchdog { .. }) => {
+                EXIT_PEER_STALLED
+            }
             _ => 1,
         }
     }

@@ -101,6 +101,14 @@ pub struct LinkReport {
     pub received: u64,
     /// Messages missing between received ones (sequence gaps).
     pub gaps: u64,
+    /// Frame samples sent: on the plant host the measurements of controller frames, on
+    /// the controller host the commands (FINAL markers not counted).
+    #[serde(default)]
+    pub frames_sent: u64,
+    /// Frame samples received: commands on the plant host, measurements on the controller
+    /// host (FINAL markers not counted).
+    #[serde(default)]
+    pub frames_received: u64,
     /// The link ran over TLS.
     pub tls: bool,
 }

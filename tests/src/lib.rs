@@ -323,6 +323,36 @@ pub fn assert_misses_explained(run: &RunSummary) {
     );
 }
 
+/// Every measurement of a run adds up: each has an accounting row whose measured samples
+/// plus its explained missing ones make the samples expected, with nothing unexplained.
+/// `expected` names measurements and the samples the test knows they must expect (one per
+/// frame, per controller frame). A late frame can change what is measured, never the sum:
+/// tests assert this, not an exact count.
+pub fn assert_accounted(run: &RunSummary, expected: &[(&str, u64)]) {
+    for name in run.latency_ns.keys() {
+        assert!(
+            run.accounting.contains_key(name),
+            "{name} is measured but not accounted for: {:?}",
+            run.accounting.keys()
+        );
+    }
+    for (name, a) in &run.accounting {
+        let missing: u64 = a.missing.values().sum();
+        assert!(
+            a.unexplained == 0 && a.measured + missing == a.expected,
+            "{name}: {a:?}"
+        );
+        assert_eq!(a.measured, latency_count(run, name), "{name}");
+    }
+    for (name, n) in expected {
+        let a = run
+            .accounting
+            .get(*name)
+            .unwrap_or_else(|| panic!("{name} has no accounting: {:?}", run.accounting.keys()));
+        assert_eq!(a.expected, *n, "{name}: {a:?}");
+    }
+}
+
 /// A run's misses of one cause.
 pub fn misses_by(run: &RunSummary, cause: &str) -> u64 {
     run.deadline.causes.get(cause).copied().unwrap_or(0)

@@ -123,6 +123,7 @@ fn a_python_pd_controller_flies_case1_in_lockstep_deterministically() {
         // Only controller frames cross the controller's topics.
         assert_eq!(latency_count(&v, "hop_sensor_controller"), 1500);
         assert_eq!(latency_count(&v, "compute_controller"), 1500);
+        assert_accounted(&v, &[("compute_controller", 1500)]);
         assert_clean(&v);
         digests.push(v.trajectory_digest);
     }
@@ -177,13 +178,17 @@ fn a_python_controller_in_real_time_reports_its_hops() {
     assert_eq!(v.status, Status::Completed, "{:?}", v.reason);
     assert_eq!(v.frames, 3000);
     assert_misses_explained(&v);
-    for m in [
-        "hop_sensor_controller",
-        "hop_controller_actuator",
-        "compute_controller",
-    ] {
-        assert_eq!(latency_count(&v, m), 300, "{m}");
-    }
+    // Only controller frames cross the controller's topics; a frame the client or a stage
+    // skipped under load is counted as such, not assumed away.
+    assert_accounted(
+        &v,
+        &[
+            ("hop_sensor_controller", 300),
+            ("hop_controller_actuator", 300),
+            ("compute_controller", 300),
+            ("turnaround", 3000),
+        ],
+    );
     assert_clean(&v);
 }
 

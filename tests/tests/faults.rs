@@ -2,6 +2,7 @@
 //! and intact files: a peer that dies or hangs, a diverging plant, a full disk, an
 //! overloaded machine. (Bad input is `bad_input.rs`.)
 
+use hil::accounting::Absence;
 use hil_tests::*;
 use std::path::Path;
 use std::process::Stdio;
@@ -146,8 +147,13 @@ fn a_hung_peer_is_caught_by_the_watchdog_in_lockstep() {
         let v = summary(&out);
         assert_eq!(v.status, Status::Aborted, "{bin}");
         let reason = v.reason.as_deref().unwrap();
+        // Named from its process state, not from which output lags: a stage stopped
+        // between publishing and waking its successor leaves the successor behind.
         assert!(
-            reason.contains("watchdog") && reason.contains(&format!("{bin} is not answering")),
+            reason.contains("watchdog")
+                && reason.contains(&format!(
+                    "{bin} is not answering: its process is stopped (SIGSTOP or a debugger)"
+                )),
             "{bin}: {reason}"
         );
         assert!(shm_files(&v.run_id).is_empty());
@@ -190,7 +196,9 @@ fn a_hung_peer_in_real_time_holds_the_last_positions_then_aborts() {
     assert_eq!(v.status, Status::Aborted);
     let reason = v.reason.as_deref().unwrap();
     assert!(
-        reason.contains("plant-proc") && reason.contains("300 consecutive deadline misses"),
+        reason.contains("plant-proc")
+            && reason.contains("300 consecutive deadline misses")
+            && reason.contains("the chain stops at actuator-proc: its process is stopped"),
         "{reason}"
     );
     let misses = v.deadline.misses;
@@ -267,6 +275,8 @@ fn a_stopped_stage_never_stalls_the_real_time_plant() {
             assert!(
                 reason.contains("plant-proc")
                     && reason.contains("consecutive deadline misses")
+                    && reason
+                        .contains(&format!("the chain stops at {bin}: its process is stopped"))
                     && !reason.contains("watchdog"),
                 "{case}: {reason}"
             );
@@ -276,8 +286,78 @@ fn a_stopped_stage_never_stalls_the_real_time_plant() {
                 v.deadline.causes
             );
             assert_misses_explained(&v);
+            assert_accounted(&v, &[]);
             assert!(shm_files(&v.run_id).is_empty(), "{case}");
         }
+    }
+}
+
+/// A stage paused for 300 ms in real time (SIGSTOP, then SIGCONT) loses more than its
+/// queue holds: it skips frames, and so do the stages after it. The run completes, and
+/// every measurement adds up, each frame skipped counted against the stage that skipped it
+/// and each missed turnaround against the deadline.
+#[test]
+fn frames_a_paused_stage_skips_are_accounted_for() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("pause");
+    let cfg = config_with(
+        &s,
+        "rt",
+        "case1",
+        "\n[pipeline]\nmode = \"realtime\"\nabort_after_consecutive_misses = 3000\nmax_misses = 100000\n",
+    );
+    for stage in ["sensor", "controller", "actuator"] {
+        let out = s.join(stage);
+        let mut h = hil()
+            .args([
+                "run",
+                "--config",
+                &cfg,
+                "--duration",
+                "3",
+                "--no-record",
+                "--out",
+                &out,
+                "--ipc-base",
+                &s.ipc_base(),
+            ])
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        let bin = format!("{stage}-proc");
+        let pid = wait_for_process(&mut h, &bin, &out);
+        wait_until_flying(&mut h, &out);
+        std::thread::sleep(Duration::from_millis(500));
+        // SAFETY: pausing and resuming a process of our own run.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        std::thread::sleep(Duration::from_millis(300));
+        // SAFETY: as above.
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+        let (st, _) = wait_exit(&mut h, Duration::from_secs(20));
+        let v = summary(&out);
+        assert_eq!(v.status, Status::Completed, "{stage}: {:?}", v.reason);
+        assert!(st.success(), "{stage}: within its miss budget");
+        let skipped = report(&v, Process::Actuator).inbox.skipped;
+        assert!(skipped > 0, "{stage}: the actuator skipped nothing");
+        let by = match stage {
+            "sensor" => Absence::SkippedBySensor,
+            "controller" => Absence::SkippedByController,
+            _ => Absence::SkippedByActuator,
+        };
+        let a = &v.accounting;
+        let cause = |m: &str| a[m].missing.get(&by).copied().unwrap_or(0);
+        let compute = format!("compute_{stage}");
+        assert!(cause(&compute) > 0, "{stage}: {:?}", a[&compute]);
+        assert!(a["turnaround"].missing.values().sum::<u64>() >= skipped);
+        assert_accounted(
+            &v,
+            &[
+                ("turnaround", 3000),
+                ("compute_controller", 300),
+                ("compute_actuator", 3000),
+            ],
+        );
+        assert_misses_explained(&v);
     }
 }
 

@@ -162,22 +162,32 @@ fn a_three_second_realtime_run_completes_with_a_verdict() {
             .contains(&format!("verdict {}", verdict.to_uppercase())),
         "{text}"
     );
-    // Every frame appears once in the turnaround (or is a miss); hops count every frame.
+    // Every frame appears once in the turnaround or is a miss; every other measurement
+    // adds up likewise (a frame a stage skipped under load is counted as skipped).
     assert_eq!(latency_count(&v, "turnaround") + misses, 3000);
-    assert_hops_count_every_frame(&v, 3000);
-    assert_eq!(latency_count(&v, "wake_late_plant"), 3000);
+    assert_rt_accounted(&v, 3000);
     assert_clean(&v);
 }
 
-/// In real time the plant -> sensor hop counts every frame the sensor measured: all of
-/// them, unless a stall of the machine made it skip some (the plant then misses them).
-fn assert_hops_count_every_frame(v: &RunSummary, frames: u64) {
+/// A real-time run of `frames` with the built-in controller: every measurement adds up, the
+/// per-frame ones to `frames`, the controller's compute to its controller frames; a frame a
+/// stage skipped (a stall of the machine) is a frame the plant missed.
+fn assert_rt_accounted(v: &RunSummary, frames: u64) {
+    let every = [
+        "turnaround",
+        "hop_actuator_plant",
+        "compute_plant",
+        "wake_late_plant",
+        "hop_plant_sensor",
+        "compute_sensor",
+        "hop_sensor_controller",
+        "hop_controller_actuator",
+        "compute_actuator",
+    ];
+    let mut expected: Vec<(&str, u64)> = every.iter().map(|m| (*m, frames)).collect();
+    expected.push(("compute_controller", frames / 10));
+    assert_accounted(v, &expected);
     let skipped = report(v, Process::Sensor).inbox.skipped;
-    assert_eq!(
-        latency_count(v, "hop_plant_sensor") + skipped,
-        frames,
-        "hops + frames the sensor skipped"
-    );
     assert!(
         skipped <= v.deadline.misses,
         "a skipped frame is a missed frame"
@@ -298,6 +308,7 @@ fn two_runs_at_once_do_not_see_each_others_samples() {
             };
             assert_eq!(inbox.accepted, expected, "{p}: {inbox:?}");
         }
+        assert_accounted(v, &[("turnaround", 15000), ("compute_controller", 1500)]);
         assert_clean(v);
     }
 }
@@ -343,7 +354,7 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
         c["measurements"]["hop_plant_sensor"]["count"],
         latency_count(&v, "hop_plant_sensor")
     );
-    assert_hops_count_every_frame(&v, 3000);
+    assert_rt_accounted(&v, 3000);
     assert!(
         c["measurements"]["turnaround"]["intervals"]
             .as_u64()
@@ -354,7 +365,6 @@ fn latency_logs_decode_with_an_independent_reader_and_match_the_summary() {
     let misses = v.deadline.misses;
     assert_eq!(latency_count(&v, "turnaround") + misses, 3000);
     assert_misses_explained(&v);
-    assert_eq!(latency_count(&v, "compute_controller"), 300);
 }
 
 #[test]

@@ -101,6 +101,7 @@ fn lockstep_across_the_link_gives_the_local_digest() {
         assert_eq!(latency_count(&v, m), 1500, "{m}");
     }
     assert_eq!(latency_count(&v, "hop_sensor_controller"), 0);
+    assert_accounted(&v, &[("link_rtt", 1500), ("compute_controller", 1500)]);
     both_sides_clean(&v);
 }
 
@@ -129,8 +130,18 @@ fn real_time_across_the_link_measures_the_round_trip_and_explains_every_miss() {
     assert_eq!(v.status, Status::Completed, "{:?}", v.reason);
     assert_eq!(v.frames, 5000);
     assert_misses_explained(&v);
+    // One round trip per controller frame, or a reason it has none (a measurement the
+    // link skipped under load, a command that never came back).
+    assert_accounted(
+        &v,
+        &[
+            ("link_rtt", 500),
+            ("compute_controller", 500),
+            ("hop_link_actuator", 500),
+            ("turnaround", 5000),
+        ],
+    );
     let rtt = &v.latency_ns["link_rtt"];
-    assert_eq!(rtt.count, 500);
     assert!(rtt.p50 > 0 && rtt.p50 <= rtt.p99, "{rtt:?}");
     assert!(v.latency_ns["link_network"].p50 <= rtt.p50);
     both_sides_clean(&v);
