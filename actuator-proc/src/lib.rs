@@ -1,11 +1,13 @@
-//! The actuator model, per surface: a transport delay of whole base frames, then
-//! `wn^2 / (s^2 + 2 zeta wn s + wn^2)` with position and rate limits, discretised exactly
-//! (zero-order hold over the base frame). With dynamics off the surfaces follow the delayed,
-//! position-limited command at once. Throttle passes through the delay line only.
+//! The actuator model, per surface: a transport delay of whole base frames, then first-
+//! or second-order dynamics with position and rate limits, discretised exactly (zero-order
+//! hold over the base frame): `wn / (s + wn)` (the F-16's, Stevens & Lewis) or
+//! `wn^2 / (s^2 + 2 zeta wn s + wn^2)` (the seed's). With dynamics off the surfaces follow
+//! the delayed, position-limited command at once. Throttle passes through the delay line
+//! only.
 //!
 //! Frame semantics: `step` returns the positions for frame k, i.e. at t_k, then advances
 //! the internal state to t_{k+1} with the command that reaches the actuator in frame k. A
-//! second-order surface cannot jump, so its frame-k position never depends on the frame-k
+//! surface with dynamics cannot jump, so its frame-k position never depends on the frame-k
 //! command; a pass-through surface does.
 #![warn(missing_docs)]
 
@@ -13,18 +15,22 @@
 pub mod process;
 
 use f16_model::{CONTROL_LIMITS, Control};
-use scenario::{Scenario, SurfaceDynamics};
+use scenario::{ActuatorOrder, Scenario, SurfaceDynamics};
 
-/// One surface's exact discrete second-order dynamics with limits.
+/// One surface's exact discrete dynamics with limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Surface {
+    order: ActuatorOrder,
     phi: [[f64; 2]; 2],
     gamma: [f64; 2],
     /// Position [deg].
     pub position_deg: f64,
-    /// Rate [deg/s].
+    /// Rate [deg/s]: the state of a second-order surface; the last step's mean rate of a
+    /// first-order one.
     pub rate_deg_s: f64,
     rate_limit: f64,
+    input_gain: f64,
+    dt_s: f64,
     min: f64,
     max: f64,
 }
@@ -32,25 +38,50 @@ pub struct Surface {
 impl Surface {
     /// A surface at rest at `position_deg`, with step `dt_s`.
     pub fn new(d: &SurfaceDynamics, limits: (f64, f64), dt_s: f64, position_deg: f64) -> Self {
-        let (phi, gamma) = discretise(d.wn_rad_s, d.zeta, dt_s);
+        let (phi, gamma) = match d.kind {
+            ActuatorOrder::SecondOrder => discretise(d.wn_rad_s, d.zeta, dt_s),
+            ActuatorOrder::FirstOrder => {
+                // x(k+1) = e x(k) + (1 - e) u: exact for u held over the step.
+                let e = (-d.wn_rad_s * dt_s).exp();
+                ([[e, 0.0], [0.0, 0.0]], [1.0 - e, 0.0])
+            }
+        };
         Self {
+            order: d.kind,
             phi,
             gamma,
             position_deg,
             rate_deg_s: 0.0,
             rate_limit: d.rate_limit_deg_s.unwrap_or(f64::INFINITY),
+            input_gain: d.input_gain,
+            dt_s,
             min: limits.0,
             max: limits.1,
         }
     }
 
-    /// Advance one step with the (position-limited) input held.
+    /// The rate limit [deg/s] (infinite: none).
+    pub fn rate_limit_deg_s(&self) -> f64 {
+        self.rate_limit
+    }
+
+    /// Advance one step with the input held (times the input gain, position-limited).
     pub fn advance(&mut self, input_deg: f64) {
-        let c = input_deg.clamp(self.min, self.max);
+        let c = (input_deg * self.input_gain).clamp(self.min, self.max);
         let (x, v) = (self.position_deg, self.rate_deg_s);
-        let mut xn = self.phi[0][0] * x + self.phi[0][1] * v + self.gamma[0] * c;
-        let mut vn = self.phi[1][0] * x + self.phi[1][1] * v + self.gamma[1] * c;
-        vn = vn.clamp(-self.rate_limit, self.rate_limit);
+        let (mut xn, mut vn) = match self.order {
+            ActuatorOrder::SecondOrder => {
+                let xn = self.phi[0][0] * x + self.phi[0][1] * v + self.gamma[0] * c;
+                let vn = self.phi[1][0] * x + self.phi[1][1] * v + self.gamma[1] * c;
+                (xn, vn.clamp(-self.rate_limit, self.rate_limit))
+            }
+            ActuatorOrder::FirstOrder => {
+                // The lag's step, no larger than the rate limit allows in one step.
+                let most = self.rate_limit * self.dt_s;
+                let step = (self.phi[0][0] * x + self.gamma[0] * c - x).clamp(-most, most);
+                (x + step, step / self.dt_s)
+            }
+        };
         if xn > self.max {
             xn = self.max;
             vn = vn.min(0.0);
@@ -87,6 +118,8 @@ pub struct Actuator {
     line: Vec<Control>,
     head: usize,
     surfaces: Option<[Surface; 3]>,
+    /// Each surface's input gain (`actuator.<surface>.input_gain`), for ideal surfaces.
+    gains: [f64; 3],
 }
 
 impl Actuator {
@@ -106,6 +139,7 @@ impl Actuator {
             line: vec![*initial; scenario.delay_frames() as usize],
             head: 0,
             surfaces,
+            gains: a.surfaces().map(|d| d.input_gain),
         }
     }
 
@@ -127,12 +161,15 @@ impl Actuator {
         let l = CONTROL_LIMITS.range;
         let throttle = delayed.throttle.clamp(l[0].0, l[0].1);
         match &mut self.surfaces {
-            None => Control {
-                throttle,
-                elevator_deg: delayed.elevator_deg.clamp(l[1].0, l[1].1),
-                aileron_deg: delayed.aileron_deg.clamp(l[2].0, l[2].1),
-                rudder_deg: delayed.rudder_deg.clamp(l[3].0, l[3].1),
-            },
+            None => {
+                let g = self.gains;
+                Control {
+                    throttle,
+                    elevator_deg: (g[0] * delayed.elevator_deg).clamp(l[1].0, l[1].1),
+                    aileron_deg: (g[1] * delayed.aileron_deg).clamp(l[2].0, l[2].1),
+                    rudder_deg: (g[2] * delayed.rudder_deg).clamp(l[3].0, l[3].1),
+                }
+            }
             Some([e, a, r]) => {
                 let out = Control {
                     throttle,
@@ -163,6 +200,61 @@ impl frame::Stage for Actuator {
 mod tests {
     use super::*;
 
+    fn seed() -> SurfaceDynamics {
+        scenario::ActuatorPreset::Seed.surfaces()[0]
+    }
+
+    fn f16() -> [SurfaceDynamics; 3] {
+        scenario::ActuatorPreset::F16.surfaces()
+    }
+
+    /// The first-order lag matches `1 - exp(-wn t)` to rounding, and its rate limit holds:
+    /// a large step ramps at the limit, then follows the lag.
+    #[test]
+    fn first_order_step_and_rate_limit() {
+        let dt = 1e-3;
+        let linear = SurfaceDynamics {
+            rate_limit_deg_s: None,
+            ..f16()[0]
+        };
+        let mut s = Surface::new(&linear, (-25.0, 25.0), dt, 0.0);
+        let mut worst = 0.0f64;
+        for k in 1..=500 {
+            s.advance(1.0);
+            let exact = 1.0 - (-20.2 * k as f64 * dt).exp();
+            worst = worst.max((s.position_deg - exact).abs());
+        }
+        assert!(worst < 1e-12, "max error {worst}");
+        let mut s = Surface::new(&f16()[0], (-25.0, 25.0), dt, 0.0);
+        let mut prev = 0.0;
+        for k in 1..=100 {
+            s.advance(20.0);
+            let rate = (s.position_deg - prev) / dt;
+            // 20 deg at 20.2 rad/s asks for 404 deg/s: the elevator's 60 holds it first.
+            if k <= 50 {
+                assert!((rate - 60.0).abs() < 1e-9, "frame {k}: {rate}");
+            }
+            assert!(rate <= 60.0 + 1e-9);
+            assert!((s.rate_deg_s - rate).abs() < 1e-9);
+            prev = s.position_deg;
+        }
+        assert!(s.position_deg < 20.0);
+    }
+
+    /// The input gain scales the command before the limits: 2 x 5 deg settles at 10 deg.
+    #[test]
+    fn the_input_gain_scales_the_command() {
+        let d = SurfaceDynamics {
+            input_gain: 2.0,
+            ..f16()[2]
+        };
+        let mut s = Surface::new(&d, (-30.0, 30.0), 1e-3, 0.0);
+        for _ in 0..2000 {
+            s.advance(5.0);
+        }
+        assert!((s.position_deg - 10.0).abs() < 1e-6, "{}", s.position_deg);
+    }
+
     fn step_response(wn: f64, zeta: f64, t: f64) -> f64 {
         let wd = wn * (1.0 - zeta * zeta).sqrt();
         1.0 - (-zeta * wn * t).exp() / (1.0 - zeta * zeta).sqrt() * (wd * t + zeta.acos()).sin()
@@ -173,7 +265,7 @@ mod tests {
         let d = SurfaceDynamics {
             wn_rad_s: 40.0,
             zeta: 0.7,
-            rate_limit_deg_s: None,
+            ..seed()
         };
         let dt = 1e-3;
         let mut s = Surface::new(&d, (-25.0, 25.0), dt, 0.0);
@@ -191,9 +283,8 @@ mod tests {
     #[test]
     fn rate_and_position_limits_hold() {
         let d = SurfaceDynamics {
-            wn_rad_s: 40.0,
-            zeta: 0.7,
             rate_limit_deg_s: Some(60.0),
+            ..seed()
         };
         let dt = 1e-3;
         let mut s = Surface::new(&d, (-25.0, 25.0), dt, 0.0);

@@ -131,6 +131,10 @@ impl Controller {
         let l = CONTROL_LIMITS.range;
         let mut r1 = Rng::new(scenario.seed, Stream::Network1);
         let mut r2 = Rng::new(scenario.seed, Stream::Network2);
+        let nets = match c.nn {
+            NnMode::Bias => (c.nn1.as_bias(), c.nn2.as_bias()),
+            _ => (c.nn1.clone(), c.nn2.clone()),
+        };
         let u0 = Vector3::new(
             trim.control.elevator_deg,
             trim.control.aileron_deg,
@@ -159,9 +163,9 @@ impl Controller {
                 .then(|| Effectiveness::new(&c.delay_compensation.fast_estimator)),
             estimator_in_law: c.delay_compensation.fast_estimator.use_in_law,
             nn: c.nn != NnMode::Off,
-            learn: c.nn == NnMode::On,
-            nn1: Network::new(&c.nn1, &input_scale1(&c.input_range), &mut r1),
-            nn2: Network::new(&c.nn2, &input_scale2(&c.input_range), &mut r2),
+            learn: matches!(c.nn, NnMode::On | NnMode::Bias),
+            nn1: Network::new(&nets.0, &input_scale1(&c.input_range), &mut r1),
+            nn2: Network::new(&nets.1, &input_scale2(&c.input_range), &mut r2),
             memory: None,
             last_u: u0,
             step: 0,

@@ -443,6 +443,8 @@ pub enum NnArg {
     Off,
     /// Networks applied with fixed weights (the initial draw, or `--load-weights`).
     Frozen,
+    /// The null model: each network a single adaptive bias (README, "What the networks do").
+    Bias,
 }
 
 /// Saved network weights.

@@ -287,6 +287,17 @@ pub fn checks(f: &MachineFacts, s: &scenario::Scenario, ipc_base: &Path) -> Vec<
     use Verdict::*;
     let rt = &s.pipeline.realtime;
     let mut out = vec![check("kernel", &f.kernel, Ok, "")];
+    let v = crate::version::Versions::of_build();
+    out.push(if v.match_lock() {
+        check("build", v.describe(), Ok, "")
+    } else {
+        check(
+            "build",
+            v.describe(),
+            Warn,
+            "this build links other versions than the tests ran with",
+        )
+    });
     out.push(if f.preemption == "PREEMPT_RT" {
         check("kernel.preemption", &f.preemption, Ok, "")
     } else {

@@ -31,4 +31,5 @@ pub mod sim_feed;
 pub mod status_line;
 pub mod summary;
 pub mod table;
+pub mod version;
 mod watch;

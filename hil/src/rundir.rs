@@ -39,6 +39,7 @@ pub fn resolve_scenario(
             NnArg::On => NnMode::On,
             NnArg::Off => NnMode::Off,
             NnArg::Frozen => NnMode::Frozen,
+            NnArg::Bias => NnMode::Bias,
         };
     }
     let absolute = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_owned());

@@ -139,6 +139,10 @@ pub struct SimSummary {
     /// Baseline RMS-after-damage over this run's (with `--compare-baseline`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub improvement: Option<Improvement>,
+    /// The same run with the null model, each network one adaptive bias (`nn = "bias"`,
+    /// with `--compare-baseline`): what the networks must beat.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias: Option<Baseline>,
     /// What the recorder wrote (null without a recording).
     pub recording: Option<RecordingSummary>,
     /// The machine that made it (`hil doctor`'s facts; absent in older files).

@@ -8,72 +8,102 @@ fn opt(v: Option<f64>, prec: usize) -> String {
     v.map_or_else(|| "-".into(), |x| format!("{x:.prec$}"))
 }
 
-/// The flight table printed by `hil sim` (and reused by `hil run`).
-pub fn flight_table(f: &FlightFields, baseline: Option<&Baseline>) -> String {
+/// The flight table printed by `hil sim` (and reused by `hil run`), with a column per
+/// comparison run (`--compare-baseline`: networks off, the null model).
+pub fn flight_table(f: &FlightFields, baselines: &[(&str, &Baseline)]) -> String {
     use std::fmt::Write as _;
     // Wide enough for the longest label ("elevator rms command rate [deg/s]").
     const W: usize = 34;
     let mut o = String::new();
-    let hdr = if baseline.is_some() {
-        format!("{:<W$} {:>12} {:>12}", "", "nn", "baseline")
-    } else {
-        format!(
-            "{:<W$} {:>12}",
-            "",
-            if f.nn.enabled { "nn on" } else { "nn off" }
-        )
-    };
-    let _ = writeln!(o, "{hdr}");
-    let row = |o: &mut String, name: &str, a: String, b: Option<String>| {
-        let _ = match b {
-            Some(b) => writeln!(o, "{name:<W$} {a:>12} {b:>12}"),
-            None => writeln!(o, "{name:<W$} {a:>12}"),
-        };
+    let own = format!("nn {}", f.nn.mode.name());
+    let mut hdr = format!("{:<W$} {own:>12}", "");
+    for (name, _) in baselines {
+        let _ = write!(hdr, " {name:>12}");
+    }
+    let _ = writeln!(o, "{}", hdr.trim_end());
+    let row = |o: &mut String, name: &str, a: String, rest: Vec<String>| {
+        let mut line = format!("{name:<W$} {a:>12}");
+        for b in rest {
+            let _ = write!(line, " {b:>12}");
+        }
+        let _ = writeln!(o, "{line}");
     };
     let chans = |t: &TrackingSet| [t.alpha, t.beta, t.phi];
     for (i, ch) in ["alpha", "beta", "phi"].iter().enumerate() {
         let t = chans(&f.tracking)[i];
-        let bt = baseline.map(|b| chans(&b.tracking)[i]);
+        let bt: Vec<_> = baselines.iter().map(|b| chans(&b.1.tracking)[i]).collect();
         row(
             &mut o,
             &format!("{ch} rms error pre-damage [deg]"),
             opt(t.rms_pre_deg, 4),
-            bt.map(|b| opt(b.rms_pre_deg, 4)),
+            bt.iter().map(|b| opt(b.rms_pre_deg, 4)).collect(),
         );
         row(
             &mut o,
             &format!("{ch} rms error post-damage [deg]"),
             opt(t.rms_post_deg, 4),
-            bt.map(|b| opt(b.rms_post_deg, 4)),
+            bt.iter().map(|b| opt(b.rms_post_deg, 4)).collect(),
         );
         row(
             &mut o,
             &format!("{ch} max |error| [deg]"),
             format!("{:.4}", t.max_deg),
-            bt.map(|b| format!("{:.4}", b.max_deg)),
+            bt.iter().map(|b| format!("{:.4}", b.max_deg)).collect(),
         );
     }
     let surf = |s: &SurfaceSet| [s.elevator, s.aileron, s.rudder];
+    let pct = |v: Option<f64>| opt(v.map(|f| 100.0 * f), 2);
+    // "LC": a limit cycle (README, "Instruments").
+    let osc = |s: &report::metrics::SurfaceUse| {
+        let o = s.oscillation;
+        format!(
+            "{:.1}@{:.1}{}",
+            o.amplitude_deg,
+            o.frequency_hz,
+            if o.limit_cycle { " LC" } else { "" }
+        )
+    };
     for (i, name) in ["elevator", "aileron", "rudder"].iter().enumerate() {
         let s = surf(&f.surfaces)[i];
-        let bs = baseline.map(|b| surf(&b.surfaces)[i]);
+        let bs: Vec<_> = baselines.iter().map(|b| surf(&b.1.surfaces)[i]).collect();
+        let each = |g: &dyn Fn(&report::metrics::SurfaceUse) -> String| -> Vec<String> {
+            bs.iter().map(g).collect()
+        };
         row(
             &mut o,
             &format!("{name} max |deflection| [deg]"),
             format!("{:.3}", s.max_abs_deg),
-            bs.map(|b| format!("{:.3}", b.max_abs_deg)),
+            each(&|b| format!("{:.3}", b.max_abs_deg)),
         );
         row(
             &mut o,
             &format!("{name} at limit [% of time]"),
             format!("{:.2}", 100.0 * s.saturated_fraction),
-            bs.map(|b| format!("{:.2}", 100.0 * b.saturated_fraction)),
+            each(&|b| format!("{:.2}", 100.0 * b.saturated_fraction)),
         );
         row(
             &mut o,
             &format!("{name} rms command rate [deg/s]"),
             format!("{:.2}", s.rms_rate_deg_s),
-            bs.map(|b| format!("{:.2}", b.rms_rate_deg_s)),
+            each(&|b| format!("{:.2}", b.rms_rate_deg_s)),
+        );
+        row(
+            &mut o,
+            &format!("{name} command rate / rate limit"),
+            format!("{:.2}", s.rms_rate_over_limit),
+            each(&|b| format!("{:.2}", b.rms_rate_over_limit)),
+        );
+        row(
+            &mut o,
+            &format!("{name} at rate limit [% of time]"),
+            pct(s.rate_limited_fraction),
+            each(&|b| pct(b.rate_limited_fraction)),
+        );
+        row(
+            &mut o,
+            &format!("{name} oscillation [deg@Hz]"),
+            osc(&s),
+            each(&|b| osc(b)),
         );
     }
     let a = &f.ame;
@@ -109,12 +139,13 @@ pub fn flight_table(f: &FlightFields, baseline: Option<&Baseline>) -> String {
         for (name, f) in [("nn1", &n.nn1), ("nn2", &n.nn2)] {
             let _ = writeln!(
                 o,
-                "{name}: hidden sd over steps {:.3}, across units {:.3}; W change {:.3}, V change {:.2e}; residual R^2 {}",
+                "{name}: hidden sd over steps {:.3}, across units {:.3}; W change {:.3}, V change {:.2e}; residual R^2 {}, skill vs last step {}",
                 f.hidden_sd_steps,
                 f.hidden_sd_units,
                 f.w_change_rel,
                 f.v_change_rel,
-                opt(f.residual_r2, 3)
+                opt(f.residual_r2, 3),
+                opt(f.residual_skill, 3)
             );
         }
     }
@@ -126,13 +157,17 @@ pub fn print_sim(sum: &SimSummary, dir: &Path) {
     runtime::say!(
         "hil sim {} (nn {}): {} frames, {:.3} s simulated in {:.3} s ({:.0}x real time)",
         sum.scenario,
-        if sum.flight.nn.enabled { "on" } else { "off" },
+        sum.flight.nn.mode.name(),
         sum.frames,
         sum.sim_time_s,
         sum.wall_time_s,
         sum.realtime_factor
     );
-    runtime::say_inline!("{}", flight_table(&sum.flight, sum.baseline.as_ref()));
+    let compared: Vec<(&str, &Baseline)> = [("nn off", &sum.baseline), ("bias", &sum.bias)]
+        .into_iter()
+        .filter_map(|(n, b)| b.as_ref().map(|b| (n, b)))
+        .collect();
+    runtime::say_inline!("{}", flight_table(&sum.flight, &compared));
     if let Some(i) = &sum.improvement {
         runtime::say!(
             "improvement (baseline rms post / nn rms post): alpha {} beta {} phi {}",
@@ -160,13 +195,13 @@ pub fn print_run(s: &RunSummary, dir: &Path) {
         "hil run {} ({}, nn {}): {} frames, {:.3} s simulated in {:.3} s ({:.1}x real time)",
         s.scenario,
         s.mode.name(),
-        if s.flight.nn.enabled { "on" } else { "off" },
+        s.flight.nn.mode.name(),
         s.frames,
         s.sim_time_s,
         s.wall_time_s,
         s.realtime_factor
     );
-    runtime::say_inline!("{}", flight_table(&s.flight, None));
+    runtime::say_inline!("{}", flight_table(&s.flight, &[]));
     runtime::say_inline!("{}", latency::table(&s.latency_ns));
     if let Some(l) = &s.link {
         runtime::say!(

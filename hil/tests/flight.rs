@@ -130,9 +130,20 @@ fn within_limits(c: &Control) -> bool {
         .all(|(v, (lo, hi))| v.is_finite() && *v >= lo && *v <= hi)
 }
 
+/// Scenarios with the F-16's own actuators (first order 20.2 rad/s, rate limits 60 / 80 /
+/// 120 deg/s) in which the law, as the seed gives it, departs (README, "Scenario
+/// results"): `(name, networks on departs, networks off departs)`.
+const DEPART_WITH_F16_ACTUATORS: [(&str, bool, bool); 3] = [
+    ("case1_f16_act", true, false),
+    ("sensor_noise_f16_act", true, false),
+    ("delay_50ms_f16_act", true, true),
+];
+
 /// high_alpha_40_hold is left out: with the throttle at trim the held 40 deg pull takes
 /// the aircraft to a vertical climb and bleeds its speed below the envelope (README, "High
-/// alpha"). Its own test below pins that behaviour, and the full-throttle variant.
+/// alpha"). Its own test below pins that behaviour, and the full-throttle variant. So are
+/// the F-16-actuator scenarios in which the law departs: there the departure is caught,
+/// named and ends the run with every command within limits.
 #[test]
 fn every_scenario_flies_to_the_end_with_commands_within_limits() {
     for (name, _) in scenario::BUILTIN
@@ -140,14 +151,24 @@ fn every_scenario_flies_to_the_end_with_commands_within_limits() {
         .filter(|(n, _)| *n != "high_alpha_40_hold")
     {
         let s = scenario::builtin(name).unwrap();
+        let departs = DEPART_WITH_F16_ACTUATORS.iter().find(|d| d.0 == *name);
         for nn in [NnMode::On, NnMode::Off] {
             let (out, commands) = run(&with_nn(s.clone(), nn));
-            assert!(out.diverged.is_none(), "{name} {nn:?}: {:?}", out.diverged);
-            assert_eq!(out.flight.frames, s.frames(), "{name}");
             assert!(
                 commands.iter().all(within_limits),
                 "{name} {nn:?}: command out of limits"
             );
+            let expected = departs.is_some_and(|d| if nn == NnMode::On { d.1 } else { d.2 });
+            if expected {
+                let (t, reason) = out.diverged.expect("a departure");
+                assert!(
+                    t > 0.0 && reason.contains("outside"),
+                    "{name} {nn:?}: {reason}"
+                );
+                continue;
+            }
+            assert!(out.diverged.is_none(), "{name} {nn:?}: {:?}", out.diverged);
+            assert_eq!(out.flight.frames, s.frames(), "{name}");
             assert_eq!(commands.len() as u64, s.frames() / s.decimation());
         }
     }

@@ -137,6 +137,26 @@ fn weights_saved_by_one_run_load_into_another_and_wrong_ones_are_refused() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(w.is_file());
+    // With the baseline beside it, the networks-on run's weights are saved, not the
+    // baseline's zeros: the file is the same.
+    let wb = t.0.join("wb.json");
+    let o = hil(&[
+        "sim",
+        "--scenario",
+        "case1",
+        "--no-record",
+        "--compare-baseline",
+        "--save-weights",
+        wb.to_str().unwrap(),
+        "--out",
+        &out("learn-b"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(&wb).unwrap(),
+        std::fs::read(&w).unwrap(),
+        "--compare-baseline saved other weights"
+    );
     // Frozen on what case1 learned: the weights are applied and never move.
     let o = hil(&[
         "sim",

@@ -20,6 +20,12 @@ pub use ports::{Delivery, Endpoint, Pub, Sub, Topic, Wakeup, qos};
 pub use run::{RunDomain, RunLock, Site, StaleReport, remove_stale_runs, stale_runs};
 pub use samples::*;
 
+/// The iceoryx2 release this build links, as iceoryx2 itself checks it between processes
+/// ("0.10.0"): a run's processes must agree on it, and `hil --version` shows it.
+pub fn iceoryx2_version() -> String {
+    iceoryx2_bb_elementary::package_version::PackageVersion::get().to_string()
+}
+
 /// A transport failure: which operation, on what, and iceoryx2's own error (its `Debug`
 /// form: iceoryx2's errors are many types, one per operation, and a peer can only act on
 /// the operation and the name).

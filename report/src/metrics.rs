@@ -41,6 +41,18 @@ pub struct SurfaceUse {
     pub saturated_fraction: f64,
     /// RMS rate of the command between controller steps [deg/s]: the chatter figure.
     pub rms_rate_deg_s: f64,
+    /// Fraction of base frames in which the surface moved at its rate limit (null: no
+    /// rate limit in force: ideal actuators, or none configured).
+    #[serde(default)]
+    pub rate_limited_fraction: Option<f64>,
+    /// `rms_rate_deg_s` over the surface's rate limit: the scenario's, or the F-16's (60 /
+    /// 80 / 120 deg/s) where it has none in force, so an ideal run says how far its
+    /// commands are from what an F-16 can follow. Above 1: asks for more than it can give.
+    #[serde(default)]
+    pub rms_rate_over_limit: f64,
+    /// The dominant oscillation of the position ([`crate::oscillation`]).
+    #[serde(default)]
+    pub oscillation: crate::oscillation::Oscillation,
 }
 
 /// Use of the three surfaces.
@@ -92,6 +104,9 @@ pub struct Ame {
 pub struct NnFigures {
     /// Whether the networks were on.
     pub enabled: bool,
+    /// How they ran: on, off, frozen, or the one-unit bias (absent in older files: on).
+    #[serde(default)]
+    pub mode: scenario::NnMode,
     /// Largest |W1|_F over the run.
     pub w1_norm_max: f64,
     /// Largest |V1|_F.
@@ -128,6 +143,12 @@ pub struct NetworkFigures {
     /// the true rates) and `o` the network's output. 1: all of it; 0: no better than the
     /// mean; negative: worse. None when the networks did not run.
     pub residual_r2: Option<f64>,
+    /// Skill against the null predictor "this step's error is the last step's":
+    /// `1 - sum |D - o|^2 / sum |D(k) - D(k-1)|^2`. Above 0 only when the network predicts
+    /// the error better than repeating the last one (`residual_r2` has no such baseline:
+    /// a slowly varying error gives a high R^2 to any predictor that lags it by a step).
+    #[serde(default)]
+    pub residual_skill: Option<f64>,
 }
 
 /// The flight part of `summary.json`.
@@ -265,6 +286,7 @@ pub struct FlightMetrics {
     dt_s: f64,
     period_s: f64,
     nn_enabled: bool,
+    nn_mode: scenario::NnMode,
     digest: TrajectoryDigest,
     frames: u64,
     pre: [Rms; 3],
@@ -275,6 +297,14 @@ pub struct FlightMetrics {
     saturated: [u64; 3],
     rate_rms: [Rms; 3],
     last_cmd: Option<[f64; 3]>,
+    /// The positions of the frame before, for the surfaces' rates.
+    last_pos: Option<[f64; 3]>,
+    /// Rate limits in force [deg/s] (dynamics on and a limit set), and the one each
+    /// command rate is compared with.
+    rate_limit: [Option<f64>; 3],
+    reference_rate_limit: [f64; 3],
+    rate_limited: [u64; 3],
+    oscillation: [crate::oscillation::Detector; 3],
     norm_max: [f64; 4],
     norm_last: [f64; 4],
     held: u64,
@@ -286,6 +316,8 @@ pub struct FlightMetrics {
     /// The previous controller step's output, for the residual of the next.
     prev: Option<frame::ControlOutput>,
     r2: [R2; 2],
+    /// Per network: its squared errors, the last-step predictor's, and the last target.
+    skill: [(f64, f64, Option<[f64; 3]>); 2],
     sd_units_sum: [f64; 2],
     last_instruments: Option<frame::ControlOutput>,
 }
@@ -319,6 +351,14 @@ impl R2 {
     }
 }
 
+/// The rate limit of each surface that the actuators apply [deg/s]: none with ideal
+/// actuators, or where none is configured.
+fn rate_limits_in_force(s: &Scenario) -> [Option<f64>; 3] {
+    let a = &s.actuator;
+    a.surfaces()
+        .map(|d| d.rate_limit_deg_s.filter(|_| a.dynamics))
+}
+
 impl FlightMetrics {
     /// Metrics for a run of `scenario`; `throttle` is the trim throttle the controller holds.
     pub fn new(scenario: &Scenario, throttle: f64) -> Self {
@@ -328,6 +368,7 @@ impl FlightMetrics {
             dt_s: scenario.base_period_s(),
             period_s: scenario.rates.controller_period_s,
             nn_enabled: scenario.controller.nn != scenario::NnMode::Off,
+            nn_mode: scenario.controller.nn,
             digest: TrajectoryDigest::new(),
             frames: 0,
             pre: Default::default(),
@@ -338,6 +379,20 @@ impl FlightMetrics {
             saturated: [0; 3],
             rate_rms: Default::default(),
             last_cmd: None,
+            last_pos: None,
+            rate_limit: rate_limits_in_force(scenario),
+            reference_rate_limit: {
+                let f16 = scenario::ActuatorPreset::F16.surfaces();
+                let own = rate_limits_in_force(scenario);
+                [0, 1, 2].map(|i| own[i].or(f16[i].rate_limit_deg_s).unwrap_or(f64::INFINITY))
+            },
+            rate_limited: [0; 3],
+            oscillation: std::array::from_fn(|_| {
+                crate::oscillation::Detector::new(
+                    scenario.base_period_s(),
+                    scenario.decimation() as usize,
+                )
+            }),
             norm_max: [0.0; 4],
             norm_last: [0.0; 4],
             held: 0,
@@ -350,6 +405,7 @@ impl FlightMetrics {
             slot: scenario.pipeline.controller,
             prev: None,
             r2: [R2::default(); 2],
+            skill: [(0.0, 0.0, None); 2],
             sd_units_sum: [0.0; 2],
             last_instruments: None,
         }
@@ -374,7 +430,14 @@ impl FlightMetrics {
             if pos[i] <= lo + 1e-9 || pos[i] >= hi - 1e-9 {
                 self.saturated[i] += 1;
             }
+            if let (Some(last), Some(limit)) = (self.last_pos, self.rate_limit[i])
+                && ((pos[i] - last[i]) / self.dt_s).abs() >= limit * (1.0 - 1e-6)
+            {
+                self.rate_limited[i] += 1;
+            }
+            self.oscillation[i].push(pos[i]);
         }
+        self.last_pos = Some(pos);
         let Some(c) = &r.controller else { return };
         let x1 = [
             r.state[idx::ALPHA_RAD],
@@ -434,6 +497,17 @@ impl FlightMetrics {
             let d2 = [0, 1, 2].map(|i| x2[i] - c.virtual_rates_rad_s[i] - p.nominal2[i]);
             let o2 = [0, 1, 2].map(|i| p.prediction2[i] - p.nominal2[i]);
             self.r2[1].add(d2, o2);
+            for (k, (d, o)) in [(d1, o1), (d2, o2)].into_iter().enumerate() {
+                let sk = &mut self.skill[k];
+                if let Some(last) = sk.2 {
+                    sk.0 += (0..3).map(|i| (d[i] - o[i]).powi(2)).sum::<f64>();
+                    sk.1 += (0..3).map(|i| (d[i] - last[i]).powi(2)).sum::<f64>();
+                }
+                sk.2 = Some(d);
+            }
+        } else {
+            // A held step breaks the chain of targets the last-step predictor repeats.
+            self.skill.iter_mut().for_each(|s| s.2 = None);
         }
         for i in 0..2 {
             self.sd_units_sum[i] += c.hidden_sd_units[i];
@@ -452,6 +526,10 @@ impl FlightMetrics {
             w_change_rel: c.weight_change[2 * i],
             v_change_rel: c.weight_change[2 * i + 1],
             residual_r2: self.r2[i].get(),
+            residual_skill: {
+                let (net, last, _) = self.skill[i];
+                (last > 0.0).then(|| 1.0 - net / last)
+            },
         }
     }
 
@@ -468,6 +546,10 @@ impl FlightMetrics {
             rms_deg: self.pos_rms[i].get().unwrap_or(0.0),
             saturated_fraction: self.saturated[i] as f64 / n,
             rms_rate_deg_s: self.rate_rms[i].get().unwrap_or(0.0),
+            rate_limited_fraction: self.rate_limit[i].map(|_| self.rate_limited[i] as f64 / n),
+            rms_rate_over_limit: self.rate_rms[i].get().unwrap_or(0.0)
+                / self.reference_rate_limit[i],
+            oscillation: self.oscillation[i].finish(),
         };
         let running = self.ame.percent();
         let (nn1, nn2) = (self.network_figures(0), self.network_figures(1));
@@ -500,6 +582,7 @@ impl FlightMetrics {
             },
             nn: NnFigures {
                 enabled: self.nn_enabled,
+                mode: self.nn_mode,
                 w1_norm_max: self.norm_max[0],
                 v1_norm_max: self.norm_max[1],
                 w2_norm_max: self.norm_max[2],

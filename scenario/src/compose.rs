@@ -234,6 +234,53 @@ pub(crate) fn resolved_text(
     Ok((merged, chain))
 }
 
+/// Whether a scenario table names an actuator preset (it is then read through
+/// [`finish`], which expands it).
+pub(crate) fn has_preset(table: &toml::Table) -> bool {
+    table
+        .get("actuator")
+        .and_then(toml::Value::as_table)
+        .is_some_and(|a| a.contains_key("preset"))
+}
+
+/// Fill in what `actuator.preset` names wherever the table leaves it unset: `dynamics`
+/// (on), and each key of each surface (a surface's own keys win, one by one).
+fn expand_preset(table: &mut toml::Table) -> Result<(), String> {
+    let Some(toml::Value::Table(act)) = table.get_mut("actuator") else {
+        return Ok(());
+    };
+    let Some(value) = act.get("preset") else {
+        return Ok(());
+    };
+    let allowed = || {
+        crate::ActuatorPreset::ALL
+            .map(|p| format!("\"{}\"", p.name()))
+            .join(", ")
+    };
+    let preset: crate::ActuatorPreset = value
+        .clone()
+        .try_into()
+        .map_err(|_| format!("unknown preset {value}: allowed {}", allowed()))?;
+    act.entry("dynamics").or_insert(toml::Value::Boolean(true));
+    for (name, d) in ["elevator", "aileron", "rudder"]
+        .into_iter()
+        .zip(preset.surfaces())
+    {
+        let mut filled = toml::Table::try_from(d).map_err(|e| e.to_string())?;
+        match act.remove(name) {
+            Some(toml::Value::Table(own)) => merge(&mut filled, own),
+            // Not a table: left for the deserialisation to name the field and type.
+            Some(other) => {
+                act.insert(name.to_string(), other);
+                continue;
+            }
+            None => {}
+        }
+        act.insert(name.to_string(), toml::Value::Table(filled));
+    }
+    Ok(())
+}
+
 /// Tables merge key by key, recursively; anything else (numbers, arrays such as `damage`
 /// or a manoeuvre channel) is replaced whole.
 fn merge(into: &mut toml::Table, from: toml::Table) {
@@ -320,6 +367,12 @@ pub(crate) fn finish(
             message,
         })?;
     }
+    expand_preset(&mut table).map_err(|message| ScenarioError::Parse {
+        file: file.clone(),
+        path: "actuator.preset".into(),
+        line: None,
+        message,
+    })?;
     let scenario: Scenario =
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             ScenarioError::Parse {

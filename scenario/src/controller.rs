@@ -267,6 +267,36 @@ pub enum NnMode {
     /// The networks are applied with fixed weights (the initial draw, or `load_weights`)
     /// and never updated.
     Frozen,
+    /// The null model the networks are measured against: each network replaced by one
+    /// adaptive bias per output (one hidden unit with V = 0, so a constant 0.5, and W
+    /// learning with `offset_w` = 0.01: it corrects about the last step's prediction
+    /// error). Everything else as `controller.nn1` / `nn2` say.
+    Bias,
+}
+
+impl NnMode {
+    /// Its name in a scenario file and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            NnMode::On => "on",
+            NnMode::Off => "off",
+            NnMode::Frozen => "frozen",
+            NnMode::Bias => "bias",
+        }
+    }
+}
+
+impl NetworkSettings {
+    /// These settings as the one-unit adaptive bias of [`NnMode::Bias`].
+    pub fn as_bias(&self) -> Self {
+        Self {
+            neurons: 1,
+            init_v_range: 0.0,
+            init_w_range: 0.0,
+            offset_w: 0.01,
+            ..self.clone()
+        }
+    }
 }
 
 /// The controller of `controller.md`.

@@ -78,11 +78,11 @@ pub fn parse(text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
             "the file is empty; a scenario needs at least `name`, `duration_s`, [flight] and [manoeuvre]".into(),
         ));
     }
-    // A file that names a base is merged onto it first (line numbers are then the
-    // file's own only for TOML syntax errors).
+    // A file that names a base is merged onto it first, and an actuator preset is filled
+    // in (line numbers are then the file's own only for TOML syntax errors).
     if text
         .parse::<toml::Table>()
-        .is_ok_and(|t| t.contains_key("base"))
+        .is_ok_and(|t| t.contains_key("base") || compose::has_preset(&t))
     {
         let d = file.display().to_string();
         let (table, chain) = compose::resolved_text(text, file, &d, 0)?;
@@ -304,6 +304,26 @@ pub const BUILTIN: &[(&str, &str)] = &[
     (
         "new_manoeuvre",
         include_str!("../../scenarios/new_manoeuvre.toml"),
+    ),
+    (
+        "case1_act40",
+        include_str!("../../scenarios/case1_act40.toml"),
+    ),
+    (
+        "case1_f16_act",
+        include_str!("../../scenarios/case1_f16_act.toml"),
+    ),
+    (
+        "sensor_noise_f16_act",
+        include_str!("../../scenarios/sensor_noise_f16_act.toml"),
+    ),
+    (
+        "delay_50ms_f16_act",
+        include_str!("../../scenarios/delay_50ms_f16_act.toml"),
+    ),
+    (
+        "delay_50ms_f16_act_comp",
+        include_str!("../../scenarios/delay_50ms_f16_act_comp.toml"),
     ),
 ];
 

@@ -317,20 +317,39 @@ pub struct SensorSettings {
     pub quantization: Channels,
 }
 
-/// Second-order dynamics of one surface.
+/// The order of one surface's dynamics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActuatorOrder {
+    /// `wn^2 / (s^2 + 2 zeta wn s + wn^2)`: the seed's actuator (Sec. V.C).
+    #[default]
+    SecondOrder,
+    /// `wn / (s + wn)`, a first-order lag with its pole at `wn_rad_s` (`zeta` unused): the
+    /// F-16's actuators in Stevens & Lewis (20.2 rad/s).
+    FirstOrder,
+}
+
+/// The dynamics of one surface.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SurfaceDynamics {
-    /// Natural frequency [rad/s].
+    /// First or second order.
+    #[serde(default)]
+    pub kind: ActuatorOrder,
+    /// Natural frequency (second order) or pole (first order) [rad/s].
     #[serde(default = "default_act_wn")]
     pub wn_rad_s: f64,
-    /// Damping ratio.
+    /// Damping ratio (second order only).
     #[serde(default = "default_act_zeta")]
     pub zeta: f64,
     /// Rate limit [deg/s]; absent = none (the seed's linear second-order actuator).
     /// Typical F-16 values are 60 (elevator), 80 (aileron) and 120 (rudder) deg/s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rate_limit_deg_s: Option<f64>,
+    /// A gain on the command at the actuator's input (1: none): the loop gain a gain
+    /// margin is found by (`hil margins`).
+    #[serde(default = "unit_gain")]
+    pub input_gain: f64,
 }
 
 fn default_act_wn() -> f64 {
@@ -339,19 +358,66 @@ fn default_act_wn() -> f64 {
 fn default_act_zeta() -> f64 {
     0.7
 }
+fn unit_gain() -> f64 {
+    1.0
+}
 fn surface_dyn() -> SurfaceDynamics {
     SurfaceDynamics {
+        kind: ActuatorOrder::SecondOrder,
         wn_rad_s: default_act_wn(),
         zeta: default_act_zeta(),
         rate_limit_deg_s: None,
+        input_gain: unit_gain(),
     }
 }
 
-/// Actuators: transport delay, then second-order dynamics with limits.
+/// Named actuator sets (`actuator.preset`): at load they fill in every key of `dynamics`
+/// and of the three surfaces that the file, its bases and `--set` leave unset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActuatorPreset {
+    /// The F-16's own (Stevens & Lewis): first-order lags at 20.2 rad/s, rate limits 60 /
+    /// 80 / 120 deg/s (elevator / aileron / rudder), the position limits of the model.
+    F16,
+    /// The seed's (Sec. V.C): second order, 40 rad/s, zeta 0.7, no rate limit.
+    Seed,
+}
+
+impl ActuatorPreset {
+    /// Its name in a scenario file.
+    pub fn name(self) -> &'static str {
+        match self {
+            ActuatorPreset::F16 => "f16",
+            ActuatorPreset::Seed => "seed",
+        }
+    }
+
+    /// Every preset, for messages.
+    pub const ALL: [ActuatorPreset; 2] = [ActuatorPreset::F16, ActuatorPreset::Seed];
+
+    /// Its surfaces: elevator, aileron, rudder.
+    pub fn surfaces(self) -> [SurfaceDynamics; 3] {
+        match self {
+            ActuatorPreset::F16 => [60.0, 80.0, 120.0].map(|rate| SurfaceDynamics {
+                kind: ActuatorOrder::FirstOrder,
+                wn_rad_s: 20.2,
+                rate_limit_deg_s: Some(rate),
+                ..surface_dyn()
+            }),
+            ActuatorPreset::Seed => [surface_dyn(); 3],
+        }
+    }
+}
+
+/// Actuators: transport delay, then first- or second-order dynamics with limits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorSettings {
-    /// Second-order dynamics on (false: surfaces follow the delayed command at once).
+    /// The named set the surfaces came from, if any (already applied: what it filled in
+    /// is in the fields below).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<ActuatorPreset>,
+    /// Dynamics on (false: surfaces follow the delayed, limited command at once: ideal).
     #[serde(default)]
     pub dynamics: bool,
     /// Transport delay [s], a whole number of base frames, applied to every surface.
@@ -368,9 +434,17 @@ pub struct ActuatorSettings {
     pub rudder: SurfaceDynamics,
 }
 
+impl ActuatorSettings {
+    /// The three surfaces: elevator, aileron, rudder.
+    pub fn surfaces(&self) -> [&SurfaceDynamics; 3] {
+        [&self.elevator, &self.aileron, &self.rudder]
+    }
+}
+
 impl Default for ActuatorSettings {
     fn default() -> Self {
         Self {
+            preset: None,
             dynamics: false,
             delay_s: 0.0,
             elevator: surface_dyn(),

@@ -402,3 +402,59 @@ fn a_file_with_a_base_states_only_what_differs() {
     assert!(e.contains("base") && e.contains("cycle"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// An actuator preset fills in what the file leaves unset, key by key; a surface's own keys
+/// win; the realistic built-ins are what their names say; an unknown preset is named with
+/// the allowed ones.
+#[test]
+fn actuator_presets_fill_in_what_is_unset() {
+    let f16 = builtin("case1_f16_act").unwrap();
+    assert_eq!(f16.actuator.preset, Some(ActuatorPreset::F16));
+    assert!(f16.actuator.dynamics);
+    let rates: Vec<Option<f64>> = f16
+        .actuator
+        .surfaces()
+        .iter()
+        .map(|d| d.rate_limit_deg_s)
+        .collect();
+    assert_eq!(rates, [Some(60.0), Some(80.0), Some(120.0)]);
+    for d in f16.actuator.surfaces() {
+        assert_eq!((d.kind, d.wn_rad_s), (ActuatorOrder::FirstOrder, 20.2));
+    }
+    // Everything else is case1's.
+    let case1 = builtin("case1").unwrap();
+    assert_eq!(
+        (&f16.manoeuvre, &f16.damage, &f16.model_error),
+        (&case1.manoeuvre, &case1.damage, &case1.model_error)
+    );
+    let seed = builtin("case1_act40").unwrap();
+    assert!(seed.actuator.dynamics);
+    assert_eq!(seed.actuator.elevator, case1.actuator.elevator);
+    assert_eq!(seed.actuator.rudder.rate_limit_deg_s, None);
+    let delay = builtin("delay_50ms_f16_act_comp").unwrap();
+    assert_eq!(delay.actuator.delay_s, 0.05);
+    assert_eq!(delay.actuator.aileron.rate_limit_deg_s, Some(80.0));
+    assert!(delay.controller.delay_compensation.enabled);
+    // A surface's own key beats the preset's; the rest of that surface is the preset's.
+    let s = p(&format!(
+        "{MINIMAL}[actuator]\npreset = \"f16\"\nrudder = {{ rate_limit_deg_s = 100.0 }}\ndynamics = false\n"
+    ))
+    .unwrap();
+    assert_eq!(s.actuator.rudder.rate_limit_deg_s, Some(100.0));
+    assert_eq!(s.actuator.rudder.kind, ActuatorOrder::FirstOrder);
+    assert!(!s.actuator.dynamics, "the file's dynamics = false stands");
+    // On the command line too.
+    let s = resolve(
+        &Source::Builtin("case1".into()),
+        &set(&["actuator.preset=f16"]),
+    )
+    .unwrap();
+    assert_eq!(s.actuator, f16.actuator);
+    let e = p(&format!("{MINIMAL}[actuator]\npreset = \"f15\"\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("actuator.preset") && e.contains("\"f16\", \"seed\""),
+        "{e}"
+    );
+}

@@ -339,6 +339,11 @@ impl Scenario {
             let p = format!("actuator.{n}");
             num(&format!("{p}.wn_rad_s"), d.wn_rad_s, left_open(0.0, 2000.0))?;
             num(&format!("{p}.zeta"), d.zeta, left_open(0.0, 10.0))?;
+            num(
+                &format!("{p}.input_gain"),
+                d.input_gain,
+                left_open(0.0, 100.0),
+            )?;
             if let Some(r) = d.rate_limit_deg_s {
                 num(
                     &format!("{p}.rate_limit_deg_s"),

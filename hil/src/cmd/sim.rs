@@ -43,42 +43,46 @@ fn summary_of(s: &Scenario, outcome: &SimOutcome) -> SimSummary {
         flight: f.into(),
         baseline: None,
         improvement: None,
+        bias: None,
         recording: None,
         machine: Some(crate::doctor::MachineFacts::gather()),
     }
 }
 
-/// The same scenario with the networks off, for `--compare-baseline`. `DIR/baseline` is
-/// a run directory of its own (config, summary, trajectory), so `hil plot` can overlay it.
-fn baseline(
-    s: &Scenario,
-    dir: &Path,
-    nn: &SimOutcome,
-) -> Result<(Baseline, Improvement), CliError> {
+/// The same scenario with the networks in `mode` (off, or the null model), for
+/// `--compare-baseline`. `DIR/<name>` is a run directory of its own (config, summary,
+/// trajectory), so `hil plot` can overlay it.
+fn baseline(s: &Scenario, dir: &Path, mode: NnMode, name: &str) -> Result<Baseline, CliError> {
     let mut b = s.clone();
-    b.controller.nn = NnMode::Off;
-    let bdir = dir.join("baseline");
+    b.controller.nn = mode;
+    // The networks-on run saves its weights; a baseline has none worth saving (it would
+    // overwrite them).
+    b.controller.save_weights = None;
+    let bdir = dir.join(name);
     prepare_out_dir(&bdir)?;
     write_config(&b, &bdir)?;
     let bo = run_one(&b, &bdir, None)?;
     write_json(&bdir.join("summary.json"), &summary_of(&b, &bo))?;
-    let ratio = |base: Option<f64>, nn: Option<f64>| match (base, nn) {
-        (Some(b), Some(n)) if n > 0.0 => Some(b / n),
-        _ => None,
-    };
-    let (bt, t) = (&bo.flight.tracking, &nn.flight.tracking);
-    let imp = Improvement {
-        alpha: ratio(bt.alpha.rms_post_deg, t.alpha.rms_post_deg),
-        beta: ratio(bt.beta.rms_post_deg, t.beta.rms_post_deg),
-        phi: ratio(bt.phi.rms_post_deg, t.phi.rms_post_deg),
-    };
-    let base = Baseline {
+    Ok(Baseline {
         tracking: bo.flight.tracking,
         surfaces: bo.flight.surfaces,
         trajectory_digest: bo.flight.trajectory_digest.clone(),
         diverged: bo.diverged.is_some(),
+    })
+}
+
+/// Baseline RMS after the damage over the run's, per channel.
+fn improvement(base: &Baseline, nn: &SimOutcome) -> Improvement {
+    let ratio = |base: Option<f64>, nn: Option<f64>| match (base, nn) {
+        (Some(b), Some(n)) if n > 0.0 => Some(b / n),
+        _ => None,
     };
-    Ok((base, imp))
+    let (bt, t) = (&base.tracking, &nn.flight.tracking);
+    Improvement {
+        alpha: ratio(bt.alpha.rms_post_deg, t.alpha.rms_post_deg),
+        beta: ratio(bt.beta.rms_post_deg, t.beta.rms_post_deg),
+        phi: ratio(bt.phi.rms_post_deg, t.phi.rms_post_deg),
+    }
 }
 
 /// `hil sim`.
@@ -103,17 +107,26 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
     }
     let compared = a
         .compare_baseline
-        .then(|| baseline(&s, &dir, &outcome))
+        .then(|| -> Result<_, CliError> {
+            let off = baseline(&s, &dir, NnMode::Off, "baseline")?;
+            let bias = baseline(&s, &dir, NnMode::Bias, "bias")?;
+            let imp = improvement(&off, &outcome);
+            Ok((off, imp, bias))
+        })
         .transpose();
     let own = summary_of(&s, &outcome);
     let (recorded, recording_failed) = match feed.map(|f| f.finish(&outcome, &dir)) {
         Some((r, failed)) => (Some(r), failed),
         None => (None, None),
     };
-    let (baseline, improvement) = compared?.unzip();
+    let (baseline, improvement, bias) = match compared? {
+        Some((b, i, bias)) => (Some(b), Some(i), Some(bias)),
+        None => (None, None, None),
+    };
     let summary = SimSummary {
         baseline,
         improvement,
+        bias,
         recording: recorded,
         ..own
     };
@@ -123,11 +136,11 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
         runtime::complain!("error: output: {e}");
     }
     if a.plot {
-        let compare: Vec<_> = a
-            .compare_baseline
-            .then(|| dir.join("baseline"))
-            .into_iter()
-            .collect();
+        let compare: Vec<_> = if a.compare_baseline {
+            vec![dir.join("baseline"), dir.join("bias")]
+        } else {
+            Vec::new()
+        };
         crate::cmd::plot::draw(&dir, &compare, None, crate::args::PlotFormat::Both)?;
     }
     Ok(if summary.diverged || recording_failed.is_some() {

@@ -83,11 +83,7 @@ fn controller_name(r: &RunData) -> String {
     if let Some(n) = &c.name {
         return n.clone();
     }
-    let nn = match r.scenario.controller.nn {
-        scenario::NnMode::On => "on",
-        scenario::NnMode::Off => "off",
-        scenario::NnMode::Frozen => "frozen",
-    };
+    let nn = r.scenario.controller.nn.name();
     match c.kind {
         scenario::ControllerSlot::Builtin => format!("Shin & Kim, networks {nn}"),
         scenario::ControllerSlot::External => "external controller".into(),
@@ -159,10 +155,28 @@ pub fn surfaces(runs: &[RunData]) -> Figure {
     );
     f.v_marks = damage_marks(main);
     let limits = f16_model::CONTROL_LIMITS.range;
+    let use_of = {
+        let s = &main.summary.flight().surfaces;
+        [s.elevator, s.aileron, s.rudder]
+    };
     for (k, name) in ["elevator", "aileron", "rudder"].iter().enumerate() {
         let (lo, hi) = limits[k + 1];
+        // The main run's instruments in the title (README, "Instruments").
+        let u = use_of[k];
+        let o = u.oscillation;
+        let rate = u
+            .rate_limited_fraction
+            .map(|f| format!("at its rate limit {:.0} % of the time, ", 100.0 * f))
+            .unwrap_or_default();
+        let title = format!(
+            "{name}: {rate}command rate {:.1}x the rate limit, oscillation {:.1} deg at {:.1} Hz{}",
+            u.rms_rate_over_limit,
+            o.amplitude_deg,
+            o.frequency_hz,
+            if o.limit_cycle { " (LIMIT CYCLE)" } else { "" }
+        );
         let mut p = Panel {
-            title: name.to_string(),
+            title,
             y_label: format!("{name} [deg]"),
             h_lines: vec![
                 HLine {
