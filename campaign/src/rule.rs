@@ -6,7 +6,7 @@
 use sim::SimOutcome;
 
 /// Every metric a campaign row can keep.
-pub const METRICS: [&str; 24] = [
+pub const METRICS: [&str; 39] = [
     "alpha.rms_pre_deg",
     "alpha.rms_post_deg",
     "alpha.max_deg",
@@ -20,14 +20,29 @@ pub const METRICS: [&str; 24] = [
     "elevator.rms_deg",
     "elevator.saturated_fraction",
     "elevator.rms_rate_deg_s",
+    "elevator.rate_limited_fraction",
+    "elevator.rms_rate_over_limit",
+    "elevator.oscillation.amplitude_deg",
+    "elevator.oscillation.frequency_hz",
+    "elevator.oscillation.limit_cycle",
     "aileron.max_abs_deg",
     "aileron.rms_deg",
     "aileron.saturated_fraction",
     "aileron.rms_rate_deg_s",
+    "aileron.rate_limited_fraction",
+    "aileron.rms_rate_over_limit",
+    "aileron.oscillation.amplitude_deg",
+    "aileron.oscillation.frequency_hz",
+    "aileron.oscillation.limit_cycle",
     "rudder.max_abs_deg",
     "rudder.rms_deg",
     "rudder.saturated_fraction",
     "rudder.rms_rate_deg_s",
+    "rudder.rate_limited_fraction",
+    "rudder.rms_rate_over_limit",
+    "rudder.oscillation.amplitude_deg",
+    "rudder.oscillation.frequency_hz",
+    "rudder.oscillation.limit_cycle",
     "diverged",
     "diverged_at_s",
     "controller.held_steps",
@@ -68,6 +83,11 @@ pub fn metric(o: &SimOutcome, name: &str) -> Option<f64> {
             "rms_deg" => Some(s.rms_deg),
             "saturated_fraction" => Some(s.saturated_fraction),
             "rms_rate_deg_s" => Some(s.rms_rate_deg_s),
+            "rate_limited_fraction" => s.rate_limited_fraction,
+            "rms_rate_over_limit" => Some(s.rms_rate_over_limit),
+            "oscillation.amplitude_deg" => Some(s.oscillation.amplitude_deg),
+            "oscillation.frequency_hz" => Some(s.oscillation.frequency_hz),
+            "oscillation.limit_cycle" => Some(if s.oscillation.limit_cycle { 1.0 } else { 0.0 }),
             _ => None,
         };
     }
