@@ -120,6 +120,8 @@ pub struct Actuator {
     surfaces: Option<[Surface; 3]>,
     /// Each surface's input gain (`actuator.<surface>.input_gain`), for ideal surfaces.
     gains: [f64; 3],
+    /// Each surface's own delay line after the common one (`extra_delay_s`), and its head.
+    extra: [(Vec<f64>, usize); 3],
 }
 
 impl Actuator {
@@ -140,6 +142,19 @@ impl Actuator {
             head: 0,
             surfaces,
             gains: a.surfaces().map(|d| d.input_gain),
+            extra: {
+                let trim = [
+                    initial.elevator_deg,
+                    initial.aileron_deg,
+                    initial.rudder_deg,
+                ];
+                let dt = scenario.base_period_s();
+                let s = a.surfaces();
+                std::array::from_fn(|i| {
+                    let frames = (s[i].extra_delay_s / dt).round() as usize;
+                    (vec![trim[i]; frames], 0)
+                })
+            },
         }
     }
 
@@ -151,13 +166,24 @@ impl Actuator {
     /// One base frame: returns the positions for this frame and advances the dynamics with
     /// the command that leaves the delay line now.
     pub fn step(&mut self, command: &Control) -> Control {
-        let delayed = if self.line.is_empty() {
+        let mut delayed = if self.line.is_empty() {
             *command
         } else {
             let out = std::mem::replace(&mut self.line[self.head], *command);
             self.head = (self.head + 1) % self.line.len();
             out
         };
+        let surfaces = [
+            &mut delayed.elevator_deg,
+            &mut delayed.aileron_deg,
+            &mut delayed.rudder_deg,
+        ];
+        for ((line, head), v) in self.extra.iter_mut().zip(surfaces) {
+            if !line.is_empty() {
+                *v = std::mem::replace(&mut line[*head], *v);
+                *head = (*head + 1) % line.len();
+            }
+        }
         let l = CONTROL_LIMITS.range;
         let throttle = delayed.throttle.clamp(l[0].0, l[0].1);
         match &mut self.surfaces {
@@ -320,6 +346,21 @@ mod tests {
         for o in &outs[5..] {
             assert_eq!(*o, cmd);
         }
+    }
+
+    /// A surface's own delay adds to the common one, for that surface only.
+    #[test]
+    fn a_surface_delay_delays_that_surface_alone() {
+        let mut s = scenario(0.002, false);
+        s.actuator.rudder.extra_delay_s = 0.003;
+        let trim = Control::from_array([0.5, -1.0, 0.0, 0.0]);
+        let mut a = Actuator::new(&s, &trim);
+        let cmd = Control::from_array([0.5, 3.0, 2.0, 1.0]);
+        let outs: Vec<Control> = (0..7).map(|_| a.step(&cmd)).collect();
+        let first = |f: fn(&Control) -> f64| outs.iter().position(|o| f(o) == f(&cmd));
+        assert_eq!(first(|c| c.elevator_deg), Some(2));
+        assert_eq!(first(|c| c.aileron_deg), Some(2));
+        assert_eq!(first(|c| c.rudder_deg), Some(5));
     }
 
     #[test]

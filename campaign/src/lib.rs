@@ -4,6 +4,7 @@
 //! `sim::simulate`, the reference `hil sim` runs.
 #![warn(missing_docs)]
 
+pub mod margins;
 mod plan;
 pub mod rule;
 mod spec;

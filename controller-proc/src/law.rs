@@ -532,7 +532,9 @@ impl frame::Stage for Controller {
 }
 
 /// The controller's copy of the actuators (delay compensation with `include_actuator`):
-/// the same second-order surfaces, stepped at the base rate through a controller period.
+/// the same surfaces (order, bandwidth, limits), stepped at the base rate through a
+/// controller period. Not their input gain: that is a perturbation the law does not know
+/// of (a gain margin is found with it).
 #[derive(Debug, Clone, Copy)]
 struct ActuatorModel {
     surfaces: [actuator_proc::Surface; 3],
@@ -545,11 +547,15 @@ impl ActuatorModel {
         let a = &s.actuator;
         let l = CONTROL_LIMITS.range;
         let dt = s.base_period_s();
+        let nominal = |d: &scenario::SurfaceDynamics| scenario::SurfaceDynamics {
+            input_gain: 1.0,
+            ..*d
+        };
         Self {
             surfaces: [
-                actuator_proc::Surface::new(&a.elevator, l[1], dt, trim.elevator_deg),
-                actuator_proc::Surface::new(&a.aileron, l[2], dt, trim.aileron_deg),
-                actuator_proc::Surface::new(&a.rudder, l[3], dt, trim.rudder_deg),
+                actuator_proc::Surface::new(&nominal(&a.elevator), l[1], dt, trim.elevator_deg),
+                actuator_proc::Surface::new(&nominal(&a.aileron), l[2], dt, trim.aileron_deg),
+                actuator_proc::Surface::new(&nominal(&a.rudder), l[3], dt, trim.rudder_deg),
             ],
             substeps: s.decimation(),
             dynamics: a.dynamics,

@@ -41,6 +41,39 @@ pub enum Command {
     /// Pre-flight: can this machine hold the base rate? Kernel, cores, rights, shared
     /// memory, tools, and a timer test with the plant's own loop and settings.
     Doctor(DoctorArgs),
+    /// Stability margins by simulation, one loop at a time: gain up and down on each
+    /// surface's command, and extra delay on it, bisected until the run departs.
+    Margins(MarginsArgs),
+}
+
+/// `hil margins`
+#[derive(Debug, Args)]
+pub struct MarginsArgs {
+    /// Scenario selection.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Override the scenario's `controller.nn`.
+    #[arg(long, value_enum)]
+    pub nn: Option<NnArg>,
+    /// What counts as departing: divergence alone, or divergence or a limit cycle.
+    #[arg(long, value_enum, default_value_t = CriterionArg::LimitCycle)]
+    pub criterion: CriterionArg,
+    /// One JSON object: `loops.<elevator|aileron|rudder|all>.{gain_margin_up_db,
+    /// gain_margin_down_db, delay_margin_ms, beyond, departures, runs}`.
+    #[arg(long)]
+    pub json: bool,
+    /// Worker threads (default: every core).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+}
+
+/// `hil margins --criterion`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CriterionArg {
+    /// The plant leaves its envelope.
+    Divergence,
+    /// The plant leaves its envelope, or a surface is in a limit cycle.
+    LimitCycle,
 }
 
 /// `hil doctor`
@@ -421,8 +454,8 @@ pub struct ControllerHostArgs {
 /// Which scenario to run.
 #[derive(Debug, Clone, Args)]
 pub struct ScenarioArgs {
-    /// A built-in scenario (case1, case2, case3, high_alpha_35, high_alpha_40, delay_50ms,
-    /// delay_100ms, sensor_noise, delay_50ms_comp, delay_100ms_comp). Default: case1.
+    /// A built-in scenario (scenarios/*.toml: case1, case1_act40, case1_f16_act,
+    /// sensor_noise, delay_50ms, ...; an unknown name lists them all). Default: case1.
     #[arg(long, value_name = "NAME", conflicts_with = "config")]
     pub scenario: Option<String>,
     /// A scenario file (see scenarios/reference.toml).
@@ -508,7 +541,8 @@ pub struct SimArgs {
     /// Output directory (default: out/<scenario>/sim).
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,
-    /// Also run with the networks off and report both.
+    /// Also run with the networks off and with the null model (each network one adaptive
+    /// bias), and report all three.
     #[arg(long)]
     pub compare_baseline: bool,
     /// Draw the figures into DIR/figures at the end (as `hil plot DIR`; with

@@ -23,6 +23,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Plot(a) => cmd::plot::plot(&a),
         Command::Sweep(a) => cmd::sweep::sweep(&a),
         Command::Doctor(a) => cmd::doctor::doctor(&a),
+        Command::Margins(a) => cmd::margins::margins(&a),
     };
     match result {
         Ok(code) => code,

@@ -248,3 +248,32 @@ fn sim_rejects_bad_input_with_exit_code_2() {
         assert!(!err.contains("panicked"));
     }
 }
+
+/// `hil margins`: a JSON object per loop with the documented fields; a scenario whose
+/// unperturbed run departs exits 1 and says why; a bad scenario is bad input.
+#[test]
+fn margins_name_every_loop_and_refuse_a_departing_run() {
+    let o = hil(&["margins", "--scenario", "case1", "--nn", "off", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for lp in ["elevator", "aileron", "rudder", "all"] {
+        let l = &v["loops"][lp];
+        for f in [
+            "gain_margin_up_db",
+            "gain_margin_down_db",
+            "delay_margin_ms",
+        ] {
+            assert!(l[f].is_f64(), "{lp}.{f}: {l}");
+        }
+        assert!(l["delay_margin_ms"].as_f64().unwrap() > 0.0, "{lp}: {l}");
+    }
+    let o = hil(&["margins", "--scenario", "case1_act40"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(
+        out.contains("unperturbed run departs (limit cycle"),
+        "{out}"
+    );
+    let o = hil(&["margins", "--scenario", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -4,12 +4,12 @@
 //! of the decimation to 100 Hz at T = 10 ms), then cut into windows of [`WINDOW_S`]
 //! starting every [`HOP_S`]. Each window is detrended (least-squares line) and weighted by
 //! a Hann window, and its spectrum is evaluated between [`F_MIN_HZ`] and the Nyquist
-//! frequency (or [`F_MAX_HZ`]); its largest local maximum (a peak between lower
-//! neighbours: a step left in a window leaks into the band as a spectrum falling from its
-//! first bin, which has none) gives that window's frequency and amplitude (the amplitude of
+//! frequency (or [`F_MAX_HZ`]); its largest local maximum (a peak above both neighbours,
+//! the bin below the band included) gives that window's frequency and amplitude (the amplitude of
 //! the sine that would give the peak). The run's oscillation is the window with the
-//! largest amplitude; it is a limit cycle when [`LIMIT_CYCLE_WINDOWS`] windows in
-//! a row have an amplitude of at least [`LIMIT_CYCLE_DEG`] near the same frequency.
+//! largest amplitude; it is a limit cycle when windows in a row have an amplitude of at
+//! least [`LIMIT_CYCLE_DEG`] near the same frequency, at least [`LIMIT_CYCLE_WINDOWS`] of
+//! them and their starts spanning [`LIMIT_CYCLE_CYCLES`] periods.
 //!
 //! Measured on the shipped scenarios (`hil sim`): case1 with ideal actuators has no limit
 //! cycle (its largest peak, the aileron's 6.4 deg at 2.5 Hz, is the roll manoeuvre's
@@ -24,15 +24,25 @@ pub const WINDOW_S: f64 = 2.0;
 pub const HOP_S: f64 = 0.5;
 /// The band looked at starts here [Hz]: slower motion is the manoeuvre.
 pub const F_MIN_HZ: f64 = 1.0;
-/// The band ends here [Hz] (or at the Nyquist frequency of the decimated position).
-pub const F_MAX_HZ: f64 = 25.0;
+/// The band ends here [Hz], or at the Nyquist frequency of the decimated position (50 Hz
+/// at T = 10 ms) where that is lower.
+pub const F_MAX_HZ: f64 = 50.0;
 /// A limit cycle has at least this amplitude [deg]...
 pub const LIMIT_CYCLE_DEG: f64 = 2.0;
-/// ...in at least this many consecutive windows (their starts span 2 s: a transient, such
-/// as a manoeuvre's pulse, is inside at most four)...
+/// ...in at least this many consecutive windows (their starts span 2 s: a short
+/// transient, such as a manoeuvre's pulse, is inside at most four)...
 pub const LIMIT_CYCLE_WINDOWS: usize = 5;
+/// ...and for at least this many of its periods (window starts span them: a slow pulse
+/// of a second or more is in more than five windows, a slow limit cycle in many)...
+pub const LIMIT_CYCLE_CYCLES: f64 = 4.0;
 /// ...within this many frequency bins of each other.
 const SAME_FREQUENCY_BINS: usize = 2;
+
+/// Consecutive windows a limit cycle at `f_hz` needs.
+fn windows_needed(f_hz: f64) -> usize {
+    let periods = (LIMIT_CYCLE_CYCLES / (f_hz * HOP_S)).ceil() as usize + 1;
+    periods.max(LIMIT_CYCLE_WINDOWS)
+}
 
 /// The dominant oscillation of one surface's position.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -41,7 +51,7 @@ pub struct Oscillation {
     pub frequency_hz: f64,
     /// Its amplitude [deg]: of the sine that gives the window's spectral peak.
     pub amplitude_deg: f64,
-    /// Sustained above [`LIMIT_CYCLE_DEG`] for [`LIMIT_CYCLE_WINDOWS`] windows.
+    /// Sustained above [`LIMIT_CYCLE_DEG`] over enough windows and periods.
     pub limit_cycle: bool,
 }
 
@@ -64,11 +74,13 @@ pub struct Detector {
     hann: Vec<f64>,
     hann_sum: f64,
     bins: Vec<(f64, Vec<f64>, Vec<f64>)>,
-    /// The last window's amplitude per bin.
+    /// The last window's amplitude per bin, and the DFT index of the first.
     spectrum: Vec<f64>,
+    first_bin: usize,
     best: Oscillation,
-    /// The peak bin and amplitude of consecutive windows above the limit-cycle amplitude.
-    run: Vec<usize>,
+    /// The current run of consecutive windows above the limit-cycle amplitude near one
+    /// frequency: its last peak bin, its length, and its lowest frequency [Hz].
+    run: Option<(usize, usize, f64)>,
     limit_cycle: bool,
 }
 
@@ -86,9 +98,15 @@ impl Detector {
         let hann_sum = hann.iter().sum();
         let df = 1.0 / (window as f64 * ts);
         let nyquist = 0.5 / ts;
-        let bins: Vec<(f64, Vec<f64>, Vec<f64>)> = (1..window / 2)
+        // Up to the Nyquist bin: a discrete loop's period-2 chatter (the command flipping
+        // every controller step) sits there.
+        let first_bin = (1..=window / 2)
+            .find(|k| *k as f64 * df >= F_MIN_HZ - df - 1e-9)
+            .unwrap_or(1);
+        let bins: Vec<(f64, Vec<f64>, Vec<f64>)> = (first_bin..=window / 2)
             .map(|k| k as f64 * df)
-            .filter(|f| *f >= F_MIN_HZ - 1e-9 && *f <= F_MAX_HZ.min(nyquist) + 1e-9)
+            // One bin below the band too: a peak at its first bin is a peak against it.
+            .filter(|f| *f >= F_MIN_HZ - df - 1e-9 && *f <= F_MAX_HZ.min(nyquist) + 1e-9)
             .map(|f| {
                 let w = 2.0 * std::f64::consts::PI * f * ts;
                 let cos = (0..window).map(|i| (w * i as f64).cos()).collect();
@@ -109,9 +127,10 @@ impl Detector {
             hann,
             hann_sum,
             spectrum: vec![0.0; bins.len()],
+            first_bin,
             bins,
             best: Oscillation::default(),
-            run: Vec::with_capacity(LIMIT_CYCLE_WINDOWS),
+            run: None,
             limit_cycle: false,
         }
     }
@@ -162,20 +181,29 @@ impl Detector {
                 re += d * cos[i];
                 im += d * sin[i];
             }
-            // A sine of amplitude A gives a peak of A * sum(w) / 2.
-            self.spectrum[b] = 2.0 * (re * re + im * im).sqrt() / self.hann_sum;
+            // A sine of amplitude A gives a peak of A * sum(w) / 2; at the Nyquist bin, of
+            // A * sum(w) (no mirror image).
+            let mirror = if 2 * (b + self.first_bin) == self.window {
+                1.0
+            } else {
+                2.0
+            };
+            self.spectrum[b] = mirror * (re * re + im * im).sqrt() / self.hann_sum;
         }
-        // The largest local maximum: a step or a ramp left in the window leaks into the
-        // band as a spectrum falling from its first bin, which has none.
+        // The largest local maximum in the band (the bin below it is a neighbour only): a
+        // ramp left in the window leaks into the band as a falling spectrum, without one.
         let a = &self.spectrum;
         let mut peak = (0usize, 0.0f64);
-        for b in 1..a.len().saturating_sub(1) {
-            if a[b] > a[b - 1] && a[b] > a[b + 1] && a[b] > peak.1 {
+        for b in 1..a.len() {
+            let in_band = self.bins[b].0 >= F_MIN_HZ - 1e-9;
+            // The band's last bin has no upper neighbour: above the one below is a peak.
+            let above_next = a.get(b + 1).is_none_or(|n| a[b] > *n);
+            if in_band && a[b] > a[b - 1] && above_next && a[b] > peak.1 {
                 peak = (b, a[b]);
             }
         }
         let Some((f, _, _)) = self.bins.get(peak.0).filter(|_| peak.1 > 0.0) else {
-            self.run.clear();
+            self.run = None;
             return;
         };
         if peak.1 > self.best.amplitude_deg {
@@ -184,22 +212,17 @@ impl Detector {
         }
         let continues = self
             .run
-            .last()
-            .is_none_or(|&b| b.abs_diff(peak.0) <= SAME_FREQUENCY_BINS);
-        if peak.1 >= LIMIT_CYCLE_DEG {
-            if !continues {
-                self.run.clear();
-            }
-            if self.run.len() < LIMIT_CYCLE_WINDOWS {
-                self.run.push(peak.0);
-            } else {
-                self.run.rotate_left(1);
-                self.run[LIMIT_CYCLE_WINDOWS - 1] = peak.0;
-            }
-            self.limit_cycle |= self.run.len() >= LIMIT_CYCLE_WINDOWS;
-        } else {
-            self.run.clear();
+            .is_some_and(|(b, _, _)| b.abs_diff(peak.0) <= SAME_FREQUENCY_BINS);
+        if peak.1 < LIMIT_CYCLE_DEG {
+            self.run = None;
+            return;
         }
+        let (bin, windows, lowest) = match self.run {
+            Some((_, n, lo)) if continues => (peak.0, n + 1, lo.min(*f)),
+            _ => (peak.0, 1, *f),
+        };
+        self.run = Some((bin, windows, lowest));
+        self.limit_cycle |= windows >= windows_needed(lowest);
     }
 
     /// The dominant oscillation so far.
@@ -258,9 +281,48 @@ mod tests {
             let slow = 3.0 * (2.0 * std::f64::consts::PI * 0.2 * t).sin();
             step + slow
         });
+        // A 5 deg step leaks into the band (1.8 deg at 1 Hz), in the four windows around
+        // it only: not a limit cycle.
         assert!(!manoeuvre.limit_cycle, "{manoeuvre:?}");
-        // A step inside a window leaks into the band without a peak.
-        assert!(manoeuvre.amplitude_deg < 0.5, "{manoeuvre:?}");
+        assert!(manoeuvre.amplitude_deg < LIMIT_CYCLE_DEG, "{manoeuvre:?}");
+    }
+
+    /// A 1 s pulse of 20 deg each way (a saturated manoeuvre) is in six windows at 1 Hz, not
+    /// four periods: not a limit cycle; a 1 Hz oscillation of the same amplitude all run is.
+    #[test]
+    fn a_slow_pulse_is_not_a_slow_limit_cycle() {
+        let pulse = detect(1e-3, 15.0, |t| match t {
+            t if (7.0..7.5).contains(&t) => 20.0,
+            t if (7.5..8.0).contains(&t) => -20.0,
+            _ => 0.0,
+        });
+        assert!(!pulse.limit_cycle, "{pulse:?}");
+        let cycle = detect(1e-3, 15.0, |t| {
+            20.0 * (2.0 * std::f64::consts::PI * t).sin()
+        });
+        assert!(
+            cycle.limit_cycle && (cycle.frequency_hz - 1.0).abs() < 0.26,
+            "{cycle:?}"
+        );
+        assert_eq!(windows_needed(5.0), LIMIT_CYCLE_WINDOWS);
+        assert_eq!(windows_needed(1.0), 9);
+    }
+
+    /// A command that flips every controller step (held over its 10 base frames) is a
+    /// limit cycle at the Nyquist frequency, 50 Hz, with its amplitude.
+    #[test]
+    fn period_two_chatter_is_found_at_the_nyquist_frequency() {
+        let o = detect(1e-3, 4.0, |t| {
+            if ((t / 0.01 + 1e-6).floor() as i64) % 2 == 0 {
+                5.0
+            } else {
+                -5.0
+            }
+        });
+        // Within a bin (the Hann window's leak to 49.5 Hz has the same amplitude).
+        assert!((o.frequency_hz - 50.0).abs() < 0.51, "{o:?}");
+        assert!((o.amplitude_deg - 5.0).abs() < 0.1, "{o:?}");
+        assert!(o.limit_cycle);
     }
 
     #[test]

@@ -350,6 +350,11 @@ pub struct SurfaceDynamics {
     /// margin is found by (`hil margins`).
     #[serde(default = "unit_gain")]
     pub input_gain: f64,
+    /// Transport delay of this surface alone, after `actuator.delay_s` [s], a whole number
+    /// of base frames (0: none): the delay a delay margin is found by (`hil margins`). The
+    /// delay compensation does not know of it.
+    #[serde(default)]
+    pub extra_delay_s: f64,
 }
 
 fn default_act_wn() -> f64 {
@@ -368,6 +373,7 @@ fn surface_dyn() -> SurfaceDynamics {
         zeta: default_act_zeta(),
         rate_limit_deg_s: None,
         input_gain: unit_gain(),
+        extra_delay_s: 0.0,
     }
 }
 

@@ -344,6 +344,18 @@ impl Scenario {
                 d.input_gain,
                 left_open(0.0, 100.0),
             )?;
+            num(
+                &format!("{p}.extra_delay_s"),
+                d.extra_delay_s,
+                closed(0.0, 1.0),
+            )?;
+            whole_multiple(
+                &format!("{p}.extra_delay_s"),
+                d.extra_delay_s,
+                dt,
+                "base frames",
+                0,
+            )?;
             if let Some(r) = d.rate_limit_deg_s {
                 num(
                     &format!("{p}.rate_limit_deg_s"),

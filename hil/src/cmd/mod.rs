@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod controller;
 pub mod doctor;
+pub mod margins;
 pub mod model;
 pub mod plot;
 pub mod run;

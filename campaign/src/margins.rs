@@ -1,0 +1,349 @@
+//! Stability margins by simulation, one loop at a time: how far a gain on a surface's
+//! command (at the actuator input, `actuator.<surface>.input_gain`) can rise or fall, and
+//! how much transport delay that surface alone can take (`extra_delay_s`), before the run
+//! departs. Each margin is a bisection over in-process runs (`sim::simulate`) of the whole
+//! nonlinear closed loop; "all" perturbs the three surfaces together.
+//!
+//! Unlike a linear analysis this needs no linearisation, and it includes the limits, the
+//! adaptation and the manoeuvre; but it finds the first departure the bisection meets,
+//! assumes departure is monotonic in the perturbation, and says nothing about loops it
+//! does not break (a margin of one loop is with the other two closed and unperturbed).
+
+use scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use sim::{SimError, SimOutcome};
+
+use std::collections::BTreeMap;
+
+/// Gains searched: up to +20 dB and down to -20 dB.
+pub const GAIN_RANGE_DB: f64 = 20.0;
+/// Resolution of a gain margin [dB].
+pub const GAIN_RESOLUTION_DB: f64 = 0.25;
+/// Extra delay searched, up to [s].
+pub const DELAY_RANGE_S: f64 = 0.2;
+
+/// What counts as departing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Criterion {
+    /// The plant leaves its envelope.
+    Divergence,
+    /// The plant leaves its envelope, or a surface is in a limit cycle: the oscillation
+    /// instrument's (1 Hz up to the controller's Nyquist frequency), or banging between its
+    /// position limits ([`SATURATED_DEPARTURE`] of the time or more, at any frequency).
+    DivergenceOrLimitCycle,
+}
+
+/// A surface at a position limit this fraction of the run or more has departed.
+pub const SATURATED_DEPARTURE: f64 = 0.5;
+
+impl Criterion {
+    /// Why `o` departed under this criterion, if it did.
+    pub fn departure(self, o: &SimOutcome) -> Option<String> {
+        if let Some((t, why)) = &o.diverged {
+            return Some(format!("diverged at {t:.2} s ({why})"));
+        }
+        if self == Criterion::Divergence {
+            return None;
+        }
+        let s = &o.flight.surfaces;
+        let cycling: Vec<String> = [
+            ("elevator", s.elevator),
+            ("aileron", s.aileron),
+            ("rudder", s.rudder),
+        ]
+        .iter()
+        .filter_map(|(n, u)| {
+            if u.oscillation.limit_cycle {
+                Some(format!(
+                    "{n} {:.1} deg at {:.1} Hz",
+                    u.oscillation.amplitude_deg, u.oscillation.frequency_hz
+                ))
+            } else if u.saturated_fraction >= SATURATED_DEPARTURE {
+                Some(format!(
+                    "{n} at a position limit {:.0} % of the time",
+                    100.0 * u.saturated_fraction
+                ))
+            } else {
+                None
+            }
+        })
+        .collect();
+        (!cycling.is_empty()).then(|| format!("limit cycle: {}", cycling.join(", ")))
+    }
+}
+
+/// A loop broken for the margins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Loop {
+    /// The elevator's.
+    Elevator,
+    /// The aileron's.
+    Aileron,
+    /// The rudder's.
+    Rudder,
+    /// All three together.
+    All,
+}
+
+impl Loop {
+    /// Every loop, in the order they are printed.
+    pub const ALL: [Loop; 4] = [Loop::Elevator, Loop::Aileron, Loop::Rudder, Loop::All];
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Loop::Elevator => "elevator",
+            Loop::Aileron => "aileron",
+            Loop::Rudder => "rudder",
+            Loop::All => "all",
+        }
+    }
+
+    /// The surfaces it perturbs (elevator 0, aileron 1, rudder 2).
+    fn surfaces(self) -> &'static [usize] {
+        match self {
+            Loop::Elevator => &[0],
+            Loop::Aileron => &[1],
+            Loop::Rudder => &[2],
+            Loop::All => &[0, 1, 2],
+        }
+    }
+}
+
+/// One loop's margins. A margin at the end of the search range is listed in `beyond`:
+/// the loop took the whole range without departing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoopMargins {
+    /// The largest gain above 1 that does not depart [dB].
+    pub gain_margin_up_db: f64,
+    /// The smallest gain below 1 that does not depart [dB] (negative).
+    pub gain_margin_down_db: f64,
+    /// The largest extra delay that does not depart [ms].
+    pub delay_margin_ms: f64,
+    /// Which margins reached the end of their search range (`gain_up`, `gain_down`,
+    /// `delay`): the true margin is at least that.
+    pub beyond: Vec<String>,
+    /// What the first departure found beyond each margin was (`gain_up`, ... -> reason).
+    pub departures: BTreeMap<String, String>,
+    /// Runs it took.
+    pub runs: u64,
+}
+
+/// The margins of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Margins {
+    /// What counts as departing.
+    pub criterion: Criterion,
+    /// Why the unperturbed run departs, when it does (then there are no margins).
+    pub nominal_departs: Option<String>,
+    /// Per loop.
+    pub loops: BTreeMap<Loop, LoopMargins>,
+}
+
+/// `base` with gain `k` and extra delay `delay_s` on the surfaces of `lp`.
+fn perturbed(base: &Scenario, lp: Loop, k: f64, delay_s: f64) -> Scenario {
+    let mut s = base.clone();
+    let a = &mut s.actuator;
+    let surfaces = [&mut a.elevator, &mut a.aileron, &mut a.rudder];
+    for &i in lp.surfaces() {
+        surfaces[i].input_gain *= k;
+        surfaces[i].extra_delay_s += delay_s;
+    }
+    s
+}
+
+/// Bisect between `ok` (does not depart) and `bad` (departs, for `bad_reason`), with
+/// `test(x)` the departure at `x`, until `close(ok, bad)`: the last `ok` and the reason of
+/// the departure closest to it.
+fn bisect(
+    mut ok: f64,
+    mut bad: f64,
+    bad_reason: String,
+    mut test: impl FnMut(f64) -> Result<Option<String>, SimError>,
+    mid: impl Fn(f64, f64) -> f64,
+    close: impl Fn(f64, f64) -> bool,
+) -> Result<(f64, String), SimError> {
+    let mut reason = bad_reason;
+    while !close(ok, bad) {
+        let m = mid(ok, bad);
+        match test(m)? {
+            Some(r) => {
+                bad = m;
+                reason = r;
+            }
+            None => ok = m,
+        }
+    }
+    Ok((ok, reason))
+}
+
+/// The margins of one loop of `base` (which must not depart itself).
+pub fn loop_margins(base: &Scenario, lp: Loop, c: Criterion) -> Result<LoopMargins, SimError> {
+    let mut runs = 0u64;
+    let mut test = |s: Scenario| -> Result<Option<String>, SimError> {
+        runs += 1;
+        Ok(c.departure(&sim::simulate(&s, |_| Ok(()))?))
+    };
+    let mut m = LoopMargins {
+        gain_margin_up_db: 0.0,
+        gain_margin_down_db: 0.0,
+        delay_margin_ms: 0.0,
+        beyond: Vec::new(),
+        departures: BTreeMap::new(),
+        runs: 0,
+    };
+    let gain = |g_db: f64| 10f64.powf(g_db / 20.0);
+    for (name, end) in [("gain_up", GAIN_RANGE_DB), ("gain_down", -GAIN_RANGE_DB)] {
+        let at = |g_db: f64| perturbed(base, lp, gain(g_db), 0.0);
+        let margin = match test(at(end))? {
+            None => {
+                m.beyond.push(name.into());
+                end
+            }
+            Some(reason) => {
+                let (ok, why) = bisect(
+                    0.0,
+                    end,
+                    reason,
+                    |g| test(at(g)),
+                    |a, b| (a + b) / 2.0,
+                    |a, b| (a - b).abs() <= GAIN_RESOLUTION_DB,
+                )?;
+                m.departures.insert(name.into(), why);
+                ok
+            }
+        };
+        if end > 0.0 {
+            m.gain_margin_up_db = margin;
+        } else {
+            m.gain_margin_down_db = margin;
+        }
+    }
+    // Delay in whole base frames.
+    let dt = base.base_period_s();
+    let frames_max = (DELAY_RANGE_S / dt).round();
+    let at = |frames: f64| perturbed(base, lp, 1.0, frames * dt);
+    m.delay_margin_ms = match test(at(frames_max))? {
+        None => {
+            m.beyond.push("delay".into());
+            frames_max * dt * 1e3
+        }
+        Some(reason) => {
+            let (ok, why) = bisect(
+                0.0,
+                frames_max,
+                reason,
+                |f| test(at(f)),
+                |a, b| ((a + b) / 2.0).floor(),
+                |a, b| b - a <= 1.0,
+            )?;
+            m.departures.insert("delay".into(), why);
+            ok * dt * 1e3
+        }
+    };
+    m.runs = runs;
+    Ok(m)
+}
+
+/// The margins of every loop of `base`, the loops searched on `jobs` threads.
+pub fn margins(base: &Scenario, c: Criterion, jobs: usize) -> Result<Margins, SimError> {
+    if let Some(why) = c.departure(&sim::simulate(base, |_| Ok(()))?) {
+        return Ok(Margins {
+            criterion: c,
+            nominal_departs: Some(why),
+            loops: BTreeMap::new(),
+        });
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<(Loop, Result<LoopMargins, SimError>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..jobs.clamp(1, Loop::ALL.len()))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut out = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&lp) = Loop::ALL.get(i) else {
+                            return out;
+                        };
+                        out.push((lp, loop_margins(base, lp, c)));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
+    let mut loops = BTreeMap::new();
+    for (lp, r) in results {
+        loops.insert(lp, r?);
+    }
+    Ok(Margins {
+        criterion: c,
+        nominal_departs: None,
+        loops,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A margin brackets the departure: at the margin the run does not depart, one step
+    /// past it (a base frame of delay, the gain resolution) it does, for what it reports.
+    #[test]
+    fn a_margin_is_the_last_perturbation_that_does_not_depart() {
+        let s = scenario::builtin("case1").unwrap();
+        let c = Criterion::DivergenceOrLimitCycle;
+        let m = loop_margins(&s, Loop::Rudder, c).unwrap();
+        assert!(m.beyond.iter().all(|b| b != "delay"), "{m:?}");
+        let run = |s: &Scenario| c.departure(&sim::simulate(s, |_| Ok(())).unwrap());
+        let dt = s.base_period_s();
+        let at = m.delay_margin_ms / 1e3;
+        assert_eq!(run(&perturbed(&s, Loop::Rudder, 1.0, at)), None, "{m:?}");
+        let past = run(&perturbed(&s, Loop::Rudder, 1.0, at + dt));
+        assert_eq!(
+            past.as_deref(),
+            m.departures.get("delay").map(String::as_str)
+        );
+        let gain = |db: f64| 10f64.powf(db / 20.0);
+        assert!(m.beyond.iter().all(|b| b != "gain_up"), "{m:?}");
+        let up = m.gain_margin_up_db;
+        assert_eq!(run(&perturbed(&s, Loop::Rudder, gain(up), 0.0)), None);
+        assert!(
+            run(&perturbed(
+                &s,
+                Loop::Rudder,
+                gain(up + GAIN_RESOLUTION_DB),
+                0.0
+            ))
+            .is_some()
+        );
+        // With the networks off the same loop takes more of both.
+        let mut off = s.clone();
+        off.controller.nn = scenario::NnMode::Off;
+        let m_off = loop_margins(&off, Loop::Rudder, c).unwrap();
+        assert!(
+            m_off.delay_margin_ms > m.delay_margin_ms,
+            "{m_off:?} vs {m:?}"
+        );
+        assert!(m_off.gain_margin_up_db > m.gain_margin_up_db);
+    }
+
+    /// A run that departs unperturbed has no margins, and says why.
+    #[test]
+    fn an_unperturbed_departure_gives_no_margins() {
+        let s = scenario::builtin("case1_act40").unwrap();
+        let m = margins(&s, Criterion::DivergenceOrLimitCycle, 2).unwrap();
+        assert!(m.loops.is_empty());
+        assert!(
+            m.nominal_departs
+                .as_deref()
+                .is_some_and(|w| w.contains("limit cycle")),
+            "{m:?}"
+        );
+    }
+}
