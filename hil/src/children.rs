@@ -73,9 +73,9 @@ pub enum FindError {
         "cannot find {binary}{}; {}",
         if dir.as_os_str().is_empty() { String::new() } else { format!(" in {}", dir.display()) },
         if *binary == "link-proc" {
-            "build it with `cargo build --release -p link-proc` (or install it: `cargo install --path link-proc`)"
+            "build it with `cargo build --release -p link-proc` (or install it: `cargo install --locked --path link-proc`)"
         } else {
-            "build the workspace with `cargo build --release`, or install with `cargo install --path hil`"
+            "build the workspace with `cargo build --release`, or install with `cargo install --locked --path hil`"
         }
     )]
     Missing {
@@ -86,7 +86,7 @@ pub enum FindError {
     },
     /// No place holds every process binary.
     #[error(
-        "cannot find the process binaries ({wanted}); looked in: {looked}. Install them beside hil with `cargo install --path hil`, put them on PATH, or set HIL_BIN_DIR"
+        "cannot find the process binaries ({wanted}); looked in: {looked}. Install them beside hil with `cargo install --locked --path hil`, put them on PATH, or set HIL_BIN_DIR"
     )]
     NoSet {
         /// The binaries needed.

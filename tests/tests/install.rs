@@ -1,7 +1,7 @@
-//! Where `hil` finds the process binaries: beside itself (a build, or `cargo install
+//! Where `hil` finds the process binaries: beside itself (a build, or `cargo install --locked
 //! --path hil`, which installs them all there), on `PATH`, or in `HIL_BIN_DIR`; and when
 //! they are nowhere, an error that says where it looked. (`.ci/run` also runs a real
-//! `cargo install --path hil` into a temporary root and flies `hil run` from it.)
+//! `cargo install --locked --path hil` into a temporary root and flies `hil run` from it.)
 
 use hil_tests::*;
 use std::path::Path;
@@ -56,7 +56,7 @@ fn run_from(hil: &Path, path: &str, s: &Scratch, out: &str) -> std::process::Out
 fn binaries_are_found_beside_hil_then_on_path_and_missing_ones_are_named() {
     let _g = pipeline_lock();
     let s = Scratch::new("install");
-    // The layout `cargo install --path hil` makes: everything in one bin directory.
+    // The layout `cargo install --locked --path hil` makes: everything in one bin directory.
     let root = s.path.join("root/bin");
     copy(&["hil"], &root);
     copy(&SET, &root);
@@ -101,7 +101,7 @@ fn binaries_are_found_beside_hil_then_on_path_and_missing_ones_are_named() {
         "{err}"
     );
     assert!(
-        err.contains("cargo install --path hil") && err.contains("HIL_BIN_DIR"),
+        err.contains("cargo install --locked --path hil") && err.contains("HIL_BIN_DIR"),
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
