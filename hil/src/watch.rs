@@ -462,6 +462,20 @@ fn check_end(
         w.last_reap = Instant::now();
         domain.remove_dead_nodes();
         if w.monitor.connections()[2].0 == 0 && !w.monitor.seen()[2].fin {
+            // A controller that answered the FINAL marker and left since the last poll is
+            // not gone early: its last commands, FINAL among them, are still queued for the
+            // monitor (iceoryx2 keeps a departed publisher's undelivered samples), which
+            // may be hundreds of frames behind the chain in lockstep. Take them first.
+            while w.monitor.poll(&mut w.sink).unwrap_or(false) {}
+            if w.monitor.all_final() {
+                return Some(Ending {
+                    status: Status::Completed,
+                    reason: None,
+                    attach_failed: false,
+                });
+            }
+        }
+        if w.monitor.connections()[2].0 == 0 && !w.monitor.seen()[2].fin {
             let reason = format!(
                 "the external controller{} left at frame {} (its command publisher is gone)",
                 w.external_name

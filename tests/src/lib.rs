@@ -92,6 +92,30 @@ pub fn summary(dir: &str) -> RunSummary {
     hil::summary::read(&Path::new(dir).join("summary.json")).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// Why the run in `dir` did not pass, from its `summary.json`: what a failed assertion
+/// on a run's exit status should print (the launcher's stdout is not kept by the tests).
+pub fn why_failed(dir: &str) -> String {
+    let path = Path::new(dir).join("summary.json");
+    match hil::summary::read::<RunSummary>(&path) {
+        Ok(v) => format!(
+            "status {:?} ({}), frames {}, verdict {:?} ({} misses, budget {}), file errors {:?}, warnings {:?}, processes {:?}",
+            v.status,
+            v.reason.as_deref().unwrap_or("-"),
+            v.frames,
+            v.deadline.verdict,
+            v.deadline.misses,
+            v.deadline.budget,
+            v.file_errors,
+            v.warnings,
+            v.processes
+                .iter()
+                .map(|(p, i)| (p, i.exit.clone()))
+                .collect::<Vec<_>>()
+        ),
+        Err(e) => format!("{}: {e}", path.display()),
+    }
+}
+
 /// `summary.json` of a `hil sim` directory, as its own type.
 pub fn sim_summary(dir: &str) -> SimSummary {
     hil::summary::read(&Path::new(dir).join("summary.json")).unwrap_or_else(|e| panic!("{e}"))

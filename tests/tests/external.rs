@@ -109,7 +109,11 @@ fn a_python_pd_controller_flies_case1_in_lockstep_deterministically() {
         let run = run_external(&s, &out, &["--scenario", "case1"]);
         let c = client("pd_controller.py", &[&out]);
         let (st, cs) = finish(run, c);
-        assert!(st.success() && cs.success(), "run {st:?}, client {cs:?}");
+        assert!(
+            st.success() && cs.success(),
+            "run {st:?}, client {cs:?}: {}",
+            why_failed(&out)
+        );
         let v = summary(&out);
         assert_eq!(v.status, Status::Completed);
         assert_eq!(v.frames, 15000);

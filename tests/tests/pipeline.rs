@@ -11,8 +11,8 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
     let s = Scratch::new("lockstep");
     // Every waiting strategy must give the same run: the default (futex wake-ups, once per
     // batch, the chain on one core), the chain unpinned, iceoryx2 events, a wake-up per
-    // sample, the adaptive spin and polling.
-    let variants: [(&str, &str); 8] = [
+    // sample, the adaptive spin and polling; and every kind of actuator.
+    let variants: [(&str, &str); 9] = [
         ("case1", ""),
         ("case1", "pipeline.lockstep.share_core=false"),
         ("case1", "pipeline.wait=\"event\""),
@@ -21,6 +21,9 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
         ("case1", "pipeline.wait=\"poll\""),
         ("sensor_noise", ""),
         ("delay_50ms", ""),
+        // The F-16's first-order, rate-limited actuators, in the actuator process and in the
+        // delay compensation's copy of them.
+        ("delay_50ms_f16_act_comp", ""),
     ];
     let ipc_base = s.ipc_base();
     for (i, (scenario, set)) in variants.into_iter().enumerate() {
