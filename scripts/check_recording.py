@@ -7,7 +7,9 @@ usage: check_recording.py RUN_DIR [--latency] [--partial] [--streamed FILE]
 Checks: `rerun rrd verify` accepts the file; every documented entity path exists; the
 sim_time, frame and wall_time timelines exist; alpha has one row per frame recorded
 (the frames in trajectory.csv); values equal trajectory.csv at several frames; a
-blueprint travels with the recording. --latency also requires the per-second latency
+blueprint travels with the recording; the surface rates equal those of trajectory.csv's
+positions. The JSON names the surfaces the recording logged a limit cycle for
+(`limit_cycles`). --latency also requires the per-second latency
 entities; --partial (a run that ended early) requires at least one frame and compares the
 frames both files hold instead of requiring the same count. --streamed FILE checks FILE,
 a stream a viewer received (`rerun --port P --save FILE`, fed by `--connect`), instead of
@@ -48,9 +50,16 @@ GROUPS = {
     "/nn/hidden_sd_steps": ["nn1", "nn2"],
     "/nn/change_rel": ["w1", "v1", "w2", "v2"],
     "/controller/fast_estimator/effectiveness": ["elevator", "aileron", "rudder"],
+    "/surfaces/abs_rate_deg_s": ["elevator", "aileron", "rudder"],
+    "/surfaces/command_rate_over_limit": ["elevator", "aileron", "rudder"],
+    "/surfaces/oscillation/amplitude_deg": ["elevator", "aileron", "rudder"],
+    "/surfaces/oscillation/frequency_hz": ["elevator", "aileron", "rudder"],
 }
 
-REQUIRED = list(GROUPS) + [
+# The detector's windows start 2 s into a run: a shorter one has none.
+WINDOWED = {"/surfaces/oscillation/amplitude_deg", "/surfaces/oscillation/frequency_hz"}
+
+REQUIRED = [g for g in GROUPS if g not in WINDOWED] + [
     "/surfaces/elevator_deg/limit_min", "/surfaces/elevator_deg/limit_max",
     "/surfaces/aileron_deg/limit_max", "/surfaces/rudder_deg/limit_max",
     "/flight/vt_ft_s", "/flight/altitude_ft", "/flight/theta_deg", "/flight/throttle",
@@ -86,6 +95,7 @@ def main():
         reader = RrdReader(rrd)
     stores = reader.recordings()
     rows, frame_rows, values, timelines, series_named = {}, {}, {}, set(), set()
+    limit_cycles = []
     for chunk in reader.stream():
         path = chunk.entity_path
         rows[path] = rows.get(path, 0) + chunk.num_rows
@@ -105,6 +115,10 @@ def main():
                     fail(f"{path} at frame {f}: {len(s)} values, expected {len(series)} ({series})")
                 for name, v in zip(series, s):
                     values.setdefault(f"{path}[{name}]", {})[f] = v
+        if path == "/events/limit_cycle" and "TextLog:text" in names:
+            for row in batch.column("TextLog:text").to_pylist():
+                texts = row if isinstance(row, list) else [row]
+                limit_cycles += [t.split(" ")[0] for t in texts if t]
         if "SeriesLines:names" in names and path in GROUPS:
             got = [n for row in batch.column("SeriesLines:names").to_pylist() if row for n in row]
             if got and got != GROUPS[path]:
@@ -144,6 +158,16 @@ def main():
             ("/rates/state_deg_s[q]", float(row["q_rad_s"]) * RAD_TO_DEG),
             ("/flight/vt_ft_s", float(row["vt_ft_s"])),
         ]
+        if i > 0:
+            # The recorder's |rate| of the position over the frame before.
+            prev = traj[i - 1]
+            dt = float(row["t_s"]) - float(prev["t_s"])
+            for s in ("elevator", "aileron", "rudder"):
+                rate = abs(float(row[f"{s}_deg"]) - float(prev[f"{s}_deg"])) / dt
+                got = values["/surfaces/abs_rate_deg_s[" + s + "]"].get(k)
+                if got is None or not math.isclose(got, rate, rel_tol=1e-6, abs_tol=1e-6):
+                    fail(f"/surfaces/abs_rate_deg_s[{s}] at frame {k}: recording {got}, trajectory.csv {rate}")
+                checks += 1
         for path, want in pairs:
             got = values[path].get(k)
             if got is None or not math.isclose(got, want, rel_tol=1e-12, abs_tol=1e-12):
@@ -153,7 +177,8 @@ def main():
         fail(f"expected one recording in the file, found {stores}")
     if not reader.blueprints():
         fail("no blueprint in the recording: the viewer would not open on the project's layout")
-    print(json.dumps({"ok": True, "frames": n_alpha, "entities": len(rows), "value_checks": checks}))
+    print(json.dumps({"ok": True, "frames": n_alpha, "entities": len(rows), "value_checks": checks,
+                      "limit_cycles": sorted(limit_cycles)}))
 
 
 if __name__ == "__main__":

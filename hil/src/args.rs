@@ -176,6 +176,11 @@ pub struct PlotArgs {
     /// Campaign maps: bins of a random axis.
     #[arg(long, value_name = "N", default_value_t = 8)]
     pub bins: usize,
+    /// The seed's figures as the seed lays them out (Fig. 2 to 5), each with ideal and with
+    /// the F-16's actuators: simulates the runs they need into RUN_DIR/runs and draws them
+    /// into RUN_DIR/figures.
+    #[arg(long, conflicts_with_all = ["compare", "x", "y", "facet", "metric"])]
+    pub seed: bool,
 }
 
 /// Figure file formats of `hil plot`.

@@ -66,7 +66,31 @@ pub fn layout() -> Blueprint {
         .with_name("what the networks do")
         .into(),
         series("latency, all percentiles [us]", "latency").into(),
-        TextLogView::new("events: damage, deadline misses")
+        Horizontal::new([
+            series(
+                "surface |rate| [deg/s] and rate limits",
+                "surfaces/abs_rate_deg_s",
+            )
+            .into(),
+            series(
+                "command rate / rate limit",
+                "surfaces/command_rate_over_limit",
+            )
+            .into(),
+            series(
+                "oscillation amplitude [deg]",
+                "surfaces/oscillation/amplitude_deg",
+            )
+            .into(),
+            series(
+                "oscillation frequency [Hz]",
+                "surfaces/oscillation/frequency_hz",
+            )
+            .into(),
+        ])
+        .with_name("surface instruments")
+        .into(),
+        TextLogView::new("events: damage, deadline misses, limit cycles")
             .with_origin("events")
             .into(),
         TextDocumentView::new("config").with_origin("config").into(),

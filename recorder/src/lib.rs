@@ -64,6 +64,26 @@ pub const ENTITIES: &[(&str, &str)] = &[
         "position limits [deg]",
     ),
     (
+        "surfaces/abs_rate_deg_s [elevator, aileron, rudder]",
+        "|rate| of each surface's position over the frame before; every base frame [deg/s]",
+    ),
+    (
+        "surfaces/abs_rate_deg_s/limit_{elevator,aileron,rudder}",
+        "the rate limit in force (absent with ideal actuators or none configured) [deg/s]",
+    ),
+    (
+        "surfaces/command_rate_over_limit [elevator, aileron, rudder]",
+        "|command rate| between controller steps over the rate limit (the one in force, else the F-16's); controller frames",
+    ),
+    (
+        "surfaces/oscillation/{amplitude_deg,frequency_hz} [elevator, aileron, rudder]",
+        "each detector window's largest peak (report::oscillation), at the window's end, every 0.5 s",
+    ),
+    (
+        "events/limit_cycle",
+        "a surface's limit cycle, when the detector first flags it (text log)",
+    ),
+    (
         "rates/state_deg_s [p, q, r]",
         "body rates, every base frame [deg/s]",
     ),
@@ -138,8 +158,10 @@ const fn group(path: &'static str, names: &'static [&'static str]) -> Group {
 const TRACKING: &[&str] = &["state", "reference", "measured"];
 const SURFACE: &[&str] = &["commanded", "actual"];
 
+const SURFACES: &[&str] = &["elevator", "aileron", "rudder"];
+
 /// Every base frame, in the order [`FrameWriter::frame`] fills the values.
-const FRAME_GROUPS: [Group; 12] = [
+const FRAME_GROUPS: [Group; 13] = [
     group("tracking/alpha_deg", TRACKING),
     group("tracking/beta_deg", TRACKING),
     group("tracking/phi_deg", TRACKING),
@@ -152,10 +174,11 @@ const FRAME_GROUPS: [Group; 12] = [
     group("flight/theta_deg", &["theta"]),
     group("flight/throttle", &["throttle"]),
     group("flight/power_pct", &["power"]),
+    group("surfaces/abs_rate_deg_s", SURFACES),
 ];
 
 /// Every controller frame, in the order [`FrameWriter::frame`] fills the values.
-const CTRL_GROUPS: [Group; 10] = [
+const CTRL_GROUPS: [Group; 11] = [
     group(
         "rates/virtual_deg_s",
         &["p virtual", "q virtual", "r virtual"],
@@ -172,6 +195,14 @@ const CTRL_GROUPS: [Group; 10] = [
         "controller/fast_estimator/effectiveness",
         &["elevator", "aileron", "rudder"],
     ),
+    group("surfaces/command_rate_over_limit", SURFACES),
+];
+
+/// Every oscillation-detector window (all three surfaces' detectors complete one at the
+/// same frame).
+const WINDOW_GROUPS: [Group; 2] = [
+    group("surfaces/oscillation/amplitude_deg", SURFACES),
+    group("surfaces/oscillation/frequency_hz", SURFACES),
 ];
 
 /// Values per frame of a set of groups.
@@ -462,6 +493,19 @@ fn log_static(rec: &RecordingStream, s: &scenario::Scenario) -> Result<(), Proce
         .map_err(rerr)?;
     }
     let end_t = s.duration_s;
+    let rate_limits = report::metrics::rate_limits_in_force(s);
+    for (name, limit) in SURFACES.iter().zip(rate_limits) {
+        let Some(v) = limit else { continue };
+        let times = [TimeColumn::new_duration_secs("sim_time", [0.0, end_t])];
+        rec.send_columns(
+            format!("surfaces/abs_rate_deg_s/limit_{name}"),
+            times,
+            Scalars::new([v, v])
+                .columns_of_unit_batches()
+                .map_err(rerr)?,
+        )
+        .map_err(rerr)?;
+    }
     for (i, name) in ["elevator", "aileron", "rudder"].iter().enumerate() {
         let (lo, hi) = CONTROL_LIMITS.range[i + 1];
         for (which, v) in [("limit_min", lo), ("limit_max", hi)] {
@@ -488,6 +532,16 @@ pub struct FrameWriter {
     frames: Columns,
     /// Controller-frame series.
     ctrl: Columns,
+    /// Oscillation-detector windows.
+    windows: Columns,
+    /// The surface instruments' state: the positions and command before, the limits the
+    /// command rate is compared with, the detectors and which have flagged a limit cycle.
+    last_pos: Option<[f64; 3]>,
+    last_cmd: Option<[f64; 3]>,
+    period_s: f64,
+    reference_rate_limit: [f64; 3],
+    detectors: [report::oscillation::Detector; 3],
+    limit_cycle: [bool; 3],
     /// Base frames sent to rerun.
     rows: u64,
     /// Base frames of the whole run.
@@ -517,7 +571,11 @@ impl FrameWriter {
             .trim()
             .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
         log_static(&rec, scenario)?;
-        for g in FRAME_GROUPS.iter().chain(&CTRL_GROUPS) {
+        for g in FRAME_GROUPS
+            .iter()
+            .chain(&CTRL_GROUPS)
+            .chain(&WINDOW_GROUPS)
+        {
             // Each group's series names, once: the viewer's legend.
             rec.log_static(
                 g.path,
@@ -534,6 +592,20 @@ impl FrameWriter {
             rec,
             frames: Columns::new(&FRAME_GROUPS),
             ctrl: Columns::new(&CTRL_GROUPS),
+            windows: Columns::new(&WINDOW_GROUPS),
+            last_pos: None,
+            last_cmd: None,
+            period_s: scenario.rates.controller_period_s,
+            reference_rate_limit: report::metrics::reference_rate_limits(scenario),
+            // The same detectors as the summary's (report::metrics), so the recording
+            // shows the windows behind its figures.
+            detectors: std::array::from_fn(|_| {
+                report::oscillation::Detector::new(
+                    scenario.base_period_s(),
+                    scenario.decimation() as usize,
+                )
+            }),
+            limit_cycle: [false; 3],
             rows: 0,
             frames_total: scenario.frames(),
             ame: AmeMeter::new(scenario, trim.control.throttle),
@@ -567,11 +639,50 @@ impl FrameWriter {
         &self.rec
     }
 
-    /// Send both rates' buffered columns.
+    /// Send both rates' buffered columns (and the detector windows').
     pub fn flush(&mut self) -> Result<(), ProcessError> {
         self.rows += self.frames.flush(&self.rec).map_err(rerr)?;
         self.ctrl.flush(&self.rec).map_err(rerr)?;
+        self.windows.flush(&self.rec).map_err(rerr)?;
         Ok(())
+    }
+
+    /// The detectors' windows and limit cycles for a frame's surface positions.
+    fn oscillation(&mut self, t_s: f64, frame: u64, wall_s: f64, pos: [f64; 3]) {
+        let peaks = [0, 1, 2].map(|i| self.detectors[i].push(pos[i]));
+        let [Some(e), Some(a), Some(r)] = peaks else {
+            return;
+        };
+        let w = [e, a, r];
+        let vals = [
+            e.amplitude_deg,
+            a.amplitude_deg,
+            r.amplitude_deg,
+            e.frequency_hz,
+            a.frequency_hz,
+            r.frequency_hz,
+        ];
+        self.windows.push(t_s, frame, wall_s, &vals);
+        for i in 0..3 {
+            if !w[i].limit_cycle || self.limit_cycle[i] {
+                continue;
+            }
+            self.limit_cycle[i] = true;
+            self.rec.set_duration_secs("sim_time", t_s);
+            self.rec.set_time_sequence("frame", frame as i64);
+            let text = format!(
+                "{} limit cycle: {:.1} deg at {:.1} Hz in the window ending at {:.2} s",
+                SURFACES[i], w[i].amplitude_deg, w[i].frequency_hz, t_s
+            );
+            let r = self
+                .rec
+                .log(
+                    "events/limit_cycle",
+                    &TextLog::new(text).with_level(rerun::TextLogLevel::WARN),
+                )
+                .map_err(rerr);
+            self.keep(r);
+        }
     }
 
     fn keep(&mut self, r: Result<(), ProcessError>) {
@@ -617,6 +728,16 @@ impl Observer for FrameWriter {
         let wall = f.published_ns as f64 * 1e-9 + self.wall_offset_s;
         if let Some(c) = &r.controller {
             self.reference = c.reference_rad.map(|v| v * RAD_TO_DEG);
+            let cmd = [
+                c.command.elevator_deg,
+                c.command.aileron_deg,
+                c.command.rudder_deg,
+            ];
+            let over = self.last_cmd.map_or([0.0; 3], |l| {
+                [0, 1, 2]
+                    .map(|i| ((cmd[i] - l[i]) / self.period_s).abs() / self.reference_rate_limit[i])
+            });
+            self.last_cmd = Some(cmd);
             self.ame.push(r);
             let ame = self.ame.percent();
             let v = c.virtual_rates_rad_s.map(|v| v * RAD_TO_DEG);
@@ -653,6 +774,9 @@ impl Observer for FrameWriter {
                 c.effectiveness[0],
                 c.effectiveness[1],
                 c.effectiveness[2],
+                over[0],
+                over[1],
+                over[2],
             ];
             self.ctrl.push(t, k, wall, &vals);
         }
@@ -661,6 +785,15 @@ impl Observer for FrameWriter {
         });
         let re = self.reference;
         let deg = |i: usize| x[i] * RAD_TO_DEG;
+        let pos = [
+            r.surfaces.elevator_deg,
+            r.surfaces.aileron_deg,
+            r.surfaces.rudder_deg,
+        ];
+        let rate = self.last_pos.map_or([0.0; 3], |l| {
+            [0, 1, 2].map(|i| ((pos[i] - l[i]) / self.dt_s).abs())
+        });
+        self.last_pos = Some(pos);
         let vals: [f64; width(&FRAME_GROUPS)] = [
             deg(idx::ALPHA_RAD),
             re[0],
@@ -685,8 +818,12 @@ impl Observer for FrameWriter {
             deg(idx::THETA_RAD),
             r.command.throttle,
             x[idx::POWER_PCT],
+            rate[0],
+            rate[1],
+            rate[2],
         ];
         self.frames.push(t, k, wall, &vals);
+        self.oscillation(t, k, wall, pos);
     }
 }
 

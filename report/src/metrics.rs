@@ -353,10 +353,18 @@ impl R2 {
 
 /// The rate limit of each surface that the actuators apply [deg/s]: none with ideal
 /// actuators, or where none is configured.
-fn rate_limits_in_force(s: &Scenario) -> [Option<f64>; 3] {
+pub fn rate_limits_in_force(s: &Scenario) -> [Option<f64>; 3] {
     let a = &s.actuator;
     a.surfaces()
         .map(|d| d.rate_limit_deg_s.filter(|_| a.dynamics))
+}
+
+/// The rate limit each surface's command rate is compared with [deg/s]: the one in force,
+/// or the F-16's (60 / 80 / 120 deg/s) where none is ([`SurfaceUse::rms_rate_over_limit`]).
+pub fn reference_rate_limits(s: &Scenario) -> [f64; 3] {
+    let f16 = scenario::ActuatorPreset::F16.surfaces();
+    let own = rate_limits_in_force(s);
+    [0, 1, 2].map(|i| own[i].or(f16[i].rate_limit_deg_s).unwrap_or(f64::INFINITY))
 }
 
 impl FlightMetrics {
@@ -381,11 +389,7 @@ impl FlightMetrics {
             last_cmd: None,
             last_pos: None,
             rate_limit: rate_limits_in_force(scenario),
-            reference_rate_limit: {
-                let f16 = scenario::ActuatorPreset::F16.surfaces();
-                let own = rate_limits_in_force(scenario);
-                [0, 1, 2].map(|i| own[i].or(f16[i].rate_limit_deg_s).unwrap_or(f64::INFINITY))
-            },
+            reference_rate_limit: reference_rate_limits(scenario),
             rate_limited: [0; 3],
             oscillation: std::array::from_fn(|_| {
                 crate::oscillation::Detector::new(

@@ -55,6 +55,17 @@ pub struct Oscillation {
     pub limit_cycle: bool,
 }
 
+/// One analysed window: what the recording shows of the detector as the run goes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WindowPeak {
+    /// The window's largest peak in the band [Hz] (0 when it has none).
+    pub frequency_hz: f64,
+    /// Its amplitude [deg] (0 when it has none).
+    pub amplitude_deg: f64,
+    /// A limit cycle has been found, in this window or an earlier one.
+    pub limit_cycle: bool,
+}
+
 /// Finds the dominant oscillation of a signal sampled every `dt_s`, as it arrives.
 #[derive(Debug, Clone)]
 pub struct Detector {
@@ -140,12 +151,13 @@ impl Detector {
         self.dt_s
     }
 
-    /// One more input sample.
-    pub fn push(&mut self, v: f64) {
+    /// One more input sample; a window's peak when this sample completed one (every
+    /// [`HOP_S`] once the first [`WINDOW_S`] are in).
+    pub fn push(&mut self, v: f64) -> Option<WindowPeak> {
         self.acc += v;
         self.acc_n += 1;
         if self.acc_n < self.per_sample {
-            return;
+            return None;
         }
         self.ring[self.count % self.window] = self.acc / self.acc_n as f64;
         self.count += 1;
@@ -156,12 +168,18 @@ impl Detector {
             for i in 0..self.window {
                 self.scratch[i] = self.ring[(first + i) % self.window];
             }
-            self.analyse();
+            let (frequency_hz, amplitude_deg) = self.analyse().unwrap_or_default();
+            return Some(WindowPeak {
+                frequency_hz,
+                amplitude_deg,
+                limit_cycle: self.limit_cycle,
+            });
         }
+        None
     }
 
-    /// The peak of the window in `scratch`.
-    fn analyse(&mut self) {
+    /// The peak of the window in `scratch` (frequency, amplitude), if it has one.
+    fn analyse(&mut self) -> Option<(f64, f64)> {
         let x = &self.scratch;
         // Least-squares line through the window, taken out.
         let n = self.window as f64;
@@ -204,10 +222,11 @@ impl Detector {
         }
         let Some((f, _, _)) = self.bins.get(peak.0).filter(|_| peak.1 > 0.0) else {
             self.run = None;
-            return;
+            return None;
         };
+        let f = *f;
         if peak.1 > self.best.amplitude_deg {
-            self.best.frequency_hz = *f;
+            self.best.frequency_hz = f;
             self.best.amplitude_deg = peak.1;
         }
         let continues = self
@@ -215,14 +234,15 @@ impl Detector {
             .is_some_and(|(b, _, _)| b.abs_diff(peak.0) <= SAME_FREQUENCY_BINS);
         if peak.1 < LIMIT_CYCLE_DEG {
             self.run = None;
-            return;
+            return Some((f, peak.1));
         }
         let (bin, windows, lowest) = match self.run {
-            Some((_, n, lo)) if continues => (peak.0, n + 1, lo.min(*f)),
-            _ => (peak.0, 1, *f),
+            Some((_, n, lo)) if continues => (peak.0, n + 1, lo.min(f)),
+            _ => (peak.0, 1, f),
         };
         self.run = Some((bin, windows, lowest));
         self.limit_cycle |= windows >= windows_needed(lowest);
+        Some((f, peak.1))
     }
 
     /// The dominant oscillation so far.
@@ -323,6 +343,39 @@ mod tests {
         assert!((o.frequency_hz - 50.0).abs() < 0.51, "{o:?}");
         assert!((o.amplitude_deg - 5.0).abs() < 0.1, "{o:?}");
         assert!(o.limit_cycle);
+    }
+
+    /// Each window reports its own peak as it completes (every 0.5 s once 2 s are in):
+    /// silence has none, a sine that starts at 3 s shows from its first full window, and
+    /// the limit-cycle flag turns on with the run's.
+    #[test]
+    fn each_window_reports_its_peak_as_it_completes() {
+        let mut d = Detector::new(1e-3, 10);
+        let mut windows = Vec::new();
+        for k in 0..6000 {
+            let t = k as f64 * 1e-3;
+            let v = if t < 3.0 {
+                0.0
+            } else {
+                3.0 * (2.0 * std::f64::consts::PI * 5.0 * t).sin()
+            };
+            if let Some(w) = d.push(v) {
+                windows.push((k, w));
+            }
+        }
+        let ends: Vec<usize> = windows.iter().map(|(k, _)| *k).collect();
+        assert_eq!(ends, (0..9).map(|i| 1999 + 500 * i).collect::<Vec<_>>());
+        for (k, w) in &windows {
+            if *k < 3000 {
+                assert_eq!(*w, WindowPeak::default(), "window ending at frame {k}");
+            } else if *k >= 4999 {
+                assert!((w.frequency_hz - 5.0).abs() < 0.26, "{k}: {w:?}");
+                assert!((w.amplitude_deg - 3.0).abs() < 0.1, "{k}: {w:?}");
+            }
+        }
+        let last = windows.last().map(|(_, w)| w.limit_cycle);
+        assert_eq!(last, Some(d.finish().limit_cycle));
+        assert!(!windows[0].1.limit_cycle);
     }
 
     #[test]

@@ -334,3 +334,73 @@ fn a_broken_run_directory_is_named() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("nowhere/config.toml: missing"));
 }
+
+/// `hil plot --seed DIR`: the seed's Fig. 2 to 5, each (a) tracking and (b) surfaces, with
+/// the scenarios' own and with the F-16's actuators, from runs it simulates itself: they
+/// are the runs `hil sim` gives (same digests, delay_50ms with the preset that of the
+/// built-in delay_50ms_f16_act), and every figure decodes with the seed's labels.
+#[test]
+fn the_seed_figures_are_drawn_from_the_runs_they_name() {
+    let s = Scratch::new("plot-seed");
+    let dir = s.join("seed");
+    let o = run_hil(&["plot", "--seed", &dir, "--format", "both"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let runs = std::path::Path::new(&dir).join("runs");
+    let case1 = sim_summary(&runs.join("case1").display().to_string());
+    assert_eq!(case1.trajectory_digest, sim_digest(&s, "case1"));
+    let f16 = runs.join("case1_f16_act").display().to_string();
+    let config = std::fs::read_to_string(format!("{f16}/config.toml")).unwrap();
+    let sc = scenario::parse(&config, std::path::Path::new("config.toml")).unwrap();
+    assert!(sc.actuator.dynamics, "{config}");
+    assert_eq!(sc.actuator.surfaces()[0].rate_limit_deg_s, Some(60.0));
+    assert_ne!(sim_summary(&f16).trajectory_digest, case1.trajectory_digest);
+    let d50 = runs.join("delay_50ms_f16_act").display().to_string();
+    // It diverges (hil sim exits 1): the digest is of the frames up to there.
+    let own = s.join("d50");
+    run_hil(&[
+        "sim",
+        "--scenario",
+        "delay_50ms_f16_act",
+        "--no-record",
+        "--out",
+        &own,
+    ]);
+    let (seeded, built_in) = (sim_summary(&d50), sim_summary(&own));
+    assert!(built_in.diverged);
+    assert_eq!(seeded.trajectory_digest, built_in.trajectory_digest);
+    let figures = std::path::Path::new(&dir).join("figures");
+    let v = check_figures(&figures.display().to_string());
+    let mut want = Vec::new();
+    for fig in ["fig2", "fig3", "fig4", "fig5"] {
+        for part in ["a", "b"] {
+            for variant in ["scenario", "f16_act"] {
+                for ext in ["png", "svg"] {
+                    want.push(format!("{fig}{part}_{variant}.{ext}"));
+                }
+            }
+        }
+    }
+    want.push("index.html".into());
+    want.sort();
+    assert_eq!(names(&v), want);
+    assert_eq!(v["index.html"]["inlined_png"], 16, "{}", v["index.html"]);
+    let legend = svg_text(&v, "fig2a_scenario.svg");
+    for label in ["Case I", "Case II", "Case III"] {
+        assert!(
+            legend.iter().any(|t| t.starts_with(&format!("{label} ("))),
+            "{label}: {legend:?}"
+        );
+    }
+    assert!(
+        svg_text(&v, "fig4b_f16_act.svg")
+            .iter()
+            .any(|t| t == "Fig. 4b, 50 and 100 ms of delay: the surfaces; F-16 actuators (first order 20.2 rad/s, 60 / 80 / 120 deg/s)"),
+        "{:?}",
+        svg_text(&v, "fig4b_f16_act.svg")
+    );
+}

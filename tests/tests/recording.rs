@@ -334,3 +334,35 @@ fn spawn_starts_the_viewer_on_path_and_streams_to_it() {
     let c = check_recording(&out, &["--streamed", &saved]);
     assert_eq!(c["frames"], 3000, "{c}");
 }
+
+/// The surface instruments are in the recording as in the summary: the seed's actuators
+/// (case1_act40) drive the surfaces into a limit cycle the recording logs for the same
+/// surfaces the summary flags; case1 (ideal actuators) has none in either.
+#[test]
+fn limit_cycles_are_in_the_recording_as_in_the_summary() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rec-lc");
+    for (scenario, cycles) in [("case1_act40", true), ("case1", false)] {
+        let out = sim_in(&s, scenario, &["--scenario", scenario]);
+        let v = sim_summary(&out);
+        let sf = &v.flight.surfaces;
+        let flagged: Vec<&str> = [
+            ("aileron", sf.aileron),
+            ("elevator", sf.elevator),
+            ("rudder", sf.rudder),
+        ]
+        .iter()
+        .filter(|(_, u)| u.oscillation.limit_cycle)
+        .map(|(n, _)| *n)
+        .collect();
+        assert_eq!(!flagged.is_empty(), cycles, "{scenario}: {sf:?}");
+        let c = check_recording(&out, &[]);
+        let logged: Vec<&str> = c["limit_cycles"]
+            .as_array()
+            .expect("limit_cycles")
+            .iter()
+            .filter_map(|v| v.as_str())
+            .collect();
+        assert_eq!(logged, flagged, "{scenario}: {c}");
+    }
+}

@@ -49,6 +49,17 @@ fn summary_of(s: &Scenario, outcome: &SimOutcome) -> SimSummary {
     }
 }
 
+/// Simulate `s` into run directory `dir` (config, trajectory, summary), as `hil sim`
+/// without recording or baseline does.
+pub(crate) fn simulate_into(s: &Scenario, dir: &Path) -> Result<SimSummary, CliError> {
+    prepare_out_dir(dir)?;
+    write_config(s, dir)?;
+    let outcome = run_one(s, dir, None)?;
+    let summary = summary_of(s, &outcome);
+    write_json(&dir.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
 /// The same scenario with the networks in `mode` (off, or the null model), for
 /// `--compare-baseline`. `DIR/<name>` is a run directory of its own (config, summary,
 /// trajectory), so `hil plot` can overlay it.

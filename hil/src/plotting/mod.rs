@@ -112,6 +112,79 @@ pub fn plot_runs(
     Ok(written)
 }
 
+/// One of the seed's figures with one actuator set: the runs it overlays.
+pub struct SeedFigure {
+    /// `scenario` (its own actuators), `f16_act`: the file names' suffix.
+    pub variant: &'static str,
+    /// The seed's figure number (2 .. 5).
+    pub number: u32,
+    /// What the seed overlays in it (`Cases I, II and III`).
+    pub what: &'static str,
+    /// The actuators flown (`ideal actuators`).
+    pub actuators: String,
+    /// The runs, labelled as the seed labels them (`Case I`).
+    pub runs: Vec<RunData>,
+}
+
+/// Draw each seed figure as the seed lays it out, (a) alpha, beta and phi with the
+/// reference and (b) the surfaces, into `out/fig<n>a_<variant>` and `fig<n>b_<variant>`,
+/// and one `out/index.html` with every run's figures in a table.
+pub fn plot_seed(
+    figs: &[SeedFigure],
+    out: &Path,
+    formats: &[Format],
+) -> Result<Written, PlotError> {
+    std::fs::create_dir_all(out).map_err(|source| PlotError::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let mut written = Written::default();
+    let mut page_figures = Vec::new();
+    for f in figs {
+        let parts = [
+            ("a", "alpha, beta, phi", figures::tracking(&f.runs)),
+            ("b", "the surfaces", figures::surfaces(&f.runs)),
+        ];
+        for (part, shows, mut fig) in parts {
+            fig.title = format!(
+                "Fig. {}{part}, {}: {shows}; {}",
+                f.number, f.what, f.actuators
+            );
+            let caption = fig.title.clone();
+            let name = format!("fig{}{part}_{}", f.number, f.variant);
+            if let Some(x) = write_figure(&fig, &name, &caption, out, formats, &mut written.files)?
+            {
+                page_figures.push(x);
+            }
+        }
+    }
+    let runs: Vec<RunData> = figs.iter().flat_map(|f| f.runs.iter().cloned()).collect();
+    let page = IndexPage {
+        title: "The seed's figures, with ideal and with the F-16's actuators".into(),
+        lines: runs
+            .iter()
+            .map(|r| {
+                format!(
+                    "{}: scenario {}, {} frames, digest {}",
+                    r.label,
+                    r.scenario.name,
+                    r.trajectory.rows(),
+                    digest(&r.summary)
+                )
+            })
+            .collect(),
+        tables: tables(&runs),
+        figures: page_figures,
+    };
+    let index = out.join("index.html");
+    std::fs::write(&index, plot::index_html(&page)).map_err(|source| PlotError::Write {
+        path: index.clone(),
+        source,
+    })?;
+    written.files.push(index);
+    Ok(written)
+}
+
 /// Draw `d` as `out/NAME.EXT` in each format (adding the files to `files`); the page's
 /// copy `(caption, file name, bytes)`: the PNG when there is one (smaller than a dense
 /// SVG), else the SVG.
