@@ -336,13 +336,18 @@ fn spawn_starts_the_viewer_on_path_and_streams_to_it() {
 }
 
 /// The surface instruments are in the recording as in the summary: the seed's actuators
-/// (case1_act40) drive the surfaces into a limit cycle the recording logs for the same
-/// surfaces the summary flags; case1 (ideal actuators) has none in either.
+/// (case1_act40, and delay_100ms_comp's 100 ms before them) drive the surfaces into a limit
+/// cycle the recording logs for the same surfaces the summary flags; case1 (ideal
+/// actuators) has none in either.
 #[test]
 fn limit_cycles_are_in_the_recording_as_in_the_summary() {
     let _g = pipeline_lock();
     let s = Scratch::new("rec-lc");
-    for (scenario, cycles) in [("case1_act40", true), ("case1", false)] {
+    for (scenario, cycles) in [
+        ("case1_act40", true),
+        ("delay_100ms_comp", true),
+        ("case1", false),
+    ] {
         let out = sim_in(&s, scenario, &["--scenario", scenario]);
         let v = sim_summary(&out);
         let sf = &v.flight.surfaces;
