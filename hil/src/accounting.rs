@@ -102,7 +102,18 @@ type Row = (&'static str, u64, Vec<(Absence, u64)>);
 pub fn account(c: &Counts) -> BTreeMap<String, Accounting> {
     use Absence::*;
     let s = &c.schedule;
-    let frames = c.frames;
+    // An aborted run's rebuilt frames lag the chain: the plant started frames the monitor
+    // could not finish rebuilding, and a stage may have measured them (the controller's
+    // step of a frame whose positions never came back). Every frame a chain process
+    // handled is expected; what it did not measure of them is the abort's.
+    let frames = if c.completed {
+        c.frames
+    } else {
+        Process::CHAIN
+            .iter()
+            .filter_map(|p| c.reports.get(p).map(|r| r.frames))
+            .fold(c.frames, u64::max)
+    };
     let controller_frames = frames.div_ceil(s.decimation);
     let command_frames = frames.div_ceil(s.command_step());
     let [state_gaps, meas_gaps, cmd_gaps, surf_gaps] = c.topic_gaps;
@@ -413,5 +424,43 @@ mod tests {
         });
         assert_eq!(a["hop_plant_sensor"].missing[&Absence::Aborted], 10);
         assert!(a.values().all(|r| r.unexplained == 0));
+    }
+
+    /// A real-time run aborted when a stopped stage stalled the plant: the monitor rebuilt
+    /// 590 frames, the plant ran 596 and the controller had computed the step of frame 590
+    /// (60 steps): that step is expected, not a surplus, and the frames the plant ran but
+    /// nobody measured are the abort's.
+    #[test]
+    fn an_aborted_run_expects_the_frames_in_flight_when_it_stopped() {
+        let mut plant = report(Process::Plant, InboxCounters::default());
+        plant.frames = 596;
+        let reports: BTreeMap<Process, Report> = [(Process::Plant, plant)].into_iter().collect();
+        let lat = latency(&[
+            ("turnaround", 590),
+            ("hop_actuator_plant", 590),
+            ("compute_plant", 596),
+            ("wake_late_plant", 596),
+            ("hop_plant_sensor", 591),
+            ("compute_sensor", 591),
+            ("hop_sensor_controller", 591),
+            ("compute_controller", 60),
+            ("hop_controller_actuator", 590),
+            ("compute_actuator", 590),
+        ]);
+        let a = account(&Counts {
+            schedule: schedule(Mode::Realtime, ControllerSlot::Builtin),
+            frames: 590,
+            completed: false,
+            latency: &lat,
+            misses: 0,
+            reports: &reports,
+            topic_gaps: [0; 4],
+            link_gaps: 0,
+        });
+        for (name, row) in &a {
+            assert_eq!(row.unexplained, 0, "{name}: {row:?}");
+        }
+        assert_eq!(a["compute_controller"].expected, 60);
+        assert_eq!(a["compute_sensor"].missing[&Absence::Aborted], 5);
     }
 }
