@@ -495,31 +495,35 @@ fn log_static(rec: &RecordingStream, s: &scenario::Scenario) -> Result<(), Proce
     let end_t = s.duration_s;
     let rate_limits = report::metrics::rate_limits_in_force(s);
     for (name, limit) in SURFACES.iter().zip(rate_limits) {
-        let Some(v) = limit else { continue };
-        let times = [TimeColumn::new_duration_secs("sim_time", [0.0, end_t])];
-        rec.send_columns(
-            format!("surfaces/abs_rate_deg_s/limit_{name}"),
-            times,
-            Scalars::new([v, v])
-                .columns_of_unit_batches()
-                .map_err(rerr)?,
-        )
-        .map_err(rerr)?;
-    }
-    for (i, name) in ["elevator", "aileron", "rudder"].iter().enumerate() {
-        let (lo, hi) = CONTROL_LIMITS.range[i + 1];
-        for (which, v) in [("limit_min", lo), ("limit_max", hi)] {
-            let times = [TimeColumn::new_duration_secs("sim_time", [0.0, end_t])];
-            rec.send_columns(
-                format!("surfaces/{name}_deg/{which}"),
-                times,
-                Scalars::new([v, v])
-                    .columns_of_unit_batches()
-                    .map_err(rerr)?,
-            )
-            .map_err(rerr)?;
+        if let Some(v) = limit {
+            limit_line(
+                rec,
+                format!("surfaces/abs_rate_deg_s/limit_{name}"),
+                v,
+                end_t,
+            )?;
         }
     }
+    for (i, name) in SURFACES.iter().enumerate() {
+        let (lo, hi) = CONTROL_LIMITS.range[i + 1];
+        for (which, v) in [("limit_min", lo), ("limit_max", hi)] {
+            limit_line(rec, format!("surfaces/{name}_deg/{which}"), v, end_t)?;
+        }
+    }
+    Ok(())
+}
+
+/// A limit as a line of value `v` over the whole run (two points: at 0 and at `end_t`).
+fn limit_line(rec: &RecordingStream, path: String, v: f64, end_t: f64) -> Result<(), ProcessError> {
+    let times = [TimeColumn::new_duration_secs("sim_time", [0.0, end_t])];
+    rec.send_columns(
+        path,
+        times,
+        Scalars::new([v, v])
+            .columns_of_unit_batches()
+            .map_err(rerr)?,
+    )
+    .map_err(rerr)?;
     Ok(())
 }
 

@@ -29,14 +29,18 @@ pub fn draw(
     for s in &w.skipped {
         println!("figure left out: {s}");
     }
+    say_written("figures", w.files.len(), &out, t0);
+    Ok(())
+}
+
+/// `figures: 9 files in DIR (0.35 s): open DIR/index.html`.
+fn say_written(what: &str, files: usize, out: &Path, t0: std::time::Instant) {
     println!(
-        "figures: {} files in {} ({:.2} s): open {}",
-        w.files.len(),
+        "{what}: {files} files in {} ({:.2} s): open {}",
         out.display(),
         t0.elapsed().as_secs_f64(),
         out.join("index.html").display()
     );
-    Ok(())
 }
 
 fn plot_error(e: PlotError) -> CliError {
@@ -179,13 +183,7 @@ fn seed(a: &PlotArgs) -> Result<ExitCode, CliError> {
     }
     let out = a.out.clone().unwrap_or_else(|| a.run_dir.join("figures"));
     let w = crate::plotting::plot_seed(&figs, &out, formats(a.format)).map_err(plot_error)?;
-    println!(
-        "seed figures: {} files in {} ({:.2} s with the runs): open {}",
-        w.files.len(),
-        out.display(),
-        t0.elapsed().as_secs_f64(),
-        out.join("index.html").display()
-    );
+    say_written("seed figures (with the runs)", w.files.len(), &out, t0);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -220,13 +218,7 @@ pub fn plot(a: &PlotArgs) -> Result<ExitCode, CliError> {
         let files =
             crate::plotting::campaign::plot_campaign(&a.run_dir, &out, formats(a.format), &choice)
                 .map_err(plot_error)?;
-        println!(
-            "maps: {} files in {} ({:.2} s): open {}",
-            files.len(),
-            out.display(),
-            t0.elapsed().as_secs_f64(),
-            out.join("index.html").display()
-        );
+        say_written("maps", files.len(), &out, t0);
         return Ok(ExitCode::SUCCESS);
     }
     draw(&a.run_dir, &a.compare, a.out.as_deref(), a.format)?;

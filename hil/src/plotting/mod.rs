@@ -103,13 +103,7 @@ pub fn plot_runs(
         tables: tables(&runs),
         figures: page_figures,
     };
-    let index = out.join("index.html");
-    std::fs::write(&index, plot::index_html(&page)).map_err(|source| PlotError::Write {
-        path: index.clone(),
-        source,
-    })?;
-    written.files.push(index);
-    Ok(written)
+    write_index(&page, out, written)
 }
 
 /// One of the seed's figures with one actuator set: the runs it overlays.
@@ -176,8 +170,13 @@ pub fn plot_seed(
         tables: tables(&runs),
         figures: page_figures,
     };
+    write_index(&page, out, written)
+}
+
+/// Write `page` as `out/index.html`, the last of the files written.
+fn write_index(page: &IndexPage, out: &Path, mut written: Written) -> Result<Written, PlotError> {
     let index = out.join("index.html");
-    std::fs::write(&index, plot::index_html(&page)).map_err(|source| PlotError::Write {
+    std::fs::write(&index, plot::index_html(page)).map_err(|source| PlotError::Write {
         path: index.clone(),
         source,
     })?;
