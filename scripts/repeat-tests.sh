@@ -10,6 +10,10 @@
 #              (default policy) to each core with taskset
 #   TEST_FILE  files of tests/tests/ without .rs (default: faults pipeline remote)
 #
+# HIL_REPEAT_PAUSE=FILE: before each repetition, wait while FILE exists, and hold
+# FILE.busy while one runs, so a developer can build between repetitions without loading
+# them (touch FILE, wait for FILE.busy to go, build, remove FILE).
+#
 # Each run's log is ${HIL_REPEAT_LOGS:-target/repeat-tests}/<load>-<i>.log. The report
 # lists, per test, its passes and failures under each load, then each failure: its log
 # and the lines of its panic. Exit code 0 when every test passed every time.
@@ -46,9 +50,14 @@ for load in "${load_list[@]}"; do
     *) echo "unknown load '$load' (allowed: none, cpu)" >&2; exit 2 ;;
   esac
   for i in $(seq "$N"); do
+    if [ -n "${HIL_REPEAT_PAUSE:-}" ]; then
+      while [ -e "$HIL_REPEAT_PAUSE" ]; do sleep 2; done
+      touch "$HIL_REPEAT_PAUSE.busy"
+    fi
     start=$(date +%s)
     log="$LOGS/$load-$i.log"
     if scripts/test.sh "${ARGS[@]}" >"$log" 2>&1; then rc=0; else rc=$?; fi
+    [ -z "${HIL_REPEAT_PAUSE:-}" ] || rm -f "$HIL_REPEAT_PAUSE.busy"
     echo "$load $i/$N: exit $rc in $(( $(date +%s) - start )) s" >&2
   done
   stop_load

@@ -17,7 +17,8 @@ impl Shell for ActuatorShell {
     type Out = Surfaces;
     const PROCESS: Process = Process::Actuator;
     const INPUT: &'static str = "command";
-    const MEASUREMENTS: [u32; 2] = [id::HOP_CONTROLLER_ACTUATOR, id::COMPUTE_ACTUATOR];
+    const HOP_IN: u32 = id::HOP_CONTROLLER_ACTUATOR;
+    const COMPUTE: u32 = id::COMPUTE_ACTUATOR;
 
     fn model(&mut self) -> &mut Actuator {
         &mut self.0

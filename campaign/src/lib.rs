@@ -11,7 +11,7 @@ mod spec;
 pub mod table;
 
 pub use plan::{Campaign, RunPlan};
-pub use rule::Rule;
+pub use rule::{Rule, RuleError};
 pub use spec::{CampaignSpec, GridAxis, MAX_RUNS, RandomAxis, SpecError, Target};
 pub use table::{Row, TableError};
 
@@ -252,7 +252,7 @@ pub fn run(
         .open(&runs_path)
         .map_err(io(&runs_path))?;
     let mut writer = table::OrderedWriter::new(std::io::BufWriter::new(file), todo.iter().copied());
-    let rule = Rule::parse(&c.spec.pass).map_err(CampaignError::Conflict)?;
+    let rule = Rule::parse(&c.spec.pass).map_err(|e| CampaignError::Conflict(e.to_string()))?;
     let start = std::time::Instant::now();
     let cursor = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);

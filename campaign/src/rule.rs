@@ -117,6 +117,46 @@ enum Clause {
     Compare { metric: String, op: Op, value: f64 },
 }
 
+/// Why a pass rule does not parse: which word is wrong and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RuleError {
+    /// Nothing to parse.
+    #[error("empty: e.g. `alpha.rms_post_deg <= 0.3 and not diverged`")]
+    Empty,
+    /// The rule ends where a metric should come.
+    #[error("`{rule}`: a metric is missing at the end")]
+    MissingMetric {
+        /// The whole rule.
+        rule: String,
+    },
+    /// A word where a metric should be is none.
+    #[error("`{word}` is not a metric; known: {}", METRICS.join(", "))]
+    UnknownMetric {
+        /// The word.
+        word: String,
+    },
+    /// A comparison without a number after it.
+    #[error("`{metric} {op}`: a number must follow")]
+    MissingNumber {
+        /// The metric compared.
+        metric: String,
+        /// The comparison.
+        op: String,
+    },
+    /// `not METRIC OP NUMBER`.
+    #[error("`not {metric}` takes no comparison")]
+    NegatedComparison {
+        /// The metric.
+        metric: String,
+    },
+    /// A word after a clause that is not `and` or `or`.
+    #[error("`{word}`: expected `and`, `or` or the end")]
+    ExpectedConnective {
+        /// The word.
+        word: String,
+    },
+}
+
 /// A parsed pass rule: alternatives (`or`) of conjunctions (`and`) of clauses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rule {
@@ -125,10 +165,10 @@ pub struct Rule {
 
 impl Rule {
     /// Parse a rule; the error says which word is wrong and what was expected.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, RuleError> {
         let words: Vec<&str> = text.split_whitespace().collect();
         if words.is_empty() {
-            return Err("empty: e.g. `alpha.rms_post_deg <= 0.3 and not diverged`".into());
+            return Err(RuleError::Empty);
         }
         let mut any = vec![Vec::new()];
         let mut i = 0;
@@ -139,13 +179,12 @@ impl Rule {
                 i += 1;
             }
             let Some(m) = words.get(i) else {
-                return Err(format!("`{text}`: a metric is missing at the end"));
+                return Err(RuleError::MissingMetric { rule: text.into() });
             };
             if !is_metric(m) {
-                return Err(format!(
-                    "`{m}` is not a metric; known: {}",
-                    METRICS.join(", ")
-                ));
+                return Err(RuleError::UnknownMetric {
+                    word: m.to_string(),
+                });
             }
             i += 1;
             let op = match words.get(i).copied() {
@@ -162,7 +201,10 @@ impl Rule {
                     let v = words
                         .get(i + 1)
                         .and_then(|w| w.parse::<f64>().ok())
-                        .ok_or_else(|| format!("`{m} {}`: a number must follow", words[i]))?;
+                        .ok_or_else(|| RuleError::MissingNumber {
+                            metric: m.to_string(),
+                            op: words[i].into(),
+                        })?;
                     i += 2;
                     Clause::Compare {
                         metric: m.to_string(),
@@ -170,7 +212,11 @@ impl Rule {
                         value: v,
                     }
                 }
-                Some(_) => return Err(format!("`not {m}` takes no comparison")),
+                Some(_) => {
+                    return Err(RuleError::NegatedComparison {
+                        metric: m.to_string(),
+                    });
+                }
                 None => Clause::Truthy {
                     metric: m.to_string(),
                     negated,
@@ -186,7 +232,7 @@ impl Rule {
                     any.push(Vec::new());
                     i += 1;
                 }
-                Some(w) => return Err(format!("`{w}`: expected `and`, `or` or the end")),
+                Some(w) => return Err(RuleError::ExpectedConnective { word: w.into() }),
             }
         }
         Ok(Self { any })
@@ -263,7 +309,7 @@ mod tests {
             ("not alpha.max_deg < 1", "takes no comparison"),
             ("", "empty"),
         ] {
-            let e = Rule::parse(rule).unwrap_err();
+            let e = Rule::parse(rule).unwrap_err().to_string();
             assert!(e.contains(want), "{rule}: {e}");
         }
     }

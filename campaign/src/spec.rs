@@ -306,7 +306,7 @@ impl CampaignSpec {
                 ));
             }
         }
-        Rule::parse(&self.pass).map_err(|m| invalid("pass".into(), m))?;
+        Rule::parse(&self.pass).map_err(|e| invalid("pass".into(), e.to_string()))?;
         if let Some(w) = &self.worst
             && !rule::is_metric(w)
         {

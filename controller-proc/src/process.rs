@@ -23,7 +23,8 @@ impl Shell for ControllerShell {
     type Out = Command;
     const PROCESS: Process = Process::Controller;
     const INPUT: &'static str = "measurement";
-    const MEASUREMENTS: [u32; 2] = [id::HOP_SENSOR_CONTROLLER, id::COMPUTE_CONTROLLER];
+    const HOP_IN: u32 = id::HOP_SENSOR_CONTROLLER;
+    const COMPUTE: u32 = id::COMPUTE_CONTROLLER;
 
     fn model(&mut self) -> &mut Controller {
         &mut self.law

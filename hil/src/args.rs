@@ -285,15 +285,15 @@ pub struct TransportBenchArgs {
     pub ipc_base: std::path::PathBuf,
 }
 
-/// `hil bench pong` (internal)
-#[derive(Debug, Args)]
+/// `hil bench pong` (internal): `hil bench transport` starts it with [`Self::to_args`].
+#[derive(Debug, Clone, PartialEq, Eq, Args)]
 pub struct PongArgs {
     /// Transport to answer on.
     #[arg(long, value_enum)]
     pub transport: Transport,
-    /// Benchmark run id (hex).
-    #[arg(long, value_parser = |s: &str| u64::from_str_radix(s, 16))]
-    pub run_id: u64,
+    /// Benchmark run id (16 hex digits).
+    #[arg(long)]
+    pub run_id: ipc::RunId,
     /// Socket path (socket transport).
     #[arg(long)]
     pub socket: std::path::PathBuf,
@@ -303,6 +303,29 @@ pub struct PongArgs {
     /// Base directory of iceoryx2's per-run files.
     #[arg(long, default_value = ipc::run::DEFAULT_BASE)]
     pub ipc_base: std::path::PathBuf,
+}
+
+impl PongArgs {
+    /// `bench pong` and the arguments that parse back into `self`.
+    pub fn to_args(&self) -> Vec<std::ffi::OsString> {
+        use clap::ValueEnum as _;
+        let mut v: Vec<std::ffi::OsString> = vec!["bench".into(), "pong".into()];
+        if let Some(t) = self.transport.to_possible_value() {
+            v.extend(["--transport".into(), t.get_name().into()]);
+        }
+        v.extend([
+            "--run-id".into(),
+            self.run_id.to_string().into(),
+            "--socket".into(),
+            self.socket.clone().into(),
+            "--ipc-base".into(),
+            self.ipc_base.clone().into(),
+        ]);
+        if let Some(c) = self.core {
+            v.extend(["--core".into(), c.to_string().into()]);
+        }
+        v
+    }
 }
 
 /// Transport of one `hil bench transport` row.

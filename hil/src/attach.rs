@@ -30,7 +30,7 @@ pub struct Attach {
     /// Always [`FORMAT`].
     pub format: String,
     /// The run id (16 hex digits), stamped into every sample's header.
-    pub run_id: String,
+    pub run_id: ipc::RunId,
     /// `lockstep` or `realtime`.
     pub mode: String,
     /// iceoryx2's root path of the run (its `global.root_path`).
@@ -89,7 +89,7 @@ pub fn write(
     let sched = Schedule::of(s);
     let a = Attach {
         format: FORMAT.into(),
-        run_id: format!("{:016x}", domain.run_id()),
+        run_id: domain.run_id(),
         mode: match s.pipeline.mode {
             Mode::Lockstep => "lockstep",
             Mode::Realtime => "realtime",

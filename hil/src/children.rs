@@ -1,7 +1,8 @@
 //! The launcher's children: finding their binaries, starting them, noticing how they
 //! ended, and stopping them.
 
-use runtime::Process;
+use ipc::RunId;
+use runtime::{Process, ProcessArgs};
 use serde::{Deserialize, Serialize};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
@@ -111,13 +112,13 @@ pub struct Kid {
 }
 
 /// A fresh random run id (never 0).
-pub fn random_run_id() -> u64 {
+pub fn random_run_id() -> RunId {
     let mut b = [0u8; 8];
     if getrandom::fill(&mut b).is_err() {
         let t = ipc::clock::monotonic_ns() ^ (u64::from(std::process::id()) << 32);
         b = t.to_le_bytes();
     }
-    u64::from_le_bytes(b) | 1
+    RunId::new(u64::from_le_bytes(b) | 1)
 }
 
 /// Where the process binaries are: the first place that holds all of them (a run never
@@ -190,29 +191,17 @@ pub fn require(dir: &Path, p: Process) -> Result<(), FindError> {
     })
 }
 
-/// What every child of a run gets on its command line.
-pub struct ChildArgs<'a> {
-    /// Directory of the binaries.
-    pub bins: &'a Path,
-    /// The run's resolved scenario.
-    pub config: &'a Path,
-    /// The run's output directory.
-    pub dir: &'a Path,
-    /// Base directory of the runs' iceoryx2 files.
-    pub ipc_base: &'a Path,
-    /// The run id.
-    pub run_id: u64,
-}
-
-/// Start process `name` of a run, its output going to `DIR/logs/<binary>.log`, in a
-/// process group of its own (a Ctrl-C reaches the launcher only, which stops the children
-/// in order).
+/// Start process `name` of a run from the binaries in `bins`, with the run's `args` and
+/// `extra` (the process's own), its output going to `DIR/logs/<binary>.log`, in a process
+/// group of its own (a Ctrl-C reaches the launcher only, which stops the children in
+/// order).
 pub fn spawn_child(
-    a: &ChildArgs<'_>,
+    bins: &Path,
+    args: &ProcessArgs,
     name: Process,
     extra: &[std::ffi::OsString],
 ) -> Result<Kid, SpawnError> {
-    let logs = a.dir.join("logs");
+    let logs = args.out.join("logs");
     std::fs::create_dir_all(&logs).map_err(|source| SpawnError::Log {
         path: logs.clone(),
         source,
@@ -224,16 +213,9 @@ pub fn spawn_child(
     };
     let out = runtime::files::create_replacing(&log).map_err(log_err)?;
     let err = out.try_clone().map_err(log_err)?;
-    let binary = a.bins.join(name.binary());
+    let binary = bins.join(name.binary());
     let child = std::process::Command::new(&binary)
-        .arg("--config")
-        .arg(a.config)
-        .arg("--run-id")
-        .arg(format!("{:016x}", a.run_id))
-        .arg("--out")
-        .arg(a.dir)
-        .arg("--ipc-base")
-        .arg(a.ipc_base)
+        .args(args.to_args())
         .args(extra)
         .stdin(Stdio::null())
         .stdout(out)

@@ -6,12 +6,13 @@
 //! the recorder rebuilds each frame from the topics and feeds the same
 //! [`FlightMetrics`] and trajectory writer as `hil sim`, so every mode reports the same way.
 
-use crate::children::{ChildArgs, Children};
+use crate::children::Children;
 use crate::recording::Recording;
 pub use crate::run_result::{LaunchError, MAX_MISSES_LISTED, RunResult, Status};
 use crate::watch::send_control;
 use frame::Process;
 use ipc::{Delivery, Endpoint, RunControl, RunDomain};
+use runtime::ProcessArgs;
 use runtime::report::Report;
 use scenario::{ControllerSlot, Mode, Scenario, WaitStrategy};
 use std::path::Path;
@@ -43,19 +44,13 @@ pub fn launch(
             runtime::wakeup(scenario),
         )?;
         let mut watch = crate::watch::Watch::new(scenario, dir, &endpoint, recording.enabled())?;
-        let args = ChildArgs {
-            bins: &bins,
-            config,
-            dir,
-            ipc_base,
-            run_id,
-        };
+        let args = ProcessArgs::new(config.into(), run_id, dir.into(), ipc_base.into());
         // Held until the children are stopped: no other run takes the chain's core meanwhile.
         let claim = claim_chain_core(scenario);
         let chain_core = claim.as_ref().map(runtime::sched::CoreClaim::core);
         let realtime_claims = hold_realtime_cores(scenario);
         let restore = RestoreAffinity(runtime::sched::allowed_cores());
-        let mut kids = start_children(&args, scenario, recording, chain_core)?;
+        let mut kids = start_children(&bins, &args, scenario, recording, chain_core)?;
         keep_off_the_chain(scenario, chain_core);
         match scenario.pipeline.controller {
             ControllerSlot::External => crate::attach::write(&domain, scenario, config, dir)?,
@@ -135,35 +130,33 @@ fn realtime_chain_cores(scenario: &Scenario) -> Vec<usize> {
 }
 
 fn start_children(
-    args: &ChildArgs<'_>,
+    bins: &Path,
+    args: &ProcessArgs,
     scenario: &Scenario,
     recording: &Recording,
     chain_core: Option<usize>,
 ) -> Result<Children, LaunchError> {
+    use crate::children::spawn_child;
     let mut kids = Children(Vec::new());
     let slot = scenario.pipeline.controller;
-    let core_arg: Vec<std::ffi::OsString> = chain_core
-        .map(|c| vec!["--chain-core".into(), c.to_string().into()])
-        .unwrap_or_default();
+    let chain = ProcessArgs {
+        chain_core,
+        ..args.clone()
+    };
     for p in Process::CHAIN {
         if p == Process::Controller && slot != ControllerSlot::Builtin {
             continue;
         }
-        kids.0
-            .push(crate::children::spawn_child(args, p, &core_arg)?);
+        kids.0.push(spawn_child(bins, &chain, p, &[])?);
     }
     if slot == ControllerSlot::Remote {
         // The link stands in the controller's place.
-        kids.0
-            .push(crate::children::spawn_child(args, Process::Link, &[])?);
+        kids.0.push(spawn_child(bins, args, Process::Link, &[])?);
     }
     if recording.enabled() {
         let extra = recording.args();
-        kids.0.push(crate::children::spawn_child(
-            args,
-            Process::Recorder,
-            &extra,
-        )?);
+        kids.0
+            .push(spawn_child(bins, args, Process::Recorder, &extra)?);
     }
     Ok(kids)
 }

@@ -24,7 +24,7 @@ pub enum Status {
 /// Everything a finished (or aborted) run produced.
 pub struct RunResult {
     /// The run's id.
-    pub run_id: u64,
+    pub run_id: ipc::RunId,
     /// Flight figures from the frames the monitor rebuilt.
     pub flight: FlightSummary,
     /// Frames rebuilt by the monitor.
@@ -62,7 +62,7 @@ pub struct RunResult {
     /// The interval logs written (`DIR/latency/*.hlog`).
     pub latency_logs: Vec<PathBuf>,
     /// Misses per cause.
-    pub miss_causes: BTreeMap<String, u64>,
+    pub miss_causes: BTreeMap<monitor::MissCause, u64>,
     /// The first misses, explained.
     pub miss_list: Vec<Miss>,
     /// Output files that could not be written completely.

@@ -5,7 +5,7 @@
 //! same entity paths the same way, and `hil` itself never links rerun. The run's end (the
 //! FINAL markers) travels on the chain topics, as in a run.
 
-use crate::children::{ChildArgs, ChildExit, Kid, binary_dir, spawn_child};
+use crate::children::{ChildExit, Kid, binary_dir, spawn_child};
 use crate::recording::{Recording, RecordingSummary};
 use crate::sim::SimOutcome;
 use frame::{FrameRecord, Process, Schedule};
@@ -94,14 +94,12 @@ impl SimFeed {
         let run_id = crate::children::random_run_id();
         let domain = RunDomain::new(run_id, ipc_base)?;
         let lock = domain.lock()?;
-        let args = ChildArgs {
-            bins: &bins,
-            config,
-            dir,
-            ipc_base,
-            run_id,
+        // Lossless: the simulation waits for the recorder rather than dropping frames.
+        let args = runtime::ProcessArgs {
+            lossless: true,
+            ..runtime::ProcessArgs::new(config.into(), run_id, dir.into(), ipc_base.into())
         };
-        let started = Self::connect(scenario, rec, &args, &domain, lock);
+        let started = Self::connect(scenario, rec, (&bins, &args), &domain, lock);
         if started.is_err() {
             // What the ports and a recorder that failed at start-up left (its global
             // management segment stayed in /dev/shm).
@@ -114,7 +112,7 @@ impl SimFeed {
     fn connect(
         scenario: &Scenario,
         rec: &Recording,
-        args: &ChildArgs<'_>,
+        (bins, args): (&Path, &runtime::ProcessArgs),
         domain: &RunDomain,
         lock: RunLock,
     ) -> Result<Self, FeedError> {
@@ -137,9 +135,7 @@ impl SimFeed {
         let command = endpoint.publisher(Topic::Command)?;
         let surfaces = endpoint.publisher(Topic::Surfaces)?;
         let control = endpoint.publisher(Topic::Control)?;
-        let mut extra = rec.args();
-        extra.push("--lossless".into());
-        let mut kid = spawn_child(args, Process::Recorder, &extra)?;
+        let mut kid = spawn_child(bins, args, Process::Recorder, &rec.args())?;
         let until = Instant::now() + Duration::from_secs_f64(scenario.pipeline.connect_timeout_s);
         let subscribed = |p: (usize, usize)| p.1 >= 1;
         while !(subscribed(sim.connections())
@@ -167,7 +163,7 @@ impl SimFeed {
             std::thread::sleep(Duration::from_millis(2));
         }
         control.send_raw(RunControl {
-            run_id,
+            run_id: run_id.get(),
             command: RunControl::START,
             reserved: 0,
             t0_ns: ipc::clock::monotonic_ns(),
@@ -184,7 +180,7 @@ impl SimFeed {
                 surfaces,
             }),
             packer: SimPacker::new(
-                run_id,
+                run_id.get(),
                 Schedule::of(scenario),
                 scenario.base_period_s(),
                 trim.control.as_array(),
@@ -275,7 +271,7 @@ impl SimFeed {
             );
         }
         let _ = self.control.send_raw(RunControl {
-            run_id: self.domain.run_id(),
+            run_id: self.domain.run_id().get(),
             command: RunControl::STOP,
             reserved: 0,
             t0_ns: 0,

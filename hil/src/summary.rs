@@ -5,7 +5,7 @@ use crate::children::ChildExit;
 use crate::launcher::{RunResult, Status};
 use crate::recording::RecordingSummary;
 use latency::Percentiles;
-use monitor::Miss;
+pub use monitor::{Miss, MissCause};
 use report::metrics::{Ame, ControllerFigures, FlightSummary, NnFigures, SurfaceSet, TrackingSet};
 use runtime::report::{Report, StageReport};
 use scenario::{Mode, Process, Scenario};
@@ -161,9 +161,8 @@ pub struct Deadline {
     pub budget: u64,
     /// Pass when completed with misses <= budget.
     pub verdict: Verdict,
-    /// Misses per cause: `plant_woke_late` (the machine's scheduler), `no_positions`, or the
-    /// stage measurement that took longest.
-    pub causes: BTreeMap<String, u64>,
+    /// Misses per cause.
+    pub causes: BTreeMap<monitor::MissCause, u64>,
     /// Every miss (up to 1000), explained.
     pub miss_list: Vec<Miss>,
 }
@@ -201,8 +200,8 @@ pub struct RunSummary {
     pub scenario: String,
     /// Lockstep or real time.
     pub mode: RunMode,
-    /// Run id (hex) of the iceoryx2 domain.
-    pub run_id: String,
+    /// Run id of the iceoryx2 domain (16 hex digits).
+    pub run_id: ipc::RunId,
     /// Seed.
     pub seed: u64,
     /// Completed or aborted.
@@ -339,7 +338,7 @@ impl RunSummary {
         Self {
             scenario: s.name.clone(),
             mode: s.pipeline.mode.into(),
-            run_id: format!("{:016x}", r.run_id),
+            run_id: r.run_id,
             seed: s.seed,
             status,
             reason,
@@ -376,11 +375,7 @@ impl RunSummary {
                 frames_seen: r.frames_seen,
                 frames_dropped: r.frames_dropped,
                 samples_per_topic: r.samples_per_topic.clone(),
-                gaps_per_topic: monitor::TOPICS
-                    .iter()
-                    .zip(r.topic_gaps)
-                    .map(|(n, g)| (n.to_string(), g))
-                    .collect(),
+                gaps_per_topic: monitor::by_topic_name(r.topic_gaps),
                 trajectory_digest: r.flight.trajectory_digest.clone(),
             },
             recording: r

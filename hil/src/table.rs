@@ -236,9 +236,14 @@ pub fn print_run(s: &RunSummary, dir: &Path) {
     }
     if s.deadline.misses > 10 {
         runtime::say!(
-            "... {} misses in all; by cause: {:?}",
+            "... {} misses in all; by cause: {}",
             s.deadline.misses,
-            s.deadline.causes
+            s.deadline
+                .causes
+                .iter()
+                .map(|(c, n)| format!("{c} {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
     runtime::say!("trajectory_digest {}", s.trajectory_digest);

@@ -11,8 +11,9 @@ use ipc::{
     Topic, clock,
 };
 use latency::Latency;
-use monitor::{Miss, Monitor, Observer, Rebuilt, TOPICS};
-use report::metrics::{FlightMetrics, TrajectoryWriter};
+use monitor::{Miss, Monitor, Observer, Rebuilt};
+use report::metrics::FlightMetrics;
+use rundir::trajectory::TrajectoryWriter;
 use scenario::{Mode, Scenario};
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -52,7 +53,7 @@ struct Sink {
     status: StatusLine,
     misses: u64,
     late_discarded: u64,
-    miss_causes: BTreeMap<String, u64>,
+    miss_causes: BTreeMap<monitor::MissCause, u64>,
     miss_list: Vec<Miss>,
     frames_seen: u64,
     file_errors: Vec<String>,
@@ -92,7 +93,7 @@ impl Observer for Sink {
         self.status.update(s);
     }
     fn miss(&mut self, m: &Miss) {
-        *self.miss_causes.entry(m.cause.clone()).or_insert(0) += 1;
+        *self.miss_causes.entry(m.cause).or_insert(0) += 1;
         if self.miss_list.len() < MAX_MISSES_LISTED {
             self.miss_list.push(m.clone());
         }
@@ -198,7 +199,6 @@ impl Watch {
     fn missing_ports(&self) -> Vec<String> {
         let mut missing = Vec::new();
         let want = if self.recording { 3 } else { 2 };
-        let chain = Process::CHAIN;
         let name = |p: Process| {
             if p == Process::Controller && self.external {
                 "the external controller"
@@ -208,23 +208,28 @@ impl Watch {
                 p.binary()
             }
         };
-        for (i, (p, s)) in self.monitor.connections().into_iter().enumerate() {
-            let (publisher, next) = (chain[i], chain[(i + 1) % 4]);
+        let name_of = |p: Option<Process>| p.map_or("?", name);
+        for (topic, (p, s)) in Topic::CHAIN.into_iter().zip(self.monitor.connections()) {
+            let (publisher, next) = (topic.publisher(), topic.reader());
             if p < 1 {
-                missing.push(format!("{} publisher of {}", name(publisher), TOPICS[i]));
+                missing.push(format!(
+                    "{} publisher of {}",
+                    name_of(publisher),
+                    topic.name()
+                ));
             }
             if s < want {
                 missing.push(format!(
                     "{} of {want} subscribers of {} ({}, launcher{})",
                     want - s,
-                    TOPICS[i],
-                    name(next),
+                    topic.name(),
+                    name_of(next),
                     if self.recording { ", recorder" } else { "" }
                 ));
             }
         }
         let (_, subs) = self.control.connections();
-        let procs = chain.len() - usize::from(self.external) + usize::from(self.recording);
+        let procs = Process::CHAIN.len() - usize::from(self.external) + usize::from(self.recording);
         if subs < procs {
             missing.push(format!("{} of {procs} control subscribers", procs - subs));
         }
@@ -233,7 +238,7 @@ impl Watch {
 
     pub(crate) fn into_result(
         mut self,
-        run_id: u64,
+        run_id: ipc::RunId,
         stale_removed: usize,
         end: Ending,
     ) -> RunResult {
@@ -258,11 +263,7 @@ impl Watch {
             flight: s.metrics.finish(),
             frames_seen: s.frames_seen,
             frames_dropped: self.monitor.frames_dropped(),
-            samples_per_topic: TOPICS
-                .iter()
-                .zip(seen)
-                .map(|(n, t)| (n.to_string(), t.count))
-                .collect(),
+            samples_per_topic: monitor::by_topic_name(seen.iter().map(|t| t.count)),
             topic_gaps: seen.map(|t| t.gaps),
             link_gaps: s.link_seen.gaps,
             wall_time_s: s.wall_time_s,
@@ -288,9 +289,14 @@ impl Watch {
 }
 
 /// Tell every process of the run to START (at `t0_ns`) or STOP.
-pub(crate) fn send_control(control: &Pub<RunControl>, run_id: u64, command: u32, t0_ns: u64) {
+pub(crate) fn send_control(
+    control: &Pub<RunControl>,
+    run_id: ipc::RunId,
+    command: u32,
+    t0_ns: u64,
+) {
     let _ = control.send_raw(RunControl {
-        run_id,
+        run_id: run_id.get(),
         command,
         reserved: 0,
         t0_ns,

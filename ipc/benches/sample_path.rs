@@ -15,7 +15,7 @@ use std::time::Duration;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     ipc::quiet_logging();
     let base = std::env::temp_dir().join(format!("hil-bench-sample-path-{}", std::process::id()));
-    let domain = RunDomain::new(0xbe9c, &base)?;
+    let domain = RunDomain::new(ipc::RunId::new(0xbe9c), &base)?;
     let lock = domain.lock()?;
     let result = bench(&domain);
     domain.remove_all();

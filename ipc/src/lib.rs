@@ -17,7 +17,9 @@ mod samples;
 mod wake;
 
 pub use ports::{Delivery, Endpoint, Pub, Sub, Topic, Wakeup, qos};
-pub use run::{RunDomain, RunLock, Site, StaleReport, remove_stale_runs, stale_runs};
+pub use run::{
+    RunDomain, RunId, RunIdError, RunLock, Site, StaleReport, remove_stale_runs, stale_runs,
+};
 pub use samples::*;
 
 /// The iceoryx2 release this build links, as iceoryx2 itself checks it between processes
@@ -98,10 +100,10 @@ pub enum IpcError {
         source: std::io::Error,
     },
     /// The run's liveness lock is held by another launcher.
-    #[error("run {run_id:016x} is already locked by another launcher")]
+    #[error("run {run_id} is already locked by another launcher")]
     Locked {
         /// The run.
-        run_id: u64,
+        run_id: run::RunId,
     },
 }
 

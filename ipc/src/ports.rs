@@ -67,6 +67,55 @@ pub enum Topic {
 }
 
 impl Topic {
+    /// The frame chain's topics, in chain order: stage [`frame::Process::CHAIN`]`[i]`
+    /// publishes `CHAIN[i]` (per-topic arrays of the launcher and the monitor are in this
+    /// order).
+    pub const CHAIN: [Topic; 4] = [
+        Topic::State,
+        Topic::Measurement,
+        Topic::Command,
+        Topic::Surfaces,
+    ];
+
+    /// Short name, as in per-topic counts and messages: `state`, `measurement`, ...
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::State => "state",
+            Topic::Measurement => "measurement",
+            Topic::Command => "command",
+            Topic::Surfaces => "surfaces",
+            Topic::Control => "control",
+            Topic::Stats => "stats",
+            Topic::Link => "link",
+            Topic::SimFrames => "sim_frames",
+            Topic::BenchPing => "bench_ping",
+            Topic::BenchPong => "bench_pong",
+        }
+    }
+
+    /// The chain topic stage `p` publishes (`None` off the chain: the recorder, the link).
+    pub fn output_of(p: frame::Process) -> Option<Topic> {
+        Self::CHAIN.get(p.index()).copied()
+    }
+
+    /// The chain topic stage `p` reads: its predecessor's output.
+    pub fn input_of(p: frame::Process) -> Option<Topic> {
+        let i = p.index();
+        (i < 4).then(|| Self::CHAIN[(i + 3) % 4])
+    }
+
+    /// The chain stage that publishes this topic.
+    pub fn publisher(self) -> Option<frame::Process> {
+        let i = Self::CHAIN.iter().position(|t| *t == self)?;
+        frame::Process::from_index(i)
+    }
+
+    /// The chain stage that reads this topic.
+    pub fn reader(self) -> Option<frame::Process> {
+        let i = Self::CHAIN.iter().position(|t| *t == self)?;
+        frame::Process::from_index((i + 1) % 4)
+    }
+
     /// Service name of the topic (the run's root path and prefix isolate runs).
     pub fn service(self) -> &'static str {
         match self {
@@ -284,7 +333,7 @@ impl Endpoint {
             notifier: (self.wakeup != Wakeup::Poll).then_some(notifier),
             board: self.board.clone().map(|b| (b, topic.index())),
             unwoken: std::cell::Cell::new(0),
-            run_id: self.domain.run_id(),
+            run_id: self.domain.run_id().get(),
             topic,
             counts: Box::new(move || {
                 let d = svc.dynamic_config();
@@ -562,5 +611,32 @@ impl<T: Copy + core::fmt::Debug + ZeroCopySend + 'static> Sub<T> {
     /// Publishers and subscribers connected to the topic right now.
     pub fn connections(&self) -> (usize, usize) {
         (self.counts)()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use frame::Process;
+
+    /// Each chain stage reads what its predecessor publishes, and the recorder and the
+    /// link (off the chain) have no topic of it.
+    #[test]
+    fn the_chain_topics_form_the_ring_of_pipeline_md() {
+        for (i, p) in Process::CHAIN.into_iter().enumerate() {
+            let out = Topic::output_of(p).unwrap();
+            assert_eq!(out, Topic::CHAIN[i]);
+            assert_eq!(out.publisher(), Some(p));
+            let next = Process::CHAIN[(i + 1) % 4];
+            assert_eq!(out.reader(), Some(next));
+            assert_eq!(Topic::input_of(next), Some(out));
+        }
+        assert_eq!(Topic::input_of(Process::Plant), Some(Topic::Surfaces));
+        for p in [Process::Recorder, Process::Link] {
+            assert_eq!((Topic::output_of(p), Topic::input_of(p)), (None, None));
+        }
+        assert_eq!(Topic::Stats.publisher(), None);
+        let names: Vec<&str> = Topic::CHAIN.iter().map(|t| t.name()).collect();
+        assert_eq!(names, ["state", "measurement", "command", "surfaces"]);
     }
 }

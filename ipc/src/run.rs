@@ -27,6 +27,64 @@ pub const DEFAULT_BASE: &str = "/dev/shm/iceoryx2/hil";
 /// Where shared memory segments live on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
 
+/// A run's identity: 64 bits, written as exactly 16 lower-case hex digits wherever it
+/// appears (file names, the processes' argv, `summary.json`, `attach.json`, the link's
+/// hello), so the one parser here reads what every writer wrote. Samples carry it as a
+/// plain `u64` ([`crate::Header::run_id`]: their layout is a C contract).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct RunId(u64);
+
+/// A text that is not a run id.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("not a run id: {text:?} (16 hex digits expected)")]
+pub struct RunIdError {
+    /// The text refused.
+    pub text: String,
+}
+
+impl RunId {
+    /// The run id `raw`.
+    pub const fn new(raw: u64) -> Self {
+        Self(raw)
+    }
+
+    /// Its 64 bits, as samples carry them.
+    pub const fn get(self) -> u64 {
+        self.0
+    }
+}
+
+impl std::fmt::Display for RunId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:016x}", self.0)
+    }
+}
+
+impl std::str::FromStr for RunId {
+    type Err = RunIdError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let refuse = || RunIdError { text: s.into() };
+        if s.len() != 16 || !s.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err(refuse());
+        }
+        u64::from_str_radix(s, 16).map(Self).map_err(|_| refuse())
+    }
+}
+
+impl serde::Serialize for RunId {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for RunId {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = <std::borrow::Cow<'de, str>>::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 /// Which side of a run a domain belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Site {
@@ -58,7 +116,7 @@ const SOCKET_SUFFIX: usize = 56;
 /// The iceoryx2 domain of one run.
 #[derive(Clone)]
 pub struct RunDomain {
-    run_id: u64,
+    run_id: RunId,
     base: PathBuf,
     site: Site,
     config: Config,
@@ -66,36 +124,31 @@ pub struct RunDomain {
 
 impl std::fmt::Debug for RunDomain {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "RunDomain({:016x} in {})",
-            self.run_id,
-            self.base.display()
-        )
+        write!(f, "RunDomain({} in {})", self.run_id, self.base.display())
     }
 }
 
 /// File prefix of a run's shared memory on the plant host.
-pub fn shm_prefix(run_id: u64) -> String {
-    format!("hil{run_id:016x}_")
+pub fn shm_prefix(run_id: RunId) -> String {
+    format!("hil{run_id}_")
 }
 
 impl RunDomain {
     /// The plant host's domain of `run_id` under `base` (usually [`DEFAULT_BASE`]).
-    pub fn new(run_id: u64, base: &StdPath) -> Result<Self, IpcError> {
+    pub fn new(run_id: RunId, base: &StdPath) -> Result<Self, IpcError> {
         Self::at(run_id, base, Site::Plant)
     }
 
     /// The domain of `run_id` under `base` on `site`.
-    pub fn at(run_id: u64, base: &StdPath, site: Site) -> Result<Self, IpcError> {
+    pub fn at(run_id: RunId, base: &StdPath, site: Site) -> Result<Self, IpcError> {
         let mut config = Config::default();
-        let prefix = format!("hil{}{run_id:016x}_", site.tag());
+        let prefix = format!("hil{}{run_id}_", site.tag());
         config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Name {
             what: "file prefix",
             name: prefix.clone(),
             detail: detail(e),
         })?;
-        let root = base.join(format!("{}{run_id:016x}", site.tag()));
+        let root = base.join(format!("{}{run_id}", site.tag()));
         // The socket file names carry the prefix too: the controller site's tag counts
         // again (found by trying: bases of 34 and 31 characters work, 35 and 32 fail).
         if root.as_os_str().len() + SOCKET_SUFFIX + 2 * site.tag().len() > MAX_SOCKET_PATH {
@@ -129,11 +182,11 @@ impl RunDomain {
 
     /// The file prefix of this domain's shared memory (iceoryx2's `global.prefix`).
     pub fn prefix(&self) -> String {
-        format!("hil{}{:016x}_", self.site.tag(), self.run_id)
+        format!("hil{}{}_", self.site.tag(), self.run_id)
     }
 
     /// The run id.
-    pub fn run_id(&self) -> u64 {
+    pub fn run_id(&self) -> RunId {
         self.run_id
     }
 
@@ -145,7 +198,7 @@ impl RunDomain {
     /// The run's iceoryx2 directory.
     pub fn root(&self) -> PathBuf {
         self.base
-            .join(format!("{}{:016x}", self.site.tag(), self.run_id))
+            .join(format!("{}{}", self.site.tag(), self.run_id))
     }
 
     /// Remove what dead processes of this run left in iceoryx2 (their ports), so live
@@ -241,7 +294,7 @@ impl RunDomain {
 
     fn lock_path(&self) -> PathBuf {
         self.base
-            .join(format!("{}{:016x}.lock", self.site.tag(), self.run_id))
+            .join(format!("{}{}.lock", self.site.tag(), self.run_id))
     }
 
     /// Take the run's liveness lock (held until the returned guard is dropped). Created
@@ -318,7 +371,7 @@ pub struct RunLock {
 #[derive(Debug, Default, Clone, PartialEq, Eq)]
 pub struct StaleReport {
     /// Dead runs removed.
-    pub runs: Vec<u64>,
+    pub runs: Vec<RunId>,
     /// Files and directories removed.
     pub files: usize,
 }
@@ -343,7 +396,7 @@ pub fn remove_stale_runs(base: &StdPath) -> StaleReport {
 
 /// The runs under `base` whose launcher is gone, without touching them (what
 /// [`remove_stale_runs`] would remove; `hil doctor` reports them).
-pub fn stale_runs(base: &StdPath) -> Vec<u64> {
+pub fn stale_runs(base: &StdPath) -> Vec<RunId> {
     runs_under(base)
         .into_iter()
         .filter(|(_, _, alive)| !alive)
@@ -352,7 +405,7 @@ pub fn stale_runs(base: &StdPath) -> Vec<u64> {
 }
 
 /// Every run with a directory or lock under `base`: `(id, domain, launcher alive)`.
-fn runs_under(base: &StdPath) -> Vec<(u64, RunDomain, bool)> {
+fn runs_under(base: &StdPath) -> Vec<(RunId, RunDomain, bool)> {
     let mut ids = std::collections::BTreeSet::new();
     if let Ok(rd) = std::fs::read_dir(base) {
         for e in rd.flatten() {
@@ -362,9 +415,7 @@ fn runs_under(base: &StdPath) -> Vec<(u64, RunDomain, bool)> {
                 Some(h) => (Site::Controller, h),
                 None => (Site::Plant, stem),
             };
-            if hex.len() == 16
-                && let Ok(id) = u64::from_str_radix(hex, 16)
-            {
+            if let Ok(id) = hex.parse::<RunId>() {
                 ids.insert((id, site == Site::Controller));
             }
         }
@@ -390,10 +441,34 @@ mod tests {
 
     #[test]
     fn a_base_too_long_for_the_sockets_is_refused_with_the_limit() {
-        let ok = |n: usize, site| RunDomain::at(1, StdPath::new(&"x".repeat(n)), site).is_ok();
+        let ok = |n: usize, site| {
+            RunDomain::at(RunId::new(1), StdPath::new(&"x".repeat(n)), site).is_ok()
+        };
         assert!(ok(34, Site::Plant) && !ok(35, Site::Plant));
         assert!(ok(31, Site::Controller) && !ok(32, Site::Controller));
-        let e = RunDomain::at(1, StdPath::new(&"x".repeat(40)), Site::Plant).unwrap_err();
+        let e =
+            RunDomain::at(RunId::new(1), StdPath::new(&"x".repeat(40)), Site::Plant).unwrap_err();
         assert!(e.to_string().contains("at most 34 characters"), "{e}");
+    }
+
+    #[test]
+    fn a_run_id_reads_back_what_it_writes_and_nothing_else() {
+        let id = RunId::new(0x00ab_cdef_0123_4567);
+        assert_eq!(id.to_string(), "00abcdef01234567");
+        assert_eq!("00abcdef01234567".parse(), Ok(id));
+        assert_eq!("00ABCDEF01234567".parse(), Ok(id));
+        for bad in [
+            "",
+            "ab",
+            "00abcdef012345678",
+            "+0abcdef01234567",
+            "00abcdef0123456g",
+        ] {
+            assert!(bad.parse::<RunId>().is_err(), "{bad:?}");
+        }
+        let json = serde_json::to_string(&id).unwrap();
+        assert_eq!(json, "\"00abcdef01234567\"");
+        assert_eq!(serde_json::from_str::<RunId>(&json).unwrap(), id);
+        assert!(serde_json::from_str::<RunId>("\"xyz\"").is_err());
     }
 }

@@ -1,6 +1,6 @@
 //! The transport as the processes use it, inside one test process.
 
-use ipc::{Delivery, Endpoint, Measurement, PlantState, RunDomain, Topic};
+use ipc::{Delivery, Endpoint, Measurement, PlantState, RunDomain, RunId, Topic};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -9,7 +9,7 @@ fn base(tag: &str) -> PathBuf {
 }
 
 fn domain(id: u64, tag: &str) -> RunDomain {
-    RunDomain::new(id, &base(tag)).unwrap()
+    RunDomain::new(RunId::new(id), &base(tag)).unwrap()
 }
 
 /// Also pins an iceoryx2 property the end of a run relies on: samples already sent stay
@@ -103,8 +103,8 @@ fn two_runs_do_not_see_each_other() {
 fn a_dead_runs_files_are_found_and_removed() {
     ipc::quiet_logging();
     let b = base("stale");
-    let live = RunDomain::new(0x5555, &b).unwrap();
-    let dead = RunDomain::new(0x6666, &b).unwrap();
+    let live = RunDomain::new(RunId::new(0x5555), &b).unwrap();
+    let dead = RunDomain::new(RunId::new(0x6666), &b).unwrap();
     let _guard = live.lock().unwrap();
     let e_live = Endpoint::open(&live, "x", Delivery::Lossless, ipc::Wakeup::Event).unwrap();
     let _p_live = e_live.publisher::<PlantState>(Topic::State).unwrap();
@@ -119,8 +119,8 @@ fn a_dead_runs_files_are_found_and_removed() {
     }
     assert!(!dead.leftovers().is_empty());
     let report = ipc::remove_stale_runs(&b);
-    assert!(report.runs.contains(&0x6666), "{report:?}");
-    assert!(!report.runs.contains(&0x5555), "{report:?}");
+    assert!(report.runs.contains(&RunId::new(0x6666)), "{report:?}");
+    assert!(!report.runs.contains(&RunId::new(0x5555)), "{report:?}");
     assert!(dead.leftovers().is_empty(), "{:?}", dead.leftovers());
     assert!(
         !live.leftovers().is_empty(),

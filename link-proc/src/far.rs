@@ -102,7 +102,7 @@ pub fn run(ctx: &mut Ctx, endpoint: &str, tls: Option<Tls>) -> Result<Outcome, P
     if result.is_err() {
         // The controller here must not wait for a STOP that will never cross.
         let _ = control.send_raw(RunControl {
-            run_id,
+            run_id: run_id.get(),
             command: RunControl::STOP,
             reserved: 0,
             t0_ns: 0,

@@ -1,46 +1,12 @@
-//! The hello: before a run starts, the controller host asks the plant host's link for the
-//! run (its id, its resolved scenario, the sample layouts), so both sides fly the same
-//! scenario and speak the same wire format. `link-proc hello` is the controller host's
-//! half; the plant host's half is a queryable in [`crate::plant`].
+//! The hello ([`runtime::hello`]): `link-proc hello` is the controller host's half; the
+//! plant host's half is a queryable in [`crate::plant`].
 
 use crate::zcfg::{self, Side, Tls};
-use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-/// The format tag of [`Hello`].
-pub const FORMAT: &str = "hil-link-hello/1";
-
-/// The plant host's answer.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Hello {
-    /// Always [`FORMAT`].
-    pub format: String,
-    /// The run id (16 hex digits).
-    pub run_id: String,
-    /// The run's resolved scenario (TOML).
-    pub scenario: String,
-    /// The plant host's name.
-    pub plant_host: String,
-    /// `(iceoryx2 type name, size)` of every sample type, to refuse a different build.
-    pub layouts: Vec<(String, usize)>,
-}
-
-/// What the controller host says of itself when it asks.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-pub struct Greeting {
-    /// Its host name.
-    pub host: String,
-}
-
-/// The sample layouts of this build.
-pub fn layouts() -> Vec<(String, usize)> {
-    ipc::layout::layouts()
-        .into_iter()
-        .map(|l| (l.type_name.to_string(), l.size))
-        .collect()
-}
+pub use runtime::hello::{FORMAT, Greeting, Hello, layouts};
 
 /// `link-proc hello`.
 #[derive(Debug, clap::Parser)]

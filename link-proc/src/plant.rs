@@ -38,7 +38,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let run_id = ctx.endpoint.domain().run_id();
     let hello = serde_json::to_string(&Hello {
         format: FORMAT.into(),
-        run_id: format!("{run_id:016x}"),
+        run_id,
         scenario: s.to_toml(),
         plant_host: zcfg::host_name(),
         layouts: crate::hello::layouts(),
@@ -157,7 +157,7 @@ fn forward(
     down: &zenoh::pubsub::Publisher<'_>,
     inbox: &mut runtime::Inbox<Measurement>,
 ) -> Result<u64, ProcessError> {
-    let run_id = ctx.endpoint.domain().run_id();
+    let run_id = ctx.endpoint.domain().run_id().get();
     let mut buf = Vec::with_capacity(envelope::SIZE + size_of::<Command>());
     let send = |buf: &[u8]| down.put(buf.to_vec()).wait().map_err(link_err);
     let control = |command: u32, t0_ns: u64, buf: &mut Vec<u8>| {

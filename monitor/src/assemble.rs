@@ -15,15 +15,75 @@ pub struct Rebuilt {
     pub published_ns: u64,
 }
 
+/// Why a frame missed its deadline: the part of the chain its time went to. Written in
+/// `summary.json` (`deadline.causes`, `misses[].cause`) as the snake_case names, which are
+/// also the names of the latency measurements they point at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissCause {
+    /// The plant's timer woke it late (the machine's scheduler).
+    PlantWokeLate,
+    /// The positions never arrived (a stage stopped?).
+    NoPositions,
+    /// The actuator published the positions before the deadline and they still came late:
+    /// the one hop of a late frame nobody measures.
+    HopActuatorPlant,
+    /// The plant -> sensor hop took longest.
+    HopPlantSensor,
+    /// The sensor's compute took longest.
+    ComputeSensor,
+    /// The sensor -> controller hop took longest.
+    HopSensorController,
+    /// The controller's compute took longest.
+    ComputeController,
+    /// The controller -> actuator hop took longest.
+    HopControllerActuator,
+    /// The actuator's compute took longest.
+    ComputeActuator,
+    /// Across the link: the sensor -> link hop took longest.
+    HopSensorLink,
+    /// Across the link: its round trip (the network both ways and the controller host).
+    Link,
+    /// Across the link: the link -> actuator hop took longest.
+    HopLinkActuator,
+    /// The frame's plant state was lost; no timing known.
+    SamplesLost,
+}
+
+impl MissCause {
+    /// Its name in `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MissCause::PlantWokeLate => "plant_woke_late",
+            MissCause::NoPositions => "no_positions",
+            MissCause::HopActuatorPlant => "hop_actuator_plant",
+            MissCause::HopPlantSensor => "hop_plant_sensor",
+            MissCause::ComputeSensor => "compute_sensor",
+            MissCause::HopSensorController => "hop_sensor_controller",
+            MissCause::ComputeController => "compute_controller",
+            MissCause::HopControllerActuator => "hop_controller_actuator",
+            MissCause::ComputeActuator => "compute_actuator",
+            MissCause::HopSensorLink => "hop_sensor_link",
+            MissCause::Link => "link",
+            MissCause::HopLinkActuator => "hop_link_actuator",
+            MissCause::SamplesLost => "samples_lost",
+        }
+    }
+}
+
+impl std::fmt::Display for MissCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// Where a missed frame's time went, from the timing its samples carried.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Miss {
     /// The frame whose positions came late.
     pub frame: u64,
-    /// `plant_woke_late`, `no_positions`, `hop_actuator_plant` (the positions were
-    /// published before the deadline and still came late), or the measurement that took
-    /// longest (`hop_plant_sensor`, `compute_controller`, ...).
-    pub cause: String,
+    /// Why it missed.
+    pub cause: MissCause,
     /// One line for people: what happened, with the figure.
     pub explanation: String,
     /// Plant wake-up lateness of the frame [ns].
@@ -68,25 +128,26 @@ pub fn attribute(
     let wake = state.wake_late_ns;
     let deadline_ns = state.header.publish_ns.saturating_sub(wake) + budget_ns;
     let ahead = s.map(|s| deadline_ns as i64 - s.header.publish_ns as i64);
+    use MissCause::*;
     let local = [
-        ("hop_plant_sensor", "the plant -> sensor hop"),
-        ("compute_sensor", "the sensor's compute"),
-        ("hop_sensor_controller", "the sensor -> controller hop"),
-        ("compute_controller", "the controller's compute"),
-        ("hop_controller_actuator", "the controller -> actuator hop"),
-        ("compute_actuator", "the actuator's compute"),
+        (HopPlantSensor, "the plant -> sensor hop"),
+        (ComputeSensor, "the sensor's compute"),
+        (HopSensorController, "the sensor -> controller hop"),
+        (ComputeController, "the controller's compute"),
+        (HopControllerActuator, "the controller -> actuator hop"),
+        (ComputeActuator, "the actuator's compute"),
     ];
     // Across the link the plant host's command comes from its link: its hop is sensor ->
     // link and its "compute" the round trip to the controller host and back.
     let across = [
         local[0],
         local[1],
-        ("hop_sensor_link", "the sensor -> link hop"),
+        (HopSensorLink, "the sensor -> link hop"),
         (
-            "link",
+            Link,
             "the link's round trip (the network both ways and the controller host)",
         ),
-        ("hop_link_actuator", "the link -> actuator hop"),
+        (HopLinkActuator, "the link -> actuator hop"),
         local[5],
     ];
     let names = if remote { across } else { local };
@@ -97,7 +158,7 @@ pub fn attribute(
         .filter_map(|(i, v)| v.map(|v| (i, v)))
         .max_by_key(|(_, v)| *v);
     let woke_late = (
-        "plant_woke_late",
+        PlantWokeLate,
         format!(
             "the plant woke {:.0} us late (its timer; the machine's scheduler)",
             us(wake)
@@ -106,7 +167,7 @@ pub fn attribute(
     let (cause, explanation) = match slowest {
         _ if wake >= budget_ns / 2 => woke_late,
         _ if ahead.is_some_and(|a| a > 0) => (
-            "hop_actuator_plant",
+            HopActuatorPlant,
             format!(
                 "the actuator published the positions {:.0} us before the deadline; \
                  the actuator -> plant hop took longer than that",
@@ -115,17 +176,17 @@ pub fn attribute(
         ),
         _ if slowest.is_none_or(|(_, v)| wake >= v) && s.is_some() => woke_late,
         _ if s.is_none() => (
-            "no_positions",
+            NoPositions,
             format!(
                 "the positions never arrived ({LATE_WAIT_FRAMES} frames later; a stage stopped?)"
             ),
         ),
         Some((i, v)) => (names[i].0, format!("{} took {:.0} us", names[i].1, us(v))),
-        None => ("no_positions", "no timing known".into()),
+        None => (NoPositions, "no timing known".into()),
     };
     Miss {
         frame: k,
-        cause: cause.to_string(),
+        cause,
         explanation,
         wake_late_ns: wake,
         hops_ns: hops,
@@ -378,8 +439,8 @@ impl Assembler {
     /// with none after them either, queued behind nothing: the chain stopped, and that is
     /// the miss's own cause whatever ended the frame before it.
     fn queued_behind(&mut self, mut m: Miss) -> Miss {
-        let chain_stopped =
-            m.cause == "no_positions" && self.surfaces.range(m.frame + 1..).next().is_none();
+        let chain_stopped = m.cause == MissCause::NoPositions
+            && self.surfaces.range(m.frame + 1..).next().is_none();
         let own_max = m
             .hops_ns
             .iter()
@@ -392,10 +453,10 @@ impl Assembler {
         if let Some(prev) = &self.last_miss
             && prev.frame + 1 == m.frame
             && own_max < self.budget_ns / 2
-            && m.cause != "hop_actuator_plant"
+            && m.cause != MissCause::HopActuatorPlant
             && !chain_stopped
         {
-            m.cause = prev.cause.clone();
+            m.cause = prev.cause;
             m.explanation = if prev.explanation.starts_with("its positions queued") {
                 prev.explanation.clone()
             } else {
@@ -428,7 +489,7 @@ impl Assembler {
                 ),
                 None => Miss {
                     frame: k,
-                    cause: "samples_lost".into(),
+                    cause: MissCause::SamplesLost,
                     explanation: "the frame's plant state was lost; no timing known".into(),
                     wake_late_ns: 0,
                     hops_ns: [None; 3],

@@ -51,7 +51,7 @@ fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
     a.push_surfaces(p0);
     let (_, miss) = a.pop().unwrap();
     let miss = miss.unwrap();
-    assert_eq!(miss.cause, "plant_woke_late", "{miss:?}");
+    assert_eq!(miss.cause, MissCause::PlantWokeLate, "{miss:?}");
 
     // Frame 1: the plant woke on time, the controller's compute took 1.2 ms.
     a.push_command(command(1));
@@ -72,7 +72,7 @@ fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
     let (r, miss) = a.pop().unwrap();
     assert_eq!(r.record.frame, 1);
     let miss = miss.unwrap();
-    assert_eq!(miss.cause, "compute_controller", "{miss:?}");
+    assert_eq!(miss.cause, MissCause::ComputeController, "{miss:?}");
     assert!(miss.explanation.contains("1200 us"), "{}", miss.explanation);
     assert_eq!(miss.published_before_deadline_ns, Some(-350_000));
 
@@ -87,7 +87,7 @@ fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
     p2.header.publish_ns = 200_000;
     a.push_surfaces(p2);
     let miss = a.pop().unwrap().1.unwrap();
-    assert_eq!(miss.cause, "hop_actuator_plant", "{miss:?}");
+    assert_eq!(miss.cause, MissCause::HopActuatorPlant, "{miss:?}");
     assert!(miss.explanation.contains("700 us"), "{}", miss.explanation);
 }
 
@@ -160,8 +160,8 @@ fn a_missed_frame_that_cannot_be_rebuilt_is_still_explained() {
     let misses: Vec<Miss> = a.take_unrecorded_misses().collect();
     assert_eq!(misses.len(), 1);
     assert_eq!(
-        (misses[0].frame, misses[0].cause.as_str()),
-        (0, "plant_woke_late")
+        (misses[0].frame, misses[0].cause),
+        (0, MissCause::PlantWokeLate)
     );
     assert_eq!(a.dropped(), 1);
 }
@@ -187,7 +187,7 @@ fn missed_frames_without_a_command_hold_the_last_one() {
     let missed: Vec<_> = out.iter().filter_map(|(_, m)| m.as_ref()).collect();
     assert_eq!(missed.len(), out.len() - 2);
     assert!(
-        missed.iter().all(|m| m.cause == "no_positions"),
+        missed.iter().all(|m| m.cause == MissCause::NoPositions),
         "{missed:?}"
     );
     assert!(out[2..].iter().all(|(r, _)| r.record.controller.is_none()));
@@ -224,9 +224,11 @@ fn a_chain_that_stops_on_a_late_wake_up_misses_for_want_of_positions() {
         .filter_map(|(_, m)| m)
         .collect();
     assert!(missed.len() > 10, "{}", missed.len());
-    assert_eq!(missed[0].cause, "plant_woke_late", "{:?}", missed[0]);
+    assert_eq!(missed[0].cause, MissCause::PlantWokeLate, "{:?}", missed[0]);
     assert!(
-        missed[1..].iter().all(|m| m.cause == "no_positions"),
+        missed[1..]
+            .iter()
+            .all(|m| m.cause == MissCause::NoPositions),
         "{missed:?}"
     );
 }
@@ -259,14 +261,14 @@ fn across_the_link_a_slow_round_trip_is_the_links_and_the_next_frame_queued_behi
     a.next = 10;
     let (_, m10) = a.pop().unwrap();
     let m10 = m10.unwrap();
-    assert_eq!(m10.cause, "link", "{m10:?}");
+    assert_eq!(m10.cause, MissCause::Link, "{m10:?}");
     assert!(m10.explanation.contains("round trip"), "{m10:?}");
     // Frame 11 ran no link of its own (not a controller frame): its command is not
     // blamed, and its positions came behind frame 10's.
     let (_, m11) = a.pop().unwrap();
     let m11 = m11.unwrap();
     assert_eq!(m11.hops_ns[1], None, "{m11:?}");
-    assert_eq!(m11.cause, "link", "{m11:?}");
+    assert_eq!(m11.cause, MissCause::Link, "{m11:?}");
     assert!(
         m11.explanation
             .starts_with("its positions queued behind frame 10's")

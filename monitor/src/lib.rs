@@ -10,7 +10,7 @@ pub mod sim;
 pub mod stall;
 pub mod timing;
 
-pub use assemble::{Assembler, Miss, Rebuilt};
+pub use assemble::{Assembler, Miss, MissCause, Rebuilt};
 pub use sim::SimPacker;
 
 use frame::Schedule;
@@ -68,8 +68,17 @@ impl TopicSeen {
     }
 }
 
-/// Names of the chain's topics, in chain order (the keys of per-topic counts).
-pub const TOPICS: [&str; 4] = ["state", "measurement", "command", "surfaces"];
+/// Per-topic figures in chain order ([`Topic::CHAIN`]) keyed by the topics' names, as the
+/// reports and `summary.json` write them.
+pub fn by_topic_name<T>(
+    values: impl IntoIterator<Item = T>,
+) -> std::collections::BTreeMap<String, T> {
+    Topic::CHAIN
+        .iter()
+        .zip(values)
+        .map(|(t, v)| (t.name().to_string(), v))
+        .collect()
+}
 
 /// A run watched from outside the chain.
 pub struct Monitor {

@@ -23,6 +23,7 @@
 
 use crate::TopicSeen;
 use frame::{Process, Schedule};
+use ipc::Topic;
 
 /// What a process is doing, from the state letter of `/proc/<pid>/stat`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -140,10 +141,10 @@ impl Stall {
     }
 }
 
-/// The topic each chain stage reads, in chain order (stage i reads topic (i + 3) % 4).
-const INPUTS: [&str; 4] = ["surfaces", "state", "measurement", "command"];
-/// The topic each chain stage publishes, in chain order.
-const OUTPUTS: [&str; 4] = crate::TOPICS;
+/// The name of the topic chain stage `i` reads: its predecessor's output.
+fn input(i: usize) -> &'static str {
+    Topic::CHAIN[(i + 3) % 4].name()
+}
 
 /// The stage that stopped the chain, from what the monitor saw of each chain topic (`seen`,
 /// in chain order: topic i is published by stage i) and the state of each stage's process
@@ -156,7 +157,13 @@ pub fn stuck_stage(
     let step = schedule.command_step();
     // The first frame each stage's output does not cover yet (a command covers the frames
     // up to the next one).
-    let covers = |i: usize| if i == 2 { step } else { 1 };
+    let covers = |i: usize| {
+        if Topic::CHAIN[i] == Topic::Command {
+            step
+        } else {
+            1
+        }
+    };
     let next: [u64; 4] = std::array::from_fn(|i| seen[i].latest.map_or(0, |f| f + covers(i)));
     // The frame whose input stage i needs for its next output, and whether it is there.
     let needs = |i: usize| -> (u64, bool) {
@@ -191,7 +198,7 @@ pub fn stuck_stage(
             return Stall {
                 stage: Process::CHAIN[pred],
                 evidence: Evidence::StoppedSending {
-                    output: OUTPUTS[pred],
+                    output: Topic::CHAIN[pred].name(),
                     frame: needs(i).0,
                     successor: Process::CHAIN[i],
                 },
@@ -200,7 +207,7 @@ pub fn stuck_stage(
         return Stall {
             stage: Process::CHAIN[i],
             evidence: Evidence::InputArrived {
-                input: INPUTS[i],
+                input: input(i),
                 frame: needs(i).0,
                 state: states[i],
             },
@@ -305,7 +312,7 @@ mod tests {
                     let stall = stuck_stage(&sch, &seen, &states);
                     assert_eq!(stall.stage, Process::CHAIN[i], "{mode:?} {i} {st:?}");
                     assert!(
-                        matches!(stall.evidence, Evidence::InputArrived { input, .. } if input == INPUTS[i]),
+                        matches!(stall.evidence, Evidence::InputArrived { input, .. } if input == super::input(i)),
                         "{stall:?}"
                     );
                 }

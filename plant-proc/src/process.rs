@@ -118,12 +118,12 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         prev.compute_ns = clock::monotonic_ns() - c0;
         k += 1;
         if !prev.missed {
-            stats.record(0, prev.turnaround_ns);
-            stats.record(1, prev.hop_in_ns);
+            stats.record(m::TURNAROUND, prev.turnaround_ns);
+            stats.record(m::HOP_ACTUATOR_PLANT, prev.hop_in_ns);
         }
-        stats.record(2, prev.compute_ns);
+        stats.record(m::COMPUTE_PLANT, prev.compute_ns);
         if mode == Mode::Realtime {
-            stats.record(3, wake_late_ns);
+            stats.record(m::WAKE_LATE_PLANT, wake_late_ns);
         }
         stats.frames = k;
         stats.misses = misses;

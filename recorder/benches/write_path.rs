@@ -107,7 +107,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // Beside the recorder, `hil sim` formats trajectory.csv on a thread of its own.
     rows.push(measure("trajectory.csv formatting", n, || {
-        let mut w = report::metrics::TrajectoryWriter::new(
+        let mut w = rundir::trajectory::TrajectoryWriter::new(
             std::io::sink(),
             s.base_period_s(),
             trim.slow_state(),

@@ -14,7 +14,7 @@ pub mod sink;
 use f16_model::{CONTROL_LIMITS, RAD_TO_DEG, idx};
 use frame::Schedule;
 use ipc::ProcessStats;
-use monitor::{Miss, Monitor, Observer, Rebuilt, TOPICS};
+use monitor::{Miss, Monitor, Observer, Rebuilt, by_topic_name};
 use report::metrics::AmeMeter;
 use rerun::external::arrow::array::{ArrayRef, Float64Array};
 use rerun::log::{Chunk, ChunkId, RowId};
@@ -25,7 +25,6 @@ use rerun::{
 };
 use runtime::report::RecorderReport;
 use runtime::{Ctx, InboxCounters, Outcome, Process, ProcessError, StageReport};
-use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -328,7 +327,7 @@ fn open_stream(
     ctx: &Ctx,
     sink: &SinkArgs,
 ) -> Result<(RecordingStream, Option<sink::RrdFileClosed>), ProcessError> {
-    let run_id = format!("{:016x}", ctx.endpoint.domain().run_id());
+    let run_id = ctx.endpoint.domain().run_id().to_string();
     let builder = rerun::RecordingStreamBuilder::new("hil")
         .recording_id(run_id)
         .with_blueprint(blueprint::layout());
@@ -442,11 +441,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     if !stop_seen && !interrupted {
         ctx.wait_stop(Duration::from_secs(10))?;
     }
-    let mut samples_per_topic: BTreeMap<String, u64> = TOPICS
-        .iter()
-        .zip(seen)
-        .map(|(n, t)| (n.to_string(), t.count))
-        .collect();
+    let mut samples_per_topic = by_topic_name(seen.iter().map(|t| t.count));
     samples_per_topic.insert("stats".into(), stats_samples);
     let gaps: u64 = seen.iter().map(|t| t.gaps).sum();
     Ok(Outcome {
@@ -456,11 +451,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
             samples_per_topic,
             dropped: frames_dropped + gaps,
             frames_dropped,
-            gaps_per_topic: TOPICS
-                .iter()
-                .zip(seen)
-                .map(|(n, t)| (n.to_string(), t.gaps))
-                .collect(),
+            gaps_per_topic: by_topic_name(seen.iter().map(|t| t.gaps)),
             rows,
             deadline_misses_logged: misses_logged,
             complete,

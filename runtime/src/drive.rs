@@ -22,8 +22,10 @@ pub trait Shell {
     const PROCESS: Process;
     /// What its input is, for messages ("plant state").
     const INPUT: &'static str;
-    /// Its stats lines: the hop into it and its compute time (`latency::id`).
-    const MEASUREMENTS: [u32; 2];
+    /// Its measurement of the hop into it (`latency::id`).
+    const HOP_IN: u32;
+    /// Its measurement of its compute time (`latency::id`).
+    const COMPUTE: u32;
 
     /// The model.
     fn model(&mut self) -> &mut Self::Model;
@@ -65,7 +67,7 @@ pub fn drive<S: Shell>(
     let mut stats = LiveStats::new(
         &ctx.endpoint,
         role.index() as u32,
-        &S::MEASUREMENTS,
+        &[S::HOP_IN, S::COMPUTE],
         ctx.scenario.rates.base_rate_hz,
     )?;
     let dt = ctx.scenario.base_period_s();
@@ -117,10 +119,10 @@ pub fn drive<S: Shell>(
         last = sample;
         frame = k + 1;
         if let Some(h) = hop_ns {
-            stats.record(0, h);
+            stats.record(S::HOP_IN, h);
         }
         if runs {
-            stats.record(1, compute_ns);
+            stats.record(S::COMPUTE, compute_ns);
         }
         stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
     }

@@ -116,14 +116,14 @@ impl<T: Sample> Inbox<T> {
     /// `poll` yields the CPU between polls instead of sleeping on the event.
     pub fn new(
         sub: Sub<T>,
-        run_id: u64,
+        run_id: ipc::RunId,
         strict_order: bool,
         poll: bool,
         what: &'static str,
     ) -> Self {
         Self {
             sub,
-            run_id,
+            run_id: run_id.get(),
             strict_order,
             poll,
             spin_ns: 0,

@@ -8,6 +8,7 @@
 
 pub mod drive;
 pub mod files;
+pub mod hello;
 mod inbox;
 pub mod report;
 pub mod rrd;
@@ -19,23 +20,25 @@ pub mod testing;
 pub use inbox::{Inbox, InboxCounters, Received, WaitError};
 
 use clap::Parser;
-use ipc::{Delivery, Endpoint, RunControl, RunDomain, Sub, Topic};
+use ipc::{Delivery, Endpoint, RunControl, RunDomain, RunId, Sub, Topic};
 pub use report::{Report, ReportStatus, StageReport};
 pub use scenario::Process;
 use scenario::{Mode, Scenario};
+use std::ffi::OsString;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-/// Arguments every process binary takes (the launcher passes them).
-#[derive(Debug, clap::Args)]
+/// Arguments every process binary takes: the launcher builds them with [`Self::to_args`],
+/// the process parses them (clap), so both sides are this one type.
+#[derive(Debug, Clone, PartialEq, Eq, clap::Args)]
 pub struct ProcessArgs {
     /// The run's resolved scenario (`DIR/config.toml`).
     #[arg(long)]
     pub config: PathBuf,
     /// Run id (16 hex digits).
-    #[arg(long, value_parser = parse_run_id)]
-    pub run_id: u64,
+    #[arg(long)]
+    pub run_id: RunId,
     /// Output directory of the run; the process writes `proc/<name>.json` there.
     #[arg(long)]
     pub out: PathBuf,
@@ -56,6 +59,45 @@ pub struct ProcessArgs {
     pub lossless: bool,
 }
 
+impl ProcessArgs {
+    /// A process of run `run_id` on the plant host, unpinned, with the mode's loss policy.
+    pub fn new(config: PathBuf, run_id: RunId, out: PathBuf, ipc_base: PathBuf) -> Self {
+        Self {
+            config,
+            run_id,
+            out,
+            ipc_base,
+            site: SiteArg::Plant,
+            chain_core: None,
+            lossless: false,
+        }
+    }
+
+    /// The command line that parses back into `self` (defaults left out).
+    pub fn to_args(&self) -> Vec<OsString> {
+        let mut v: Vec<OsString> = vec![
+            "--config".into(),
+            self.config.clone().into(),
+            "--run-id".into(),
+            self.run_id.to_string().into(),
+            "--out".into(),
+            self.out.clone().into(),
+            "--ipc-base".into(),
+            self.ipc_base.clone().into(),
+        ];
+        if self.site != SiteArg::Plant {
+            v.extend(["--site".into(), self.site.name().into()]);
+        }
+        if let Some(c) = self.chain_core {
+            v.extend(["--chain-core".into(), c.to_string().into()]);
+        }
+        if self.lossless {
+            v.push("--lossless".into());
+        }
+        v
+    }
+}
+
 /// The `--site` of a process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SiteArg {
@@ -65,6 +107,16 @@ pub enum SiteArg {
     Controller,
 }
 
+impl SiteArg {
+    /// Its value on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SiteArg::Plant => "plant",
+            SiteArg::Controller => "controller",
+        }
+    }
+}
+
 impl From<SiteArg> for ipc::run::Site {
     fn from(s: SiteArg) -> Self {
         match s {
@@ -72,10 +124,6 @@ impl From<SiteArg> for ipc::run::Site {
             SiteArg::Controller => ipc::run::Site::Controller,
         }
     }
-}
-
-fn parse_run_id(s: &str) -> Result<u64, String> {
-    u64::from_str_radix(s, 16).map_err(|e| format!("not a 16-digit hex run id: {e}"))
 }
 
 /// Why a process stopped early.
@@ -195,7 +243,9 @@ impl Ctx {
         let until = std::time::Instant::now() + timeout;
         loop {
             while let Some(c) = self.control.try_recv()? {
-                if c.run_id == self.endpoint.domain().run_id() && c.command == RunControl::START {
+                if c.run_id == self.endpoint.domain().run_id().get()
+                    && c.command == RunControl::START
+                {
                     return Ok(c.t0_ns);
                 }
                 if c.command == RunControl::STOP {
@@ -451,4 +501,34 @@ macro_rules! complain {
         use std::io::Write as _;
         let _ = writeln!(std::io::stderr(), $($arg)*);
     }};
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: Vec<OsString>) -> Result<ProcessArgs, clap::Error> {
+        let argv = std::iter::once(OsString::from("proc")).chain(args);
+        FullArgs::<NoExtra>::try_parse_from(argv).map(|f| f.common)
+    }
+
+    /// What the launcher writes is what the process reads, every field set or not.
+    #[test]
+    fn process_args_parse_back_into_what_built_them() {
+        let mut a = ProcessArgs::new(
+            "/o/config.toml".into(),
+            RunId::new(0xab),
+            "/o".into(),
+            "/dev/shm/x".into(),
+        );
+        assert_eq!(parse(a.to_args()).unwrap(), a);
+        a.site = SiteArg::Controller;
+        a.chain_core = Some(1);
+        a.lossless = true;
+        assert_eq!(parse(a.to_args()).unwrap(), a);
+        let mut bad = a.to_args();
+        bad[3] = "12".into();
+        let e = parse(bad).unwrap_err().to_string();
+        assert!(e.contains("--run-id") && e.contains("16 hex digits"), "{e}");
+    }
 }

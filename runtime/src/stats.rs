@@ -165,11 +165,12 @@ impl LiveStats {
         })
     }
 
-    /// Record a value of line `i` [ns]: into the interval's buffer only (the run's total
-    /// takes the interval at each tick, so a frame touches no 200 KB histogram).
+    /// Record a value of `measurement` (a `latency::id`, one given to [`Self::new`]; others
+    /// are ignored) [ns]: into the interval's buffer only (the run's total takes the
+    /// interval at each tick, so a frame touches no 200 KB histogram).
     #[inline]
-    pub fn record(&mut self, i: usize, ns: u64) {
-        if let Some(l) = self.lines.get_mut(i) {
+    pub fn record(&mut self, measurement: u32, ns: u64) {
+        if let Some(l) = self.lines.iter_mut().find(|l| l.measurement == measurement) {
             l.record(ns);
         }
     }

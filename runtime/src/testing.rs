@@ -9,13 +9,10 @@ pub fn rejects_bad_arguments(binary: &str, name: &str) {
     let dir = std::env::temp_dir().join(format!("hil-proc-args-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let missing = dir.join("missing.toml");
+    let args =
+        crate::ProcessArgs::new(missing, ipc::RunId::new(0xab), dir.clone(), dir.join("ipc"));
     let out = Command::new(binary)
-        .arg("--config")
-        .arg(&missing)
-        .args(["--run-id", "00000000000000ab", "--out"])
-        .arg(&dir)
-        .arg("--ipc-base")
-        .arg(dir.join("ipc"))
+        .args(args.to_args())
         .output()
         .expect("run the process binary");
     let err = String::from_utf8_lossy(&out.stderr);

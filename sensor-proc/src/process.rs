@@ -15,7 +15,8 @@ impl Shell for SensorShell {
     type Out = Measurement;
     const PROCESS: Process = Process::Sensor;
     const INPUT: &'static str = "plant state";
-    const MEASUREMENTS: [u32; 2] = [id::HOP_PLANT_SENSOR, id::COMPUTE_SENSOR];
+    const HOP_IN: u32 = id::HOP_PLANT_SENSOR;
+    const COMPUTE: u32 = id::COMPUTE_SENSOR;
 
     fn model(&mut self) -> &mut Sensor {
         &mut self.0

@@ -121,8 +121,9 @@ pub fn sim_summary(dir: &str) -> SimSummary {
     hil::summary::read(&Path::new(dir).join("summary.json")).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Files of run `run_id` (hex) in /dev/shm.
-pub fn shm_files(run_id: &str) -> Vec<String> {
+/// Files of run `run_id` (its 16 hex digits, `r` before them for a controller host's) in
+/// /dev/shm.
+pub fn shm_files(run_id: impl std::fmt::Display) -> Vec<String> {
     let prefix = format!("hil{run_id}_");
     std::fs::read_dir("/dev/shm")
         .map(|rd| {
@@ -248,7 +249,7 @@ pub fn sim_digest(s: &Scratch, scenario: &str) -> String {
 /// A run left nothing behind: no leftover files reported, nothing in /dev/shm.
 pub fn assert_clean(run: &RunSummary) {
     assert!(run.leftover_files.is_empty(), "{:?}", run.leftover_files);
-    let shm = shm_files(&run.run_id);
+    let shm = shm_files(run.run_id);
     assert!(shm.is_empty(), "{shm:?}");
 }
 
@@ -378,8 +379,8 @@ pub fn assert_accounted(run: &RunSummary, expected: &[(&str, u64)]) {
 }
 
 /// A run's misses of one cause.
-pub fn misses_by(run: &RunSummary, cause: &str) -> u64 {
-    run.deadline.causes.get(cause).copied().unwrap_or(0)
+pub fn misses_by(run: &RunSummary, cause: hil::summary::MissCause) -> u64 {
+    run.deadline.causes.get(&cause).copied().unwrap_or(0)
 }
 
 /// A run's latency count of one measurement (0 when it has none).

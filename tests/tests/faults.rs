@@ -156,7 +156,7 @@ fn a_hung_peer_is_caught_by_the_watchdog_in_lockstep() {
                 )),
             "{bin}: {reason}"
         );
-        assert!(shm_files(&v.run_id).is_empty());
+        assert!(shm_files(v.run_id).is_empty());
     }
 }
 
@@ -203,23 +203,19 @@ fn a_hung_peer_in_real_time_holds_the_last_positions_then_aborts() {
     );
     let misses = v.deadline.misses;
     assert!(misses >= 300, "{misses}");
-    assert!(misses_by(&v, "no_positions") > 0, "{:?}", v.deadline.causes);
+    assert!(
+        misses_by(&v, hil::summary::MissCause::NoPositions) > 0,
+        "{:?}",
+        v.deadline.causes
+    );
     // Hold-last-value: over the missed frames the applied surfaces do not move.
     let csv = std::fs::read_to_string(Path::new(&out).join("trajectory.csv")).unwrap();
-    let rows: Vec<&str> = csv.lines().skip(1).collect();
-    let col = csv
-        .lines()
-        .next()
-        .unwrap()
-        .split(',')
-        .position(|c| c == "elevator_deg")
-        .unwrap();
-    let tail: Vec<&str> = rows[rows.len() - 100..]
-        .iter()
-        .map(|r| r.split(',').nth(col).unwrap())
-        .collect();
+    let elevator = rundir::Column::Position(rundir::trajectory::Surface::Elevator);
+    let t = rundir::Trajectory::parse(&csv, &[elevator]).unwrap();
+    let positions = t.get(elevator).unwrap();
+    let tail = &positions[positions.len() - 100..];
     assert!(tail.windows(2).all(|w| w[0] == w[1]), "held positions");
-    assert!(shm_files(&v.run_id).is_empty());
+    assert!(shm_files(v.run_id).is_empty());
 }
 
 /// The plant is the timing master: whatever a downstream stage does, it keeps its frames.
@@ -281,13 +277,13 @@ fn a_stopped_stage_never_stalls_the_real_time_plant() {
                 "{case}: {reason}"
             );
             assert!(
-                misses_by(&v, "no_positions") > 0,
+                misses_by(&v, hil::summary::MissCause::NoPositions) > 0,
                 "{case}: {:?}",
                 v.deadline.causes
             );
             assert_misses_explained(&v);
             assert_accounted(&v, &[]);
-            assert!(shm_files(&v.run_id).is_empty(), "{case}");
+            assert!(shm_files(v.run_id).is_empty(), "{case}");
         }
     }
 }

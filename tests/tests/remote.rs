@@ -52,7 +52,7 @@ fn stderr_of(c: Child) -> (std::process::ExitStatus, String) {
 /// Nothing of either domain of run `id` is left in /dev/shm.
 fn both_sides_clean(v: &RunSummary) {
     assert_clean(v);
-    let far = shm_files(&format!("r{}", v.run_id));
+    let far = shm_files(format!("r{}", v.run_id));
     assert!(far.is_empty(), "controller host left {far:?}");
 }
 

@@ -6,31 +6,25 @@
 //! 2 bad input, nobody to join, or a scenario that differs.
 
 use crate::args::{ControllerHostArgs, WeightsArgs};
-use crate::children::{ChildArgs, ChildExit, Children};
+use crate::children::{ChildExit, Children};
 use crate::error::CliError;
 use crate::rundir::{prepare_out_dir, resolve_scenario, write_json};
 use anyhow::Context;
-use ipc::{RunDomain, Site};
-use runtime::{Process, Report, StageReport};
+use ipc::{RunDomain, RunId, Site};
+use runtime::hello::Hello;
+use runtime::{Process, ProcessArgs, Report, SiteArg, StageReport};
 use scenario::{ControllerSlot, LinkEndpoint};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-/// What `hil controller` reads of the plant host's hello (`hello.json`).
-#[derive(Debug, Deserialize)]
-struct HelloFile {
-    run_id: String,
-    plant_host: String,
-}
-
 /// `controller-host.json`: how this host's half of the run went.
 #[derive(Debug, Serialize)]
 struct HostSummary {
-    run_id: String,
+    run_id: RunId,
     plant_host: String,
     link: String,
     external: bool,
@@ -113,8 +107,7 @@ pub fn controller(a: &ControllerHostArgs) -> Result<ExitCode, CliError> {
             "the plant host's run does not expect a remote controller",
         ));
     }
-    let hello: HelloFile =
-        crate::summary::read(&dir.join("hello.json")).map_err(CliError::usage)?;
+    let hello: Hello = crate::summary::read(&dir.join("hello.json")).map_err(CliError::usage)?;
     if let Some(ours) = &ours {
         let diff = ours.differences(&s, &MAY_DIFFER);
         if !diff.is_empty() {
@@ -127,32 +120,27 @@ pub fn controller(a: &ControllerHostArgs) -> Result<ExitCode, CliError> {
             )));
         }
     }
-    let run_id = u64::from_str_radix(&hello.run_id, 16)
-        .map_err(|e| CliError::usage(format!("hello.json: run id {:?}: {e}", hello.run_id)))?;
+    let run_id = hello.run_id;
     // 2. This host's domain of the run.
     ipc::remove_stale_runs(&a.ipc_base);
     let domain =
         RunDomain::at(run_id, &a.ipc_base, Site::Controller).map_err(anyhow::Error::from)?;
     let lock = domain.lock().map_err(anyhow::Error::from)?;
-    let args = ChildArgs {
-        bins: &bins,
-        config: &config,
-        dir: &dir,
-        ipc_base: &a.ipc_base,
-        run_id,
+    let args = ProcessArgs {
+        site: SiteArg::Controller,
+        ..ProcessArgs::new(config.clone(), run_id, dir.clone(), a.ipc_base.clone())
     };
-    let site: Vec<OsString> = vec!["--site".into(), "controller".into()];
-    let mut link_args = site.clone();
-    link_args.extend(["--connect".into(), a.link.clone().into()]);
+    let mut link_args: Vec<OsString> = vec!["--connect".into(), a.link.clone().into()];
     link_args.extend(tls);
     let mut kids = Children(Vec::new());
-    let spawned = crate::children::spawn_child(&args, Process::Link, &link_args)
+    let spawned = crate::children::spawn_child(&bins, &args, Process::Link, &link_args)
         .map(|k| kids.0.push(k))
         .and_then(|_| {
             if a.external {
                 return Ok(());
             }
-            crate::children::spawn_child(&args, Process::Controller, &site).map(|k| kids.0.push(k))
+            crate::children::spawn_child(&bins, &args, Process::Controller, &[])
+                .map(|k| kids.0.push(k))
         });
     if let Err(e) = spawned {
         kids.abort_all(Duration::from_millis(500));
@@ -206,7 +194,7 @@ pub fn controller(a: &ControllerHostArgs) -> Result<ExitCode, CliError> {
         .get(&Process::Link)
         .is_some_and(|e| e.exit_code == Some(2));
     let summary = HostSummary {
-        run_id: hello.run_id.clone(),
+        run_id,
         plant_host: hello.plant_host.clone(),
         link: a.link.clone(),
         external: a.external,

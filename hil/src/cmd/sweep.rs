@@ -190,7 +190,7 @@ fn only(c: &Campaign, index: u64) -> Result<ExitCode, CliError> {
         )));
     }
     let plan = c.plan(index).map_err(CliError::usage)?;
-    let rule = campaign::Rule::parse(&c.spec.pass).map_err(CliError::usage)?;
+    let rule = campaign::Rule::parse(&c.spec.pass).map_err(|e| CliError::usage(e.to_string()))?;
     let row = campaign::run_one(c, &rule, index);
     let header = campaign::table::header(&c.columns(), &c.spec.metrics);
     println!("{header}\n{}", row.line());

@@ -99,30 +99,22 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
         (None, None)
     };
     let exe = std::env::current_exe().map_err(|e| fail(e.to_string()))?;
-    let run_id = clock::monotonic_ns() | 1;
-    let sock =
-        std::env::temp_dir().join(format!("hil-bench-{}-{run_id:x}.sock", std::process::id()));
+    let run_id = ipc::RunId::new(clock::monotonic_ns() | 1);
+    let sock = std::env::temp_dir().join(format!("hil-bench-{}-{run_id}.sock", std::process::id()));
     let listener = if t == Transport::Socket {
         Some(UnixListener::bind(&sock).map_err(|e| fail(format!("bind {}: {e}", sock.display())))?)
     } else {
         None
     };
+    let pong = PongArgs {
+        transport: t,
+        run_id,
+        socket: sock.clone(),
+        core: pong_core,
+        ipc_base: a.ipc_base.clone(),
+    };
     let mut cmd = Command::new(exe);
-    cmd.args(["bench", "pong", "--transport"])
-        .arg(match t {
-            Transport::Event => "event",
-            Transport::Futex => "futex",
-            Transport::Poll => "poll",
-            Transport::Socket => "socket",
-        })
-        .args(["--run-id", &format!("{run_id:016x}"), "--socket"])
-        .arg(&sock)
-        .arg("--ipc-base")
-        .arg(&a.ipc_base)
-        .stdout(Stdio::null());
-    if let Some(c) = pong_core {
-        cmd.args(["--core", &c.to_string()]);
-    }
+    cmd.args(pong.to_args()).stdout(Stdio::null());
     let mut child = cmd
         .spawn()
         .map_err(|e| fail(format!("starting the pong process: {e}")))?;
@@ -195,7 +187,7 @@ fn ping_socket(
 /// The ipc rows' ping side, over the project's own ports in a domain of their own.
 fn ping_ipc(
     a: &TransportBenchArgs,
-    run_id: u64,
+    run_id: ipc::RunId,
     t: Transport,
     total: usize,
     h: &mut [&mut latency::Histogram<u64>; 2],

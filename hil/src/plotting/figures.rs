@@ -2,6 +2,7 @@
 
 use super::load::{RunData, Summary};
 use plot::{Figure, HLine, Panel, Scale, Series, Stroke, XAxis};
+use rundir::trajectory::{BodyRate, Channel, Column, Surface, Weights};
 
 const RAD_TO_DEG: f64 = 180.0 / std::f64::consts::PI;
 
@@ -9,8 +10,8 @@ fn time(x_label: &str) -> XAxis {
     XAxis::Linear(x_label.into())
 }
 
-fn col<'a>(r: &'a RunData, name: &str) -> &'a [f64] {
-    r.trajectory.get(name).unwrap_or(&[])
+fn col(r: &RunData, c: Column) -> &[f64] {
+    r.trajectory.get(c).unwrap_or(&[])
 }
 
 fn deg(v: &[f64]) -> Vec<f64> {
@@ -75,7 +76,7 @@ fn legend(r: &RunData, runs: usize) -> String {
 
 /// Time of the last row [s].
 fn end_s(r: &RunData) -> f64 {
-    col(r, "t_s").last().copied().unwrap_or(0.0)
+    col(r, Column::TimeS).last().copied().unwrap_or(0.0)
 }
 
 fn controller_name(r: &RunData) -> String {
@@ -116,7 +117,7 @@ pub fn tracking(runs: &[RunData]) -> Figure {
             y_label: format!("{name} [deg]"),
             ..Panel::default()
         };
-        let t = col(main, "t_s");
+        let t = col(main, Column::TimeS);
         let command: Vec<f64> = t
             .iter()
             .map(|t| main.scenario.command_deg(channel, *t, trim))
@@ -131,13 +132,13 @@ pub fn tracking(runs: &[RunData]) -> Figure {
             label: Some("filtered reference".into()),
             stroke: Stroke::Dashed,
             width: 2,
-            ..line(None, t, deg(col(main, &format!("{name}_ref_rad"))), None)
+            ..line(None, t, deg(col(main, Column::Reference(channel))), None)
         });
         for (i, r) in runs.iter().enumerate() {
             p.series.push(line(
                 Some(legend(r, runs.len())),
-                col(r, "t_s"),
-                deg(col(r, &format!("{name}_rad"))),
+                col(r, Column::TimeS),
+                deg(col(r, Column::angle(channel))),
                 Some(i),
             ));
         }
@@ -159,7 +160,8 @@ pub fn surfaces(runs: &[RunData]) -> Figure {
         let s = &main.summary.flight().surfaces;
         [s.elevator, s.aileron, s.rudder]
     };
-    for (k, name) in ["elevator", "aileron", "rudder"].iter().enumerate() {
+    for (k, surface) in Surface::ALL.into_iter().enumerate() {
+        let name = surface.name();
         let (lo, hi) = limits[k + 1];
         // The main run's instruments in the title (README, "Instruments").
         let u = use_of[k];
@@ -188,7 +190,7 @@ pub fn surfaces(runs: &[RunData]) -> Figure {
             ..Panel::default()
         };
         for (i, r) in runs.iter().enumerate() {
-            let t = col(r, "t_s");
+            let t = col(r, Column::TimeS);
             let who = if runs.len() > 1 {
                 format!("{}: ", legend(r, runs.len()))
             } else {
@@ -197,7 +199,7 @@ pub fn surfaces(runs: &[RunData]) -> Figure {
             p.series.push(line(
                 Some(format!("{who}actual")),
                 t,
-                col(r, &format!("{name}_deg")).to_vec(),
+                col(r, Column::Position(surface)).to_vec(),
                 Some(i),
             ));
             // The command on top, thin: where it leaves the actual line, the actuator lags
@@ -206,7 +208,7 @@ pub fn surfaces(runs: &[RunData]) -> Figure {
                 label: Some(format!("{who}commanded (thin)")),
                 width: 1,
                 color: (runs.len() > 1).then_some(i),
-                ..line(None, t, col(r, &format!("{name}_cmd_deg")).to_vec(), None)
+                ..line(None, t, col(r, Column::Command(surface)).to_vec(), None)
             });
         }
         f.panels.push(p);
@@ -219,30 +221,27 @@ pub fn surfaces(runs: &[RunData]) -> Figure {
 pub fn nn(runs: &[RunData]) -> Option<Figure> {
     let main = &runs[0];
     let flight = main.summary.flight();
-    let norms = col(main, "v1_norm");
+    let norms = col(main, Column::Norm(Weights::V1));
     if !flight.nn.enabled || norms.iter().all(|v| *v == 0.0) {
         return None;
     }
     let mut f = Figure::new(format!("Networks: {}", what(main)), time("time [s]"));
     f.v_marks = damage_marks(main);
-    let t = col(main, "t_s");
+    let t = col(main, Column::TimeS);
     let mut p = Panel {
         title: "weight norms (Frobenius)".into(),
         y_label: "norm".into(),
         y_scale: Scale::Log,
         ..Panel::default()
     };
-    for (i, (c, l)) in [
-        ("w1_norm", "|W1|"),
-        ("v1_norm", "|V1|"),
-        ("w2_norm", "|W2|"),
-        ("v2_norm", "|V2|"),
-    ]
-    .iter()
-    .enumerate()
-    {
-        p.series
-            .push(line(Some(l.to_string()), t, col(main, c).to_vec(), Some(i)));
+    for (i, w) in Weights::ALL.into_iter().enumerate() {
+        let label = format!("|{}|", w.name().to_uppercase());
+        p.series.push(line(
+            Some(label),
+            t,
+            col(main, Column::Norm(w)).to_vec(),
+            Some(i),
+        ));
     }
     f.panels.push(p);
     for (title, unit, names) in [
@@ -250,18 +249,18 @@ pub fn nn(runs: &[RunData]) -> Option<Figure> {
             "network 1: prediction error of the slow state, eps1",
             "eps1 [deg]",
             [
-                ("eps1_alpha_rad", "alpha"),
-                ("eps1_beta_rad", "beta"),
-                ("eps1_phi_rad", "phi"),
+                (Column::Eps1(Channel::Alpha), "alpha"),
+                (Column::Eps1(Channel::Beta), "beta"),
+                (Column::Eps1(Channel::Phi), "phi"),
             ],
         ),
         (
             "network 2: prediction error of the fast state, eps2",
             "eps2 [deg/s]",
             [
-                ("eps2_p_rad_s", "p"),
-                ("eps2_q_rad_s", "q"),
-                ("eps2_r_rad_s", "r"),
+                (Column::Eps2(BodyRate::P), "p"),
+                (Column::Eps2(BodyRate::Q), "q"),
+                (Column::Eps2(BodyRate::R), "r"),
             ],
         ),
     ] {
@@ -272,7 +271,7 @@ pub fn nn(runs: &[RunData]) -> Option<Figure> {
         };
         for (i, (c, l)) in names.iter().enumerate() {
             p.series
-                .push(line(Some(l.to_string()), t, deg(col(main, c)), Some(i)));
+                .push(line(Some(l.to_string()), t, deg(col(main, *c)), Some(i)));
         }
         f.panels.push(p);
     }
@@ -393,7 +392,7 @@ pub fn latency(runs: &[RunData]) -> Option<Figure> {
         && s.mode == crate::summary::RunMode::Realtime
     {
         let d = &s.deadline;
-        let causes: Vec<String> = d.causes.keys().cloned().collect();
+        let causes: Vec<monitor::MissCause> = d.causes.keys().copied().collect();
         let dt = 1.0 / main.scenario.rates.base_rate_hz;
         let mut p = Panel {
             title: format!(
@@ -401,14 +400,14 @@ pub fn latency(runs: &[RunData]) -> Option<Figure> {
                 main.label, d.misses, d.budget
             ),
             y_label: "cause".into(),
-            categories: causes.clone(),
+            categories: causes.iter().map(|c| c.to_string()).collect(),
             ..Panel::default()
         };
         for (ci, cause) in causes.iter().enumerate() {
             let (x, y): (Vec<f64>, Vec<f64>) = d
                 .miss_list
                 .iter()
-                .filter(|m| &m.cause == cause)
+                .filter(|m| m.cause == *cause)
                 .map(|m| (m.frame as f64 * dt, ci as f64))
                 .unzip();
             p.series.push(Series {
@@ -417,8 +416,8 @@ pub fn latency(runs: &[RunData]) -> Option<Figure> {
                 y,
                 // A measurement's colour when the cause is one (plant_woke_late: the
                 // wake-up's), so the timeline reads against the distributions.
-                color: colour_of(cause)
-                    .or(colour_of(if cause == "plant_woke_late" {
+                color: colour_of(cause.name())
+                    .or(colour_of(if *cause == monitor::MissCause::PlantWokeLate {
                         "wake_late_plant"
                     } else {
                         ""

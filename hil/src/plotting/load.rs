@@ -3,6 +3,7 @@
 
 use crate::summary::{RunMode, RunSummary, SimSummary};
 use latency::LoggedInterval;
+use rundir::trajectory::{Channel, Column, Surface, Trajectory};
 use scenario::Scenario;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -34,7 +35,15 @@ pub enum LoadError {
         /// Where and what.
         what: String,
     },
-    /// A line of `trajectory.csv` is not a whole row.
+    /// `trajectory.csv` does not read (its line says where).
+    #[error("{path}: {source}")]
+    Trajectory {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, and where.
+        source: rundir::TrajectoryError,
+    },
+    /// `trajectory.csv` reads, and has fewer rows than the run made.
     #[error("{path}: line {line}: {what}")]
     Csv {
         /// The file.
@@ -84,103 +93,17 @@ impl Summary {
     }
 }
 
-/// `trajectory.csv`, by column.
-#[derive(Debug, Clone, Default)]
-pub struct Trajectory {
-    names: Vec<String>,
-    columns: Vec<Vec<f64>>,
-}
-
-impl Trajectory {
-    /// Rows read.
-    pub fn rows(&self) -> usize {
-        self.columns.first().map_or(0, Vec::len)
-    }
-
-    /// A column by its header name, if the file has it (older runs lack the networks'
-    /// columns).
-    pub fn get(&self, name: &str) -> Option<&[f64]> {
-        let i = self.names.iter().position(|n| n == name)?;
-        Some(&self.columns[i])
-    }
-
-    fn parse(path: &Path, text: &str) -> Result<Self, LoadError> {
-        let err = |line: usize, what: String| LoadError::Csv {
-            path: path.to_path_buf(),
-            line,
-            what,
-        };
-        let mut lines = text.split('\n');
-        let names: Vec<String> = lines
-            .next()
-            .unwrap_or("")
-            .split(',')
-            .map(str::to_string)
-            .collect();
-        for required in REQUIRED_COLUMNS {
-            if !names.iter().any(|n| n == required) {
-                return Err(err(1, format!("no column `{required}` in the header")));
-            }
-        }
-        let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
-        let body: Vec<&str> = lines.collect();
-        let n = body.len();
-        for (i, line) in body.into_iter().enumerate() {
-            let line_no = i + 2;
-            if line.is_empty() && i + 1 == n {
-                break; // the final newline
-            }
-            if i + 1 == n {
-                return Err(err(
-                    line_no,
-                    "the last row has no line end: the file was cut short".into(),
-                ));
-            }
-            let mut count = 0;
-            for (c, field) in line.split(',').enumerate() {
-                count += 1;
-                let Some(col) = columns.get_mut(c) else {
-                    continue;
-                };
-                let v: f64 = field.parse().map_err(|_| {
-                    err(
-                        line_no,
-                        format!("`{}`: `{field}` is not a number", names[c]),
-                    )
-                })?;
-                col.push(v);
-            }
-            if count != names.len() {
-                return Err(err(
-                    line_no,
-                    format!(
-                        "{count} fields, the header has {}: the file was cut short",
-                        names.len()
-                    ),
-                ));
-            }
-        }
-        Ok(Self { names, columns })
-    }
-}
-
 /// The columns every figure needs.
-const REQUIRED_COLUMNS: [&str; 14] = [
-    "t_s",
-    "alpha_rad",
-    "beta_rad",
-    "phi_rad",
-    "alpha_ref_rad",
-    "beta_ref_rad",
-    "phi_ref_rad",
-    "elevator_cmd_deg",
-    "aileron_cmd_deg",
-    "rudder_cmd_deg",
-    "elevator_deg",
-    "aileron_deg",
-    "rudder_deg",
-    "frame",
-];
+fn required_columns() -> Vec<Column> {
+    let mut c = vec![Column::TimeS, Column::Frame];
+    for ch in [Channel::Alpha, Channel::Beta, Channel::Phi] {
+        c.extend([Column::angle(ch), Column::Reference(ch)]);
+    }
+    for s in Surface::ALL {
+        c.extend([Column::Command(s), Column::Position(s)]);
+    }
+    c
+}
 
 /// Everything `hil plot` reads of one run.
 #[derive(Debug, Clone)]
@@ -250,7 +173,13 @@ impl RunData {
         let path = dir.join("summary.json");
         let summary = parse_summary(&path, &read(&path, dir)?)?;
         let path = dir.join("trajectory.csv");
-        let trajectory = Trajectory::parse(&path, &read(&path, dir)?)?;
+        let trajectory =
+            Trajectory::parse(&read(&path, dir)?, &required_columns()).map_err(|source| {
+                LoadError::Trajectory {
+                    path: path.clone(),
+                    source,
+                }
+            })?;
         // A run stopped early (aborted, diverged) writes the rows it made and says so in
         // frames; fewer rows than that is a file cut at a line end.
         if (trajectory.rows() as u64) < summary.frames() {
