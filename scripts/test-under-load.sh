@@ -14,7 +14,7 @@ LOGS="${HIL_LOAD_LOGS:-target/test-under-load}"
 mkdir -p "$LOGS"
 
 # Build first, unloaded: the load is for the tests, not the compiler.
-cargo test --release --workspace --no-run >/dev/null 2>&1 || cargo test --release --workspace --no-run
+scripts/test.sh --no-run >/dev/null 2>&1 || scripts/test.sh --no-run
 
 LOAD=()
 stop_load() { for p in "${LOAD[@]}"; do kill "$p" 2>/dev/null || true; done; }

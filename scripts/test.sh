@@ -3,6 +3,14 @@
 # the same version as the Rust crate, the hdrhistogram decoder, iceoryx2's Python package
 # and this repository's hil_client) in a venv outside the clone, then runs every test of
 # the workspace in the release profile.
+#
+# In two cargo invocations, so that the first reuses what the quick start's
+# `cargo build --release` built: the default members resolve their dependencies' features
+# alike for both, while the link (link-proc, Zenoh) turns on features of shared crates
+# (serde_json, bitflags, memchr, rustls, ...) that would rebuild iceoryx2, arrow and rerun
+# in a `--workspace` build. The link is built and tested on its own (its binary first: the
+# remote tests start it). Arguments go to both `cargo test`s; the link's is left out when
+# they pick test files (`--test NAME`, `--lib`) or only build (`--no-run`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${HIL_VENV:-$HOME/.cache/hil-venv}"
@@ -31,4 +39,9 @@ fi
 "$VENV/bin/pip" install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./python
 "$VENV/bin/rerun" analytics disable >/dev/null 2>&1 || true
 export HIL_PYTHON="$VENV/bin/python"
-exec cargo test --release --workspace "$@"
+cargo build --release -p link-proc --bins
+cargo test --release "$@"
+case " $* " in
+  *" --test "* | *" --lib "* | *" --no-run "*) ;;
+  *) cargo test --release -p link-proc "$@" ;;
+esac

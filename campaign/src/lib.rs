@@ -223,7 +223,7 @@ pub fn run(
                 dir.display()
             )));
         }
-        table::drop_partial_line(&runs_path)?;
+        table::drop_partial_row(&runs_path)?;
         let mut r = table::Reader::open(&runs_path)?;
         if r.header != header {
             return Err(CampaignError::Conflict(format!(

@@ -1,8 +1,12 @@
 //! `runs.csv`: one row per run, in index order, written as runs finish (a reorder buffer
 //! of at most a few rows), so an interrupted campaign's file is a prefix of its plan and
 //! the rows are the same bytes whichever machine or shard made them.
+//!
+//! Written and read with the `csv` crate: a cell with a comma, a quote or a line break (a
+//! multi-line `invalid: ...` status) is quoted and kept whole, so a row may span lines;
+//! every reader here reads records, not lines.
 
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// One finished run.
@@ -47,13 +51,32 @@ pub enum TableError {
     },
 }
 
+/// One record as `runs.csv` holds it (no line end): quoted where a cell needs it.
+fn encode<I, T>(cells: I) -> String
+where
+    I: IntoIterator<Item = T>,
+    T: AsRef<[u8]>,
+{
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    // Writing to memory cannot fail; a record is never empty here (index, seed, ...).
+    let _ = w.write_record(cells);
+    let bytes = w.into_inner().unwrap_or_default();
+    let mut text = String::from_utf8_lossy(&bytes).into_owned();
+    if text.ends_with('\n') {
+        text.pop();
+    }
+    text
+}
+
 /// The header of a campaign's `runs.csv`.
 pub fn header(columns: &[String], metrics: &[String]) -> String {
     let mut h = vec!["index".to_string(), "seed".into()];
     h.extend(columns.iter().cloned());
     h.extend(["status", "pass", "digest"].map(String::from));
     h.extend(metrics.iter().cloned());
-    h.join(",")
+    encode(&h)
 }
 
 /// A TOML value as a CSV cell: strings bare, numbers in shortest round-trip form.
@@ -65,20 +88,12 @@ pub fn cell(v: &toml::Value) -> String {
     }
 }
 
-fn escape(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\"").replace('\n', " "))
-    } else {
-        s.to_string()
-    }
-}
-
 impl Row {
-    /// The CSV line (no newline).
+    /// The CSV record (no final line end; a quoted cell may hold line breaks).
     pub fn line(&self) -> String {
         let mut f = vec![self.index.to_string(), self.seed.to_string()];
-        f.extend(self.params.iter().map(|p| escape(p)));
-        f.push(escape(&self.status));
+        f.extend(self.params.iter().cloned());
+        f.push(self.status.clone());
         f.push(self.pass.to_string());
         f.push(self.digest.clone());
         f.extend(
@@ -86,36 +101,27 @@ impl Row {
                 .iter()
                 .map(|m| m.map_or(String::new(), |v| format!("{v}"))),
         );
-        f.join(",")
+        encode(&f)
     }
 }
 
-/// Split a CSV line with `"..."` quoting.
+/// The cells of one CSV record (`"..."` quoting; a quoted cell may hold line breaks).
 pub fn split(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            (c, _) => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(line.as_bytes());
+    r.records()
+        .next()
+        .and_then(Result::ok)
+        .map(|rec| rec.iter().map(str::to_string).collect())
+        .unwrap_or_else(|| vec![String::new()])
 }
 
 /// A `runs.csv` read back: its header and each row's index, pass flag and cells.
 pub struct Reader {
     path: PathBuf,
-    lines: std::io::Lines<std::io::BufReader<std::fs::File>>,
-    line_no: usize,
+    records: csv::StringRecordsIntoIter<std::io::BufReader<std::fs::File>>,
     /// The header line.
     pub header: String,
     /// Column names.
@@ -127,10 +133,17 @@ pub struct Reader {
 pub struct ReadRow {
     /// The index.
     pub index: u64,
-    /// The whole line as written.
+    /// The whole record as written (no final line end).
     pub line: String,
     /// Its cells.
     pub cells: Vec<String>,
+}
+
+fn reader_of(f: std::fs::File) -> csv::Reader<std::io::BufReader<std::fs::File>> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(std::io::BufReader::new(f))
 }
 
 impl Reader {
@@ -141,72 +154,101 @@ impl Reader {
             source,
         };
         let f = std::fs::File::open(path).map_err(io)?;
-        let mut lines = std::io::BufReader::new(f).lines();
-        let header = lines.next().transpose().map_err(io)?.unwrap_or_default();
-        if !header.starts_with("index,seed,") {
+        let mut records = reader_of(f).into_records();
+        let names: Vec<String> = match records.next() {
+            Some(Ok(r)) => r.iter().map(str::to_string).collect(),
+            _ => Vec::new(),
+        };
+        if names.first().map(String::as_str) != Some("index")
+            || names.get(1).map(String::as_str) != Some("seed")
+        {
             return Err(TableError::Format {
                 path: path.into(),
                 line: 1,
                 what: "not a campaign's runs.csv (the header starts `index,seed,`)".into(),
             });
         }
-        let names = split(&header);
         Ok(Self {
             path: path.into(),
-            lines,
-            line_no: 1,
-            header,
+            records,
+            header: encode(&names),
             names,
         })
     }
 
-    /// The next row; `Ok(None)` at the end. A last line without its end is left out (a
-    /// run killed mid-write); other bad lines are errors.
+    /// The next row; `Ok(None)` at the end. Bad rows are errors ([`drop_partial_row`]
+    /// first cuts what a run killed mid-write left).
     pub fn next_row(&mut self) -> Result<Option<ReadRow>, TableError> {
-        let Some(line) = self.lines.next() else {
+        let Some(record) = self.records.next() else {
             return Ok(None);
         };
-        self.line_no += 1;
-        let line = line.map_err(|source| TableError::Io {
+        let record = record.map_err(|e| TableError::Format {
             path: self.path.clone(),
-            source,
+            line: e.position().map_or(0, |p| p.line() as usize),
+            what: e.to_string(),
         })?;
-        let cells = split(&line);
+        let line_no = record.position().map_or(0, |p| p.line() as usize);
         let bad = |what: String| TableError::Format {
             path: self.path.clone(),
-            line: self.line_no,
+            line: line_no,
             what,
         };
-        if cells.len() != self.names.len() {
+        if record.len() != self.names.len() {
             return Err(bad(format!(
                 "{} fields, the header has {}",
-                cells.len(),
+                record.len(),
                 self.names.len()
             )));
         }
+        let cells: Vec<String> = record.iter().map(str::to_string).collect();
         let index = cells[0]
             .parse()
             .map_err(|_| bad(format!("index `{}` is not a number", cells[0])))?;
-        Ok(Some(ReadRow { index, line, cells }))
+        Ok(Some(ReadRow {
+            index,
+            line: encode(&cells),
+            cells,
+        }))
     }
 }
 
-/// Cut a partial last line (no newline) off `path`, as a run killed mid-write leaves it.
-pub fn drop_partial_line(path: &Path) -> Result<(), TableError> {
+/// Cut a partial last row off `path`, as a run killed mid-write leaves it: a last record
+/// without its line end, or with fewer cells than the header (cut inside a quoted cell).
+pub fn drop_partial_row(path: &Path) -> Result<(), TableError> {
     let io = |source| TableError::Io {
         path: path.into(),
         source,
     };
     let bytes = std::fs::read(path).map_err(io)?;
-    if bytes.is_empty() || bytes.ends_with(b"\n") {
+    if bytes.is_empty() {
         return Ok(());
     }
-    let keep = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(bytes.as_slice());
+    let mut width = None;
+    let mut last: Option<(u64, usize)> = None;
+    for rec in r.records() {
+        let Ok(rec) = rec else { break };
+        let start = rec.position().map_or(0, csv::Position::byte);
+        let w = *width.get_or_insert(rec.len());
+        last = Some((start, if rec.len() == w { 0 } else { 1 }));
+    }
+    let Some((start, short)) = last else {
+        return Ok(());
+    };
+    if short == 0 && bytes.ends_with(b"\n") {
+        return Ok(());
+    }
+    if start == 0 {
+        return Ok(()); // only a header: nothing to cut
+    }
     let f = std::fs::OpenOptions::new()
         .write(true)
         .open(path)
         .map_err(io)?;
-    f.set_len(keep as u64).map_err(io)
+    f.set_len(start).map_err(io)
 }
 
 /// Appends rows in index order, holding rows that finish early until their turn.
@@ -291,5 +333,47 @@ mod tests {
                 ""
             ]
         );
+    }
+
+    /// A status with line breaks (a TOML error of an invalid draw) is kept whole, the file
+    /// reads back row by row, and a row cut mid-write is the one dropped on resume.
+    #[test]
+    fn a_multi_line_cell_survives_and_a_cut_row_is_dropped() {
+        let dir = std::env::temp_dir().join(format!("hil-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("runs.csv");
+        let names = ["index", "seed", "x", "status", "pass", "digest", "m"].map(String::from);
+        let mut text = encode(&names) + "\n";
+        let mut r = row(0);
+        r.params = vec!["1".into()];
+        r.metrics = vec![Some(1.5)];
+        r.status = "invalid: line 1\n  | x = \"a\"\n  ^ expected a number".into();
+        text += &(r.line() + "\n");
+        let mut r1 = r.clone();
+        r1.index = 1;
+        r1.status = "completed".into();
+        text += &(r1.line() + "\n");
+        std::fs::write(&path, &text).unwrap();
+        let mut rd = Reader::open(&path).unwrap();
+        let got = rd.next_row().unwrap().unwrap();
+        assert_eq!(got.cells[3], r.status);
+        assert_eq!(got.line, r.line());
+        assert_eq!(rd.next_row().unwrap().unwrap().index, 1);
+        assert!(rd.next_row().unwrap().is_none());
+        // Cut inside the quoted status of a third row, right after one of its line breaks.
+        let mut r2 = r.clone();
+        r2.index = 2;
+        let third = r2.line();
+        let cut = &third[..third.find('\n').unwrap() + 1];
+        std::fs::write(&path, text.clone() + cut).unwrap();
+        drop_partial_row(&path).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+        // Cut without a line end; and a whole file is left alone.
+        std::fs::write(&path, text.clone() + "2,1,1,compl").unwrap();
+        drop_partial_row(&path).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+        drop_partial_row(&path).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

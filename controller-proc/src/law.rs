@@ -481,12 +481,12 @@ impl Controller {
         n1.set_weights(&w.nn1)
             .map_err(|e| crate::weights::WeightsError::Mismatch {
                 network: "nn1",
-                detail: e,
+                detail: e.to_string(),
             })?;
         n2.set_weights(&w.nn2)
             .map_err(|e| crate::weights::WeightsError::Mismatch {
                 network: "nn2",
-                detail: e,
+                detail: e.to_string(),
             })?;
         self.nn1 = n1;
         self.nn2 = n2;

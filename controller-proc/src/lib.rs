@@ -16,7 +16,8 @@ pub mod estimator;
 pub mod filter;
 pub mod law;
 pub mod network;
-pub mod nominal;
+/// The nominal model (its own crate, shared with the flight metrics).
+pub use ::nominal;
 pub mod weights;
 
 pub use law::{ControlOutput, Controller, ControllerError};

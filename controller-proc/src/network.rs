@@ -239,32 +239,28 @@ impl Network {
 
     /// Take saved weights (they become the new reference of the weight change). Refused
     /// when the shape or the input scaling differs from this network's.
-    pub fn set_weights(&mut self, l: &LayerWeights) -> Result<(), String> {
+    pub fn set_weights(&mut self, l: &LayerWeights) -> Result<(), LayerMismatch> {
         let (i, n) = (self.v.nrows(), self.v.ncols());
         if l.inputs != i || l.neurons != n {
-            return Err(format!(
-                "shape {} inputs x {} neurons, this network has {i} x {n}",
-                l.inputs, l.neurons
-            ));
+            return Err(LayerMismatch::Shape {
+                saved: (l.inputs, l.neurons),
+                this: (i, n),
+            });
         }
         if l.v.len() != i * n || l.w.len() != n * 3 {
-            return Err(format!(
-                "{} V and {} W values, expected {} and {}",
-                l.v.len(),
-                l.w.len(),
-                i * n,
-                n * 3
-            ));
+            return Err(LayerMismatch::Values {
+                saved: (l.v.len(), l.w.len()),
+                expected: (i * n, n * 3),
+            });
         }
         if l.input_scale.as_slice() != self.scale.as_slice() {
-            return Err(format!(
-                "input scaling {:?}, this network scales its inputs by {:?}",
-                l.input_scale,
-                self.scale.as_slice()
-            ));
+            return Err(LayerMismatch::Scaling {
+                saved: l.input_scale.clone(),
+                this: self.scale.iter().copied().collect(),
+            });
         }
         if !l.v.iter().chain(&l.w).all(|x| x.is_finite()) {
-            return Err("non-finite weights".into());
+            return Err(LayerMismatch::NonFinite);
         }
         self.v.copy_from_slice(&l.v);
         self.w.copy_from_slice(&l.w);
@@ -407,6 +403,38 @@ pub struct Instruments {
     pub w_norm: f64,
     /// `|V|_F`, as [`Network::v_norm`].
     pub v_norm: f64,
+}
+
+/// Why saved weights do not fit a network.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LayerMismatch {
+    /// Another number of inputs or neurons.
+    #[error("shape {} inputs x {} neurons, this network has {} x {}", saved.0, saved.1, this.0, this.1)]
+    Shape {
+        /// `(inputs, neurons)` saved.
+        saved: (usize, usize),
+        /// `(inputs, neurons)` of this network.
+        this: (usize, usize),
+    },
+    /// As many values as the shape needs, not.
+    #[error("{} V and {} W values, expected {} and {}", saved.0, saved.1, expected.0, expected.1)]
+    Values {
+        /// `(V, W)` values saved.
+        saved: (usize, usize),
+        /// `(V, W)` values the shape needs.
+        expected: (usize, usize),
+    },
+    /// The inputs were scaled otherwise when the weights were learnt.
+    #[error("input scaling {saved:?}, this network scales its inputs by {this:?}")]
+    Scaling {
+        /// The saved scaling.
+        saved: Vec<f64>,
+        /// This network's.
+        this: Vec<f64>,
+    },
+    /// A weight is NaN or infinite.
+    #[error("non-finite weights")]
+    NonFinite,
 }
 
 /// One network's weights as saved: column-major V (inputs x neurons) and W (neurons x 3),

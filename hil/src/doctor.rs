@@ -31,32 +31,7 @@ pub struct Check {
     pub advice: String,
 }
 
-/// The machine a result was made on: what `summary.json` records as `machine`.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct MachineFacts {
-    /// Host name.
-    pub host: String,
-    /// `uname -r`.
-    pub kernel: String,
-    /// `PREEMPT_RT`, `PREEMPT_DYNAMIC`, `PREEMPT`, `voluntary` or `none`, from the kernel.
-    pub preemption: String,
-    /// CPU model (`/proc/cpuinfo`).
-    pub cpu_model: String,
-    /// Online CPUs.
-    pub cpus: usize,
-    /// `/sys/devices/system/cpu/isolated` (empty: none).
-    pub isolated_cores: String,
-    /// `nohz_full=` of the kernel command line (empty: none).
-    pub nohz_full: String,
-    /// cpufreq governor of CPU 0 (`none`: no cpufreq, as in most VMs).
-    pub governor: String,
-    /// Whether this user may use SCHED_FIFO (tried).
-    pub fifo_allowed: bool,
-    /// Whether mlockall succeeds (tried).
-    pub mlock_allowed: bool,
-    /// `/proc/sys/kernel/sched_rt_runtime_us` (-1: RT throttling off).
-    pub rt_runtime_us: i64,
-}
+pub use rundir::run::MachineFacts;
 
 fn read(p: &str) -> String {
     std::fs::read_to_string(p)
@@ -138,9 +113,9 @@ fn cmdline_arg(name: &str) -> String {
         .unwrap_or_default()
 }
 
-impl MachineFacts {
-    /// Gather the facts (a few ms; no timer test).
-    pub fn gather() -> Self {
+/// Gather the machine's facts (a few ms; no timer test).
+pub fn machine_facts() -> MachineFacts {
+    {
         let (host, kernel, version) = uname();
         let cpu_model = read("/proc/cpuinfo")
             .lines()
@@ -153,7 +128,7 @@ impl MachineFacts {
             g if g.is_empty() => "none".into(),
             g => g,
         };
-        Self {
+        MachineFacts {
             host,
             preemption: preemption(&version),
             kernel,

@@ -11,7 +11,7 @@ use monitor::{Observer, Rebuilder, Rebuilt, SimPacker};
 use recorder::FrameWriter;
 use recorder::sink::{Compression, RrdFile, RrdFileClosed};
 use rerun::external::re_log_encoding::{Encoder, EncodingOptions};
-use runtime::report::CpuTime;
+use runtime::report::cpu_time_of_self;
 use std::time::{Duration, Instant};
 
 const REPS: usize = 9;
@@ -74,11 +74,11 @@ fn measure(name: &'static str, frames: usize, mut f: impl FnMut()) -> Row {
     let mut wall = Vec::new();
     let mut cpu = Vec::new();
     for _ in 0..REPS {
-        let c0 = CpuTime::of_self();
+        let c0 = cpu_time_of_self();
         let t0 = Instant::now();
         f();
         let dt = t0.elapsed().as_secs_f64();
-        let c1 = CpuTime::of_self();
+        let c1 = cpu_time_of_self();
         wall.push(dt * 1e9 / frames as f64);
         cpu.push((c1.user + c1.system - c0.user - c0.system) * 1e9 / frames as f64);
     }

@@ -9,13 +9,16 @@
 #![warn(missing_docs)]
 
 mod blueprint;
+mod layout;
 pub mod sink;
 
 use f16_model::{CONTROL_LIMITS, RAD_TO_DEG, idx};
 use frame::Schedule;
 use ipc::ProcessStats;
+use layout::{BaseFrame, ControllerFrame, Group, SURFACES};
 use monitor::{Miss, Monitor, Observer, Rebuilt, by_topic_name};
 use report::metrics::AmeMeter;
+use report::oscillation::WindowPeak;
 use rerun::external::arrow::array::{ArrayRef, Float64Array};
 use rerun::log::{Chunk, ChunkId, RowId};
 use rerun::sink::{LogSink, MultiSink};
@@ -141,80 +144,6 @@ pub const ENTITIES: &[(&str, &str)] = &[
     ),
 ];
 
-/// Series logged together as the instances of one entity's rows. Every row of every
-/// entity carries a 16-byte row id and three 8-byte times: logged one series per entity,
-/// that was 40 bytes of overhead per 8-byte value (grouped: the recorder's user CPU per
-/// case1 run 0.14-0.15 s -> 0.06-0.09 s).
-struct Group {
-    path: &'static str,
-    names: &'static [&'static str],
-}
-
-const fn group(path: &'static str, names: &'static [&'static str]) -> Group {
-    Group { path, names }
-}
-
-const TRACKING: &[&str] = &["state", "reference", "measured"];
-const SURFACE: &[&str] = &["commanded", "actual"];
-
-const SURFACES: &[&str] = &["elevator", "aileron", "rudder"];
-
-/// Every base frame, in the order [`FrameWriter::frame`] fills the values.
-const FRAME_GROUPS: [Group; 13] = [
-    group("tracking/alpha_deg", TRACKING),
-    group("tracking/beta_deg", TRACKING),
-    group("tracking/phi_deg", TRACKING),
-    group("surfaces/elevator_deg", SURFACE),
-    group("surfaces/aileron_deg", SURFACE),
-    group("surfaces/rudder_deg", SURFACE),
-    group("rates/state_deg_s", &["p", "q", "r"]),
-    group("flight/vt_ft_s", &["Vt"]),
-    group("flight/altitude_ft", &["altitude"]),
-    group("flight/theta_deg", &["theta"]),
-    group("flight/throttle", &["throttle"]),
-    group("flight/power_pct", &["power"]),
-    group("surfaces/abs_rate_deg_s", SURFACES),
-];
-
-/// Every controller frame, in the order [`FrameWriter::frame`] fills the values.
-const CTRL_GROUPS: [Group; 11] = [
-    group(
-        "rates/virtual_deg_s",
-        &["p virtual", "q virtual", "r virtual"],
-    ),
-    group("nn/norm", &["w1", "v1", "w2", "v2"]),
-    group("nn/eps1", &["alpha_rad", "beta_rad", "phi_rad"]),
-    group("nn/eps2", &["p_rad_s", "q_rad_s", "r_rad_s"]),
-    group("ame/slow", &["CX_pct", "CY_pct", "CZ_pct"]),
-    group("ame/fast", &["Cl_pct", "Cm_pct", "Cn_pct"]),
-    group("nn/hidden_sd_units", &["nn1", "nn2"]),
-    group("nn/hidden_sd_steps", &["nn1", "nn2"]),
-    group("nn/change_rel", &["w1", "v1", "w2", "v2"]),
-    group(
-        "controller/fast_estimator/effectiveness",
-        &["elevator", "aileron", "rudder"],
-    ),
-    group("surfaces/command_rate_over_limit", SURFACES),
-];
-
-/// Every oscillation-detector window (all three surfaces' detectors complete one at the
-/// same frame).
-const WINDOW_GROUPS: [Group; 2] = [
-    group("surfaces/oscillation/amplitude_deg", SURFACES),
-    group("surfaces/oscillation/frequency_hz", SURFACES),
-];
-
-/// Values per frame of a set of groups.
-const fn width(groups: &[Group]) -> usize {
-    let mut n = 0;
-    let mut i = 0;
-    while i < groups.len() {
-        n += groups[i].names.len();
-        i += 1;
-    }
-    n
-}
-
 /// [`FrameWriter::flush_due`] for `buffered` frames waiting, `sent` sent, `total` in the run.
 fn flush_due(buffered: u64, sent: u64, total: u64) -> bool {
     let left = total.saturating_sub(sent + buffered);
@@ -222,10 +151,10 @@ fn flush_due(buffered: u64, sent: u64, total: u64) -> bool {
         || (left <= FrameWriter::TAIL_ROWS && buffered >= FrameWriter::TAIL_ROWS)
 }
 
-/// Column buffers of one rate (base or controller frames), flushed as one chunk per
-/// group.
-struct Columns {
-    groups: &'static [Group],
+/// Column buffers of one rate (base or controller frames, detector windows), flushed as
+/// one chunk per group.
+struct Columns<I: 'static> {
+    groups: &'static [Group<I>],
     t_s: Vec<f64>,
     frame: Vec<i64>,
     wall_s: Vec<f64>,
@@ -233,8 +162,8 @@ struct Columns {
     values: Vec<Vec<f64>>,
 }
 
-impl Columns {
-    fn new(groups: &'static [Group]) -> Self {
+impl<I: 'static> Columns<I> {
+    fn new(groups: &'static [Group<I>]) -> Self {
         Self {
             groups,
             t_s: Vec::new(),
@@ -244,16 +173,15 @@ impl Columns {
         }
     }
 
-    /// One frame's values, in group order.
-    fn push(&mut self, t_s: f64, frame: u64, wall_s: f64, values: &[f64]) {
+    /// One frame: each group fills its values from `input`.
+    fn push(&mut self, t_s: f64, frame: u64, wall_s: f64, input: &I) {
         self.t_s.push(t_s);
         self.frame.push(frame as i64);
         self.wall_s.push(wall_s);
-        let mut at = 0;
         for (g, col) in self.groups.iter().zip(self.values.iter_mut()) {
-            let n = g.names.len();
-            col.extend_from_slice(&values[at..at + n]);
-            at += n;
+            let at = col.len();
+            col.resize(at + g.names.len(), 0.0);
+            (g.fill)(input, &mut col[at..]);
         }
     }
 
@@ -524,11 +452,11 @@ fn limit_line(rec: &RecordingStream, path: String, v: f64, end_t: f64) -> Result
 pub struct FrameWriter {
     rec: RecordingStream,
     /// Base-frame series.
-    frames: Columns,
+    frames: Columns<BaseFrame>,
     /// Controller-frame series.
-    ctrl: Columns,
+    ctrl: Columns<ControllerFrame>,
     /// Oscillation-detector windows.
-    windows: Columns,
+    windows: Columns<[WindowPeak; 3]>,
     /// The surface instruments' state: the positions and command before, the limits the
     /// command rate is compared with, the detectors and which have flagged a limit cycle.
     last_pos: Option<[f64; 3]>,
@@ -566,17 +494,10 @@ impl FrameWriter {
             .trim()
             .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
         log_static(&rec, scenario)?;
-        for g in FRAME_GROUPS
-            .iter()
-            .chain(&CTRL_GROUPS)
-            .chain(&WINDOW_GROUPS)
-        {
+        for (path, names) in layout::all() {
             // Each group's series names, once: the viewer's legend.
-            rec.log_static(
-                g.path,
-                &SeriesLines::new().with_names(g.names.iter().copied()),
-            )
-            .map_err(rerr)?;
+            rec.log_static(path, &SeriesLines::new().with_names(names.iter().copied()))
+                .map_err(rerr)?;
         }
         // Wall-clock time of a frame: its state's CLOCK_MONOTONIC publish time, moved to
         // the Unix epoch with one offset taken now.
@@ -585,9 +506,9 @@ impl FrameWriter {
             .map_or(0.0, |d| d.as_secs_f64());
         Ok(Self {
             rec,
-            frames: Columns::new(&FRAME_GROUPS),
-            ctrl: Columns::new(&CTRL_GROUPS),
-            windows: Columns::new(&WINDOW_GROUPS),
+            frames: Columns::new(&layout::FRAME_GROUPS),
+            ctrl: Columns::new(&layout::CTRL_GROUPS),
+            windows: Columns::new(&layout::WINDOW_GROUPS),
             last_pos: None,
             last_cmd: None,
             period_s: scenario.rates.controller_period_s,
@@ -649,15 +570,7 @@ impl FrameWriter {
             return;
         };
         let w = [e, a, r];
-        let vals = [
-            e.amplitude_deg,
-            a.amplitude_deg,
-            r.amplitude_deg,
-            e.frequency_hz,
-            a.frequency_hz,
-            r.frequency_hz,
-        ];
-        self.windows.push(t_s, frame, wall_s, &vals);
+        self.windows.push(t_s, frame, wall_s, &w);
         for i in 0..3 {
             if !w[i].limit_cycle || self.limit_cycle[i] {
                 continue;
@@ -734,52 +647,16 @@ impl Observer for FrameWriter {
             });
             self.last_cmd = Some(cmd);
             self.ame.push(r);
-            let ame = self.ame.percent();
-            let v = c.virtual_rates_rad_s.map(|v| v * RAD_TO_DEG);
-            let n = &c.nn_norms;
-            let w = &c.weight_change;
-            let vals: [f64; width(&CTRL_GROUPS)] = [
-                v[0],
-                v[1],
-                v[2],
-                n[0],
-                n[1],
-                n[2],
-                n[3],
-                c.eps1[0],
-                c.eps1[1],
-                c.eps1[2],
-                c.eps2[0],
-                c.eps2[1],
-                c.eps2[2],
-                ame[0],
-                ame[1],
-                ame[2],
-                ame[3],
-                ame[4],
-                ame[5],
-                c.hidden_sd_units[0],
-                c.hidden_sd_units[1],
-                c.hidden_sd_steps[0],
-                c.hidden_sd_steps[1],
-                w[0],
-                w[1],
-                w[2],
-                w[3],
-                c.effectiveness[0],
-                c.effectiveness[1],
-                c.effectiveness[2],
-                over[0],
-                over[1],
-                over[2],
-            ];
-            self.ctrl.push(t, k, wall, &vals);
+            let input = ControllerFrame {
+                output: *c,
+                ame_pct: self.ame.percent(),
+                command_rate_over_limit: over,
+            };
+            self.ctrl.push(t, k, wall, &input);
         }
         let y = r.measured.map_or([f64::NAN; 3], |y| {
             [y[idx::ALPHA_RAD], y[idx::BETA_RAD], y[idx::PHI_RAD]].map(|v| v * RAD_TO_DEG)
         });
-        let re = self.reference;
-        let deg = |i: usize| x[i] * RAD_TO_DEG;
         let pos = [
             r.surfaces.elevator_deg,
             r.surfaces.aileron_deg,
@@ -789,35 +666,15 @@ impl Observer for FrameWriter {
             [0, 1, 2].map(|i| ((pos[i] - l[i]) / self.dt_s).abs())
         });
         self.last_pos = Some(pos);
-        let vals: [f64; width(&FRAME_GROUPS)] = [
-            deg(idx::ALPHA_RAD),
-            re[0],
-            y[0],
-            deg(idx::BETA_RAD),
-            re[1],
-            y[1],
-            deg(idx::PHI_RAD),
-            re[2],
-            y[2],
-            r.command.elevator_deg,
-            r.surfaces.elevator_deg,
-            r.command.aileron_deg,
-            r.surfaces.aileron_deg,
-            r.command.rudder_deg,
-            r.surfaces.rudder_deg,
-            deg(idx::P_RAD_S),
-            deg(idx::Q_RAD_S),
-            deg(idx::R_RAD_S),
-            x[idx::VT_FT_S],
-            x[idx::ALTITUDE_FT],
-            deg(idx::THETA_RAD),
-            r.command.throttle,
-            x[idx::POWER_PCT],
-            rate[0],
-            rate[1],
-            rate[2],
-        ];
-        self.frames.push(t, k, wall, &vals);
+        let input = BaseFrame {
+            state: *x,
+            reference_deg: self.reference,
+            measured_deg: y,
+            command: r.command,
+            surfaces: r.surfaces,
+            abs_rate_deg_s: rate,
+        };
+        self.frames.push(t, k, wall, &input);
         self.oscillation(t, k, wall, pos);
     }
 }

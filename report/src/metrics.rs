@@ -1,10 +1,10 @@
 //! What a run reports about the flight, computed the same way for `hil sim` and for the
 //! process set: one [`FrameRecord`] per base frame goes in, a [`FlightSummary`] comes out.
 
-use controller_proc::NominalModel;
 use f16_model::{CONTROL_LIMITS, F16, RAD_TO_DEG, idx};
 pub use frame::FrameRecord;
 use frame::TrajectoryDigest;
+use nominal::NominalModel;
 use scenario::Scenario;
 use serde::{Deserialize, Serialize};
 

@@ -3,7 +3,6 @@
 
 use crate::signals;
 use ipc::{Sample, Sub, clock, flags};
-use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
 /// Why a wait ended without a sample.
@@ -42,36 +41,7 @@ pub enum WaitError {
 /// Waits a stage sleeps through without spinning after a spin that came up empty.
 const SPIN_PROBE: u32 = 16;
 
-/// Counters of rejected and discarded input.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct InboxCounters {
-    /// Samples accepted.
-    pub accepted: u64,
-    /// Samples of another run (wrong run id).
-    pub wrong_run: u64,
-    /// Samples with non-finite values.
-    pub non_finite: u64,
-    /// Samples of a frame already passed (late), discarded.
-    pub late: u64,
-    /// Frames skipped because a newer one arrived first (real-time only).
-    pub skipped: u64,
-    /// Of the skipped frames, those on which the stage waits for an input
-    /// ([`frame::Schedule::consumes`]): inputs that never came. With [`Inbox::skips_of`].
-    #[serde(default)]
-    pub skipped_inputs: u64,
-    /// Of the skipped frames, those on which the stage's model steps
-    /// ([`frame::Schedule::runs`]; the controller's controller frames). With
-    /// [`Inbox::skips_of`].
-    #[serde(default)]
-    pub skipped_steps: u64,
-}
-
-impl InboxCounters {
-    /// Rejected samples of any kind.
-    pub fn rejected(&self) -> u64 {
-        self.wrong_run + self.non_finite
-    }
-}
+pub use rundir::process::InboxCounters;
 
 /// A sample with its receive time.
 #[derive(Debug, Clone, Copy)]

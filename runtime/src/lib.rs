@@ -411,8 +411,8 @@ pub fn main_with<A: clap::Args>(
             }
         }
     };
-    report.cpu_s = report::CpuTime::of_self();
-    report.placement = sched::Placement::of_self();
+    report.cpu_s = report::cpu_time_of_self();
+    report.placement = sched::placement_of_self();
     let written =
         std::fs::create_dir_all(report_path.parent().unwrap_or(&args.out)).and_then(|_| {
             let text = serde_json::to_string_pretty(&report).unwrap_or_default();

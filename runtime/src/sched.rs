@@ -186,18 +186,11 @@ pub fn share_core(core: usize) -> Vec<String> {
     warnings
 }
 
-/// Where a process ran, as the OS has it: what `proc/<name>.json` reports.
-#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-pub struct Placement {
-    /// The cores it may run on (`sched_getaffinity`).
-    pub cores: Vec<usize>,
-    /// Its scheduling policy: `other`, `batch`, `idle`, `fifo` or `rr`.
-    pub policy: String,
-}
+pub use rundir::process::Placement;
 
-impl Placement {
-    /// The calling thread's placement now.
-    pub fn of_self() -> Self {
+/// The calling thread's placement now.
+pub fn placement_of_self() -> Placement {
+    {
         // SAFETY: a plain syscall on the calling thread.
         let policy = match unsafe { libc::sched_getscheduler(0) } {
             libc::SCHED_OTHER => "other",
@@ -207,7 +200,7 @@ impl Placement {
             libc::SCHED_RR => "rr",
             _ => "unknown",
         };
-        Self {
+        Placement {
             cores: allowed_cores(),
             policy: policy.into(),
         }

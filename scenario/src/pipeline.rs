@@ -340,20 +340,33 @@ pub struct LinkEndpoint {
     pub port: u16,
 }
 
+/// Why a link endpoint does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum EndpointError {
+    /// Not of the form `tcp/HOST:PORT`.
+    #[error("expected tcp/HOST:PORT, e.g. tcp/127.0.0.1:7447")]
+    Form,
+    /// The port is not a number in [1, 65535].
+    #[error("port {port:?}: allowed range [1, 65535]")]
+    Port {
+        /// The port as written.
+        port: String,
+    },
+}
+
 impl LinkEndpoint {
     /// Parse `tcp/HOST:PORT` (`tcp/[::1]:7447` for IPv6); the error says what is allowed.
-    pub fn parse(s: &str) -> Result<Self, String> {
-        let want = "expected tcp/HOST:PORT, e.g. tcp/127.0.0.1:7447";
-        let rest = s.strip_prefix("tcp/").ok_or_else(|| want.to_string())?;
-        let (host, port) = rest.rsplit_once(':').ok_or_else(|| want.to_string())?;
+    pub fn parse(s: &str) -> Result<Self, EndpointError> {
+        let rest = s.strip_prefix("tcp/").ok_or(EndpointError::Form)?;
+        let (host, port) = rest.rsplit_once(':').ok_or(EndpointError::Form)?;
         let host = host.trim_start_matches('[').trim_end_matches(']');
         let port: u16 = port
             .parse()
             .ok()
             .filter(|p| *p > 0)
-            .ok_or_else(|| format!("port {port:?}: allowed range [1, 65535]"))?;
+            .ok_or_else(|| EndpointError::Port { port: port.into() })?;
         if host.is_empty() || host.contains(|c: char| c.is_whitespace() || c == '/') {
-            return Err(want.into());
+            return Err(EndpointError::Form);
         }
         Ok(Self {
             host: host.into(),

@@ -158,6 +158,22 @@ impl Scenario {
         )?;
         whole_multiple("duration_s", self.duration_s, dt, "base frames", 1)?;
 
+        self.validate_manoeuvre()?;
+        self.validate_damage()?;
+        self.validate_model_error()?;
+        self.validate_controller()?;
+        self.validate_sensor()?;
+        self.validate_actuator(dt)?;
+        self.validate_envelope()?;
+        num(
+            "report.ame_c_min",
+            self.report.ame_c_min,
+            left_open(0.0, 10.0),
+        )?;
+        self.validate_pipeline(dt)
+    }
+    /// The commanded steps: in time order, each a value in range or the trim.
+    fn validate_manoeuvre(&self) -> R {
         for (name, steps, range) in [
             ("alpha", &self.manoeuvre.alpha, closed(-10.0, 45.0)),
             ("beta", &self.manoeuvre.beta, closed(-30.0, 30.0)),
@@ -192,7 +208,11 @@ impl Scenario {
                 }
             }
         }
+        Ok(())
+    }
 
+    /// The damage events: in time order, effectiveness in [0, 1].
+    fn validate_damage(&self) -> R {
         let mut last = f64::NEG_INFINITY;
         for (i, d) in self.damage.iter().enumerate() {
             let p = format!("damage[{i}]");
@@ -215,7 +235,11 @@ impl Scenario {
                 }
             }
         }
+        Ok(())
+    }
 
+    /// The nominal model's errors per coefficient.
+    fn validate_model_error(&self) -> R {
         let e = &self.model_error;
         for (n, v) in [
             ("cx", e.cx),
@@ -229,7 +253,11 @@ impl Scenario {
         ] {
             num(&format!("model_error.{n}"), v, closed(-0.9, 2.0))?;
         }
+        Ok(())
+    }
 
+    /// The law's gains, filters, delay compensation, input ranges and networks.
+    fn validate_controller(&self) -> R {
         let c = &self.controller;
         for (n, k) in [("k1", c.k1), ("k2", c.k2)] {
             for (i, v) in k.iter().enumerate() {
@@ -305,7 +333,11 @@ impl Scenario {
         )?;
         network("controller.nn1", &c.nn1, 10)?;
         network("controller.nn2", &c.nn2, 16)?;
+        Ok(())
+    }
 
+    /// The sensor's noise, bias, quantisation and covariance.
+    fn validate_sensor(&self) -> R {
         let s = &self.sensor;
         for (i, name) in CHANNEL_NAMES.iter().enumerate() {
             num(
@@ -327,7 +359,11 @@ impl Scenario {
         if let Some(cov) = &s.covariance {
             covariance(cov)?;
         }
+        Ok(())
+    }
 
+    /// The actuators' delay and dynamics (delays in whole base frames of `dt`).
+    fn validate_actuator(&self, dt: f64) -> R {
         let a = &self.actuator;
         num("actuator.delay_s", a.delay_s, closed(0.0, 1.0))?;
         whole_multiple("actuator.delay_s", a.delay_s, dt, "base frames", 0)?;
@@ -364,7 +400,11 @@ impl Scenario {
                 )?;
             }
         }
+        Ok(())
+    }
 
+    /// The flight envelope, and the trim speed inside it.
+    fn validate_envelope(&self) -> R {
         let v = &self.envelope;
         num("envelope.vt_min_ft_s", v.vt_min_ft_s, closed(1.0, 3000.0))?;
         num(
@@ -398,13 +438,7 @@ impl Scenario {
                 ),
             ));
         }
-
-        num(
-            "report.ame_c_min",
-            self.report.ame_c_min,
-            left_open(0.0, 10.0),
-        )?;
-        self.validate_pipeline(dt)
+        Ok(())
     }
 
     fn validate_pipeline(&self, dt: f64) -> R {
@@ -469,8 +503,13 @@ impl Scenario {
             left_open(0.0, 3600.0),
         )?;
         let link = &p.link;
-        let ep = LinkEndpoint::parse(&link.endpoint)
-            .map_err(|e| err("pipeline.link.endpoint", format!("{:?}", link.endpoint), e))?;
+        let ep = LinkEndpoint::parse(&link.endpoint).map_err(|e| {
+            err(
+                "pipeline.link.endpoint",
+                format!("{:?}", link.endpoint),
+                e.to_string(),
+            )
+        })?;
         if p.controller == ControllerSlot::Remote && !ep.is_loopback() && !link.expose {
             return Err(err(
                 "pipeline.link.endpoint",

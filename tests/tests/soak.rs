@@ -30,7 +30,6 @@ fn back_to_back_runs_leak_nothing() {
     let base = std::path::PathBuf::from(s.ipc_base());
     let mut scenario = scenario::builtin("case3").unwrap();
     scenario.duration_s = 0.5;
-    let shm_before = count_dir("/dev/shm");
     let mut fds = Vec::new();
     let mut rss = Vec::new();
     for i in 0..runs {
@@ -45,7 +44,10 @@ fn back_to_back_runs_leak_nothing() {
         let r = hil::launcher::launch(&scenario, &cfg, &dir, &base, &rec).unwrap();
         assert_eq!(r.status, Status::Completed, "run {i}: {:?}", r.reason);
         assert!(r.leftovers.is_empty(), "run {i}: {:?}", r.leftovers);
-        assert_eq!(count_dir("/dev/shm"), shm_before, "run {i}: /dev/shm grew");
+        // The run's own segments (hil<run id>_*): other runs on the machine (another
+        // checkout's tests, a user's run) come and go in /dev/shm meanwhile.
+        let left = shm_files(r.run_id);
+        assert!(left.is_empty(), "run {i}: /dev/shm keeps {left:?}");
         // Only the base's own clean-up lock stays.
         assert!(
             count_dir(&s.ipc_base()) <= 1,

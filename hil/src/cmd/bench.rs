@@ -6,8 +6,8 @@
 use crate::args::PipelineBenchArgs;
 use crate::error::CliError;
 use crate::launcher::{Status, launch};
+use crate::prepare::write_config;
 use crate::recording::{Compression, Recording};
-use crate::rundir::write_config;
 use crate::sim::simulate_to_csv_and;
 use crate::sim_feed::SimFeed;
 use benchkit::median;

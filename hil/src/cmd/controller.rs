@@ -8,7 +8,7 @@
 use crate::args::{ControllerHostArgs, WeightsArgs};
 use crate::children::{ChildExit, Children};
 use crate::error::CliError;
-use crate::rundir::{prepare_out_dir, resolve_scenario, write_json};
+use crate::prepare::{prepare_out_dir, resolve_scenario, write_json};
 use anyhow::Context;
 use ipc::{RunDomain, RunId, Site};
 use runtime::hello::Hello;
@@ -107,7 +107,8 @@ pub fn controller(a: &ControllerHostArgs) -> Result<ExitCode, CliError> {
             "the plant host's run does not expect a remote controller",
         ));
     }
-    let hello: Hello = crate::summary::read(&dir.join("hello.json")).map_err(CliError::usage)?;
+    let hello: Hello = crate::summary::read(&dir.join("hello.json"))
+        .map_err(|e| CliError::usage(e.to_string()))?;
     if let Some(ours) = &ours {
         let diff = ours.differences(&s, &MAY_DIFFER);
         if !diff.is_empty() {

@@ -3,7 +3,7 @@
 use crate::args::DoctorArgs;
 use crate::doctor::{Check, MachineFacts, TimerResult, Verdict, checks, timer_check, timer_test};
 use crate::error::CliError;
-use crate::rundir::resolve_scenario;
+use crate::prepare::resolve_scenario;
 use serde::Serialize;
 use std::process::ExitCode;
 
@@ -30,7 +30,7 @@ pub fn doctor(a: &DoctorArgs) -> Result<ExitCode, CliError> {
         )));
     }
     runtime::signals::install();
-    let machine = MachineFacts::gather();
+    let machine = crate::doctor::machine_facts();
     let mut list = checks(&machine, &s, &a.ipc_base);
     if !a.json {
         for c in &list {

@@ -3,7 +3,7 @@
 
 use crate::args::{CriterionArg, MarginsArgs};
 use crate::error::CliError;
-use crate::rundir::resolve_scenario;
+use crate::prepare::resolve_scenario;
 use campaign::margins::{Criterion, Loop, Margins};
 use std::process::ExitCode;
 

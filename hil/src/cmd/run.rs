@@ -4,8 +4,8 @@
 use crate::args::{ControllerArg, RunArgs};
 use crate::error::CliError;
 use crate::launcher::launch;
-use crate::rundir::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
-use crate::summary::{RunMode, RunSummary};
+use crate::prepare::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
+use crate::summary::RunMode;
 use scenario::ControllerSlot;
 use std::process::ExitCode;
 
@@ -69,7 +69,7 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     runtime::signals::install();
     let recording = a.record.recording(&dir);
     let r = launch(&s, &config, &dir, &a.ipc_base, &recording).map_err(anyhow::Error::from)?;
-    let mut summary = RunSummary::new(&s, &r);
+    let mut summary = crate::run_summary::run_summary(&s, &r);
     summary.flight.controller.name = match &summary.link {
         Some(l) => l.peer.as_ref().map(|p| format!("remote: {p}")),
         None => r.controller_name.clone(),

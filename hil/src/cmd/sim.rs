@@ -3,7 +3,7 @@
 
 use crate::args::SimArgs;
 use crate::error::CliError;
-use crate::rundir::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
+use crate::prepare::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
 use crate::sim::{SimOutcome, simulate_to_csv, simulate_to_csv_and};
 use crate::sim_feed::SimFeed;
 use crate::summary::{Baseline, Improvement, RunMode, SimSummary};
@@ -45,7 +45,7 @@ fn summary_of(s: &Scenario, outcome: &SimOutcome) -> SimSummary {
         improvement: None,
         bias: None,
         recording: None,
-        machine: Some(crate::doctor::MachineFacts::gather()),
+        machine: Some(crate::doctor::machine_facts()),
     }
 }
 

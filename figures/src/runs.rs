@@ -1,6 +1,6 @@
 //! The figures of runs: what each shows, built from [`RunData`] as [`plot::Figure`]s.
 
-use super::load::{RunData, Summary};
+use crate::load::{RunData, Summary};
 use plot::{Figure, HLine, Panel, Scale, Series, Stroke, XAxis};
 use rundir::trajectory::{BodyRate, Channel, Column, Surface, Weights};
 
@@ -51,7 +51,7 @@ fn damage_marks(r: &RunData) -> Vec<(f64, String)> {
 /// The title line of a figure: what ran.
 fn what(r: &RunData) -> String {
     let status = match &r.summary {
-        Summary::Run(s) if s.status != crate::launcher::Status::Completed => {
+        Summary::Run(s) if s.status != rundir::run::Status::Completed => {
             format!(", aborted at {:.3} s", end_s(r))
         }
         Summary::Sim(s) if s.diverged => format!(", diverged at {:.3} s", end_s(r)),
@@ -389,10 +389,10 @@ pub fn latency(runs: &[RunData]) -> Option<Figure> {
     p.note = Some("colours as above".into());
     f.panels.push(p);
     if let Summary::Run(s) = &main.summary
-        && s.mode == crate::summary::RunMode::Realtime
+        && s.mode == rundir::summary::RunMode::Realtime
     {
         let d = &s.deadline;
-        let causes: Vec<monitor::MissCause> = d.causes.keys().copied().collect();
+        let causes: Vec<rundir::summary::MissCause> = d.causes.keys().copied().collect();
         let dt = 1.0 / main.scenario.rates.base_rate_hz;
         let mut p = Panel {
             title: format!(
@@ -417,11 +417,13 @@ pub fn latency(runs: &[RunData]) -> Option<Figure> {
                 // A measurement's colour when the cause is one (plant_woke_late: the
                 // wake-up's), so the timeline reads against the distributions.
                 color: colour_of(cause.name())
-                    .or(colour_of(if *cause == monitor::MissCause::PlantWokeLate {
-                        "wake_late_plant"
-                    } else {
-                        ""
-                    }))
+                    .or(colour_of(
+                        if *cause == rundir::summary::MissCause::PlantWokeLate {
+                            "wake_late_plant"
+                        } else {
+                            ""
+                        },
+                    ))
                     .or(Some(ci)),
                 stroke: Stroke::Points,
                 width: 1,

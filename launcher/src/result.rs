@@ -7,19 +7,11 @@ use latency::Percentiles;
 use monitor::Miss;
 use report::metrics::FlightSummary;
 use runtime::report::Report;
-use serde::{Deserialize, Serialize};
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Status {
-    /// Every frame ran.
-    Completed,
-    /// It stopped early; the summary's `reason` says why.
-    Aborted,
-}
+pub use rundir::run::Status;
 
 /// Everything a finished (or aborted) run produced.
 pub struct RunResult {

@@ -1,14 +1,14 @@
 //! `summary.json`: what a run reports, typed on both sides (the commands write it, tests
 //! and tools read it back as these types).
 
-use crate::children::ChildExit;
-use crate::launcher::{RunResult, Status};
-use crate::recording::RecordingSummary;
+pub use crate::deadline::{Miss, MissCause};
+use crate::id::RunId;
+use crate::process::Report;
+pub use crate::run::Status;
+use crate::run::{ChildExit, MachineFacts, RecordingSummary};
 use latency::Percentiles;
-pub use monitor::{Miss, MissCause};
 use report::metrics::{Ame, ControllerFigures, FlightSummary, NnFigures, SurfaceSet, TrackingSet};
-use runtime::report::{Report, StageReport};
-use scenario::{Mode, Process, Scenario};
+use scenario::{Mode, Process};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -147,7 +147,7 @@ pub struct SimSummary {
     pub recording: Option<RecordingSummary>,
     /// The machine that made it (`hil doctor`'s facts; absent in older files).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub machine: Option<crate::doctor::MachineFacts>,
+    pub machine: Option<MachineFacts>,
 }
 
 /// Deadline figures of a run.
@@ -162,7 +162,7 @@ pub struct Deadline {
     /// Pass when completed with misses <= budget.
     pub verdict: Verdict,
     /// Misses per cause.
-    pub causes: BTreeMap<monitor::MissCause, u64>,
+    pub causes: BTreeMap<MissCause, u64>,
     /// Every miss (up to 1000), explained.
     pub miss_list: Vec<Miss>,
 }
@@ -201,7 +201,7 @@ pub struct RunSummary {
     /// Lockstep or real time.
     pub mode: RunMode,
     /// Run id of the iceoryx2 domain (16 hex digits).
-    pub run_id: ipc::RunId,
+    pub run_id: RunId,
     /// Seed.
     pub seed: u64,
     /// Completed or aborted.
@@ -248,7 +248,7 @@ pub struct RunSummary {
     pub link: Option<LinkSummary>,
     /// The machine that made it (`hil doctor`'s facts; absent in older files).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub machine: Option<crate::doctor::MachineFacts>,
+    pub machine: Option<MachineFacts>,
     /// Scheduling warnings of the processes (deduplicated).
     pub warnings: Vec<String>,
     /// Lockstep: the core the chain's four stages shared, held for the run
@@ -284,26 +284,6 @@ pub struct LinkSummary {
     pub measured_on: String,
 }
 
-impl LinkSummary {
-    fn of(r: &RunResult) -> Option<Self> {
-        match r.reports.get(&Process::Link).map(|v| &v.extra) {
-            Some(StageReport::Link(l)) => Some(Self {
-                endpoint: l.endpoint.clone(),
-                tls: l.tls,
-                peer: l.peer.clone(),
-                sent: l.sent,
-                received: l.received,
-                gaps: l.gaps,
-                measured_on: "link_rtt, link_network and the plant host's hops on the plant \
-                              host's clock; hop_link_controller, compute_controller and \
-                              hop_controller_link on the controller host's, as durations"
-                    .into(),
-            }),
-            _ => None,
-        }
-    }
-}
-
 impl RunSummary {
     /// Whether the run passed: completed, within its miss budget, every file written.
     pub fn passed(&self) -> bool {
@@ -311,146 +291,37 @@ impl RunSummary {
             && self.deadline.verdict == Verdict::Pass
             && self.file_errors.is_empty()
     }
-
-    /// The summary of a finished run.
-    pub fn new(s: &Scenario, r: &RunResult) -> Self {
-        let plant = match r.reports.get(&Process::Plant) {
-            Some(Report {
-                status,
-                frames,
-                extra: StageReport::Plant(p),
-                ..
-            }) => Some((*status, *frames, p)),
-            _ => None,
-        };
-        let diverged_at_s = plant.and_then(|p| p.2.diverged_at_s);
-        let (mut status, mut reason) = (r.status, r.reason.clone());
-        if diverged_at_s.is_some() {
-            status = Status::Aborted;
-            reason = Some("diverged".into());
-        }
-        // The plant's count when it completed; otherwise the frames the monitor rebuilt.
-        let frames = plant
-            .filter(|p| p.0 == runtime::ReportStatus::Completed)
-            .map_or(r.flight.frames, |p| p.1);
-        let sim_time_s = frames as f64 * s.base_period_s();
-        let budget = s.pipeline.max_misses;
-        Self {
-            scenario: s.name.clone(),
-            mode: s.pipeline.mode.into(),
-            run_id: r.run_id,
-            seed: s.seed,
-            status,
-            reason,
-            frames,
-            sim_time_s,
-            wall_time_s: r.wall_time_s,
-            realtime_factor: sim_time_s / r.wall_time_s.max(1e-9),
-            trajectory_digest: plant.map_or_else(
-                || r.flight.trajectory_digest.clone(),
-                |p| p.2.trajectory_digest.clone(),
-            ),
-            diverged: diverged_at_s.is_some(),
-            diverged_at_s,
-            diverged_reason: plant.and_then(|p| p.2.diverged_reason.clone()),
-            deadline: Deadline::new(r, budget, status),
-            latency_ns: r.latency.clone(),
-            accounting: crate::accounting::account(&crate::accounting::Counts {
-                schedule: frame::Schedule::of(s),
-                frames,
-                completed: status == Status::Completed,
-                latency: &r.latency,
-                misses: r.misses,
-                reports: &r.reports,
-                topic_gaps: r.topic_gaps,
-                link_gaps: r.link_gaps,
-            }),
-            latency_logs: r
-                .latency_logs
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect(),
-            flight: (&r.flight).into(),
-            monitor: MonitorFigures {
-                frames_seen: r.frames_seen,
-                frames_dropped: r.frames_dropped,
-                samples_per_topic: r.samples_per_topic.clone(),
-                gaps_per_topic: monitor::by_topic_name(r.topic_gaps),
-                trajectory_digest: r.flight.trajectory_digest.clone(),
-            },
-            recording: r
-                .exits
-                .get(&Process::Recorder)
-                .map(|exit| RecordingSummary::new(exit, r.reports.get(&Process::Recorder))),
-            processes: processes(r),
-            link: LinkSummary::of(r),
-            machine: Some(crate::doctor::MachineFacts::gather()),
-            warnings: warnings(r),
-            chain_core: r.chain_core,
-            stale_runs_removed: r.stale_removed,
-            leftover_files: r
-                .leftovers
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect(),
-            file_errors: r.file_errors.clone(),
-        }
-    }
 }
 
-impl Deadline {
-    fn new(r: &RunResult, budget: u64, status: Status) -> Self {
-        Self {
-            misses: r.misses,
-            late_discarded: r.late_discarded,
-            budget,
-            // An aborted run did not meet its deadlines to the end: it cannot pass.
-            verdict: if r.misses <= budget && status == Status::Completed {
-                Verdict::Pass
-            } else {
-                Verdict::Fail
-            },
-            causes: r.miss_causes.clone(),
-            miss_list: r.miss_list.clone(),
-        }
-    }
+/// A JSON file of the run directory that cannot be read back.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The OS refused (missing, unreadable).
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// Not JSON of this type (cut short, another version's, not hil's).
+    #[error("{}: {source}", path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Where and what.
+        source: serde_json::Error,
+    },
 }
 
-/// Each process of the run, with how it ended and its report.
-fn processes(r: &RunResult) -> BTreeMap<Process, ProcessInfo> {
-    Process::CHAIN
-        .iter()
-        .copied()
-        .chain(r.recorded.then_some(Process::Recorder))
-        .chain(
-            r.exits
-                .contains_key(&Process::Link)
-                .then_some(Process::Link),
-        )
-        .map(|p| {
-            let info = ProcessInfo {
-                exit: r.exits.get(&p).cloned(),
-                report: r.reports.get(&p).cloned(),
-            };
-            (p, info)
-        })
-        .collect()
-}
-
-/// The processes' scheduling warnings, deduplicated.
-fn warnings(r: &RunResult) -> Vec<String> {
-    let mut w: Vec<String> = r
-        .reports
-        .values()
-        .flat_map(|v| v.warnings.iter().cloned())
-        .collect();
-    w.sort();
-    w.dedup();
-    w
-}
-
-/// Read a `summary.json` back.
-pub fn read<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+/// Read a JSON file of the run directory back (`summary.json`, `hello.json`, ...).
+pub fn read<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T, ReadError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ReadError::Io {
+        path: path.into(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| ReadError::Json {
+        path: path.into(),
+        source,
+    })
 }

@@ -8,7 +8,7 @@
 
 use crate::children::Children;
 use crate::recording::Recording;
-pub use crate::run_result::{LaunchError, MAX_MISSES_LISTED, RunResult, Status};
+pub use crate::result::{LaunchError, MAX_MISSES_LISTED, RunResult, Status};
 use crate::watch::send_control;
 use frame::Process;
 use ipc::{Delivery, Endpoint, RunControl, RunDomain};

@@ -3,45 +3,21 @@
 
 use ipc::RunId;
 use runtime::{Process, ProcessArgs};
-use serde::{Deserialize, Serialize};
+
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-/// How a child ended.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ChildExit {
-    /// Exit code, if it exited.
-    pub exit_code: Option<i32>,
-    /// Signal that killed it, if any.
-    pub signal: Option<String>,
-    /// The launcher had to stop it (it did not end on its own).
-    pub stopped_by_launcher: bool,
-}
+pub use rundir::run::ChildExit;
 
-impl ChildExit {
-    /// From the status `wait` gave; `stopped` when the launcher signalled it.
-    pub fn from_status(s: ExitStatus, stopped: bool) -> Self {
-        Self {
-            exit_code: s.code(),
-            signal: s.signal().map(|n| runtime::signals::name(n).to_string()),
-            stopped_by_launcher: stopped,
-        }
-    }
-
-    /// Exited with code 0.
-    pub fn ok(&self) -> bool {
-        self.exit_code == Some(0)
-    }
-
-    /// "killed by SIGKILL", "exited with code 1".
-    pub fn describe(&self) -> String {
-        match (&self.signal, self.exit_code) {
-            (Some(sig), _) => format!("killed by {sig}"),
-            (None, Some(c)) => format!("exited with code {c}"),
-            (None, None) => "ended".into(),
-        }
+/// How a child ended, from the status `wait` gave; `stopped` when the launcher signalled
+/// it.
+pub fn exit_of(s: ExitStatus, stopped: bool) -> ChildExit {
+    ChildExit {
+        exit_code: s.code(),
+        signal: s.signal().map(|n| runtime::signals::name(n).to_string()),
+        stopped_by_launcher: stopped,
     }
 }
 
@@ -272,18 +248,18 @@ impl Kid {
         let mut nap = Duration::from_micros(100);
         loop {
             if let Ok(Some(s)) = self.child.try_wait() {
-                return ChildExit::from_status(s, false);
+                return exit_of(s, false);
             }
             if let Some(w) = &exited {
                 w.wait(until.saturating_duration_since(Instant::now()));
                 if let Ok(Some(s)) = self.child.try_wait() {
-                    return ChildExit::from_status(s, false);
+                    return exit_of(s, false);
                 }
             }
             if Instant::now() > until {
                 let _ = self.child.kill();
                 return match self.child.wait() {
-                    Ok(s) => ChildExit::from_status(s, true),
+                    Ok(s) => exit_of(s, true),
                     Err(_) => ChildExit {
                         exit_code: None,
                         signal: None,
@@ -304,7 +280,7 @@ impl Kid {
     fn kill_and_reap(&mut self) {
         let _ = self.child.kill();
         if let Ok(s) = self.child.wait() {
-            self.exit = Some(ChildExit::from_status(s, true));
+            self.exit = Some(exit_of(s, true));
         }
     }
 
@@ -326,7 +302,7 @@ impl Children {
     pub fn check(&mut self) -> Option<(Process, ChildExit)> {
         for k in self.0.iter_mut().filter(|k| k.exit.is_none()) {
             if let Ok(Some(s)) = k.child.try_wait() {
-                let e = ChildExit::from_status(s, false);
+                let e = exit_of(s, false);
                 k.exit = Some(e.clone());
                 return Some((k.name, e));
             }
@@ -369,7 +345,7 @@ impl Children {
             let mut running = 0;
             for k in self.0.iter_mut().filter(|k| k.exit.is_none()) {
                 match k.child.try_wait() {
-                    Ok(Some(s)) => k.exit = Some(ChildExit::from_status(s, termed)),
+                    Ok(Some(s)) => k.exit = Some(exit_of(s, termed)),
                     _ => running += 1,
                 }
             }
@@ -416,7 +392,7 @@ impl Children {
         {
             for k in self.0.iter_mut().filter(|k| k.exit.is_none()) {
                 if let Ok(Some(s)) = k.child.try_wait() {
-                    k.exit = Some(ChildExit::from_status(s, true));
+                    k.exit = Some(exit_of(s, true));
                 }
             }
             std::thread::sleep(Duration::from_millis(2));

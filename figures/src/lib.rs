@@ -1,9 +1,10 @@
 //! `hil plot`: a run directory (and others to compare) in, figure files and one
 //! self-contained `index.html` out. Reading runs is here; drawing is the `plot` crate's.
+#![warn(missing_docs)]
 
 pub mod campaign;
-pub mod figures;
 pub mod load;
+pub mod runs;
 
 pub use load::{LoadError, RunData, Summary};
 
@@ -63,15 +64,15 @@ pub fn plot_runs(
         (
             "tracking",
             "Tracking (the seed's Fig. 2a)",
-            Some(figures::tracking(&runs)),
+            Some(runs::tracking(&runs)),
         ),
         (
             "surfaces",
             "Control surfaces (Fig. 2b)",
-            Some(figures::surfaces(&runs)),
+            Some(runs::surfaces(&runs)),
         ),
-        ("nn", "Networks", figures::nn(&runs)),
-        ("latency", "Latency", figures::latency(&runs)),
+        ("nn", "Networks", runs::nn(&runs)),
+        ("latency", "Latency", runs::latency(&runs)),
     ];
     for (name, caption, fig) in figures.iter_mut() {
         let Some(fig) = fig.take() else {
@@ -136,8 +137,8 @@ pub fn plot_seed(
     let mut page_figures = Vec::new();
     for f in figs {
         let parts = [
-            ("a", "alpha, beta, phi", figures::tracking(&f.runs)),
-            ("b", "the surfaces", figures::surfaces(&f.runs)),
+            ("a", "alpha, beta, phi", runs::tracking(&f.runs)),
+            ("b", "the surfaces", runs::surfaces(&f.runs)),
         ];
         for (part, shows, mut fig) in parts {
             fig.title = format!(

@@ -2,7 +2,7 @@
 //! and the pass rate over two axes, one map per value of a third axis, side by side.
 //! Grid axes give one cell per value; random axes are binned.
 
-use super::PlotError;
+use crate::PlotError;
 use campaign::Campaign;
 use plot::{ColorScale, Facet, Format, Heatmap, IndexPage, IndexTable};
 use std::path::{Path, PathBuf};
@@ -282,7 +282,7 @@ pub fn plot_campaign(
     let mut files = Vec::new();
     let mut page_figs = Vec::new();
     for (name, h) in [("map", &map), ("pass", &pass)] {
-        if let Some(f) = super::write_figure(h, name, &h.title, out, formats, &mut files)? {
+        if let Some(f) = crate::write_figure(h, name, &h.title, out, formats, &mut files)? {
             page_figs.push(f);
         }
     }

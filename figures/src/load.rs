@@ -1,8 +1,8 @@
 //! Reading a run directory back for `hil plot`: `config.toml`, `summary.json`,
 //! `trajectory.csv` and `latency/*.hlog`, each checked, so a missing or cut file is named.
 
-use crate::summary::{RunMode, RunSummary, SimSummary};
 use latency::LoggedInterval;
+use rundir::summary::{RunMode, RunSummary, SimSummary};
 use rundir::trajectory::{Channel, Column, Surface, Trajectory};
 use scenario::Scenario;
 use serde::Deserialize;
@@ -77,7 +77,7 @@ impl Summary {
     }
 
     /// The flight figures.
-    pub fn flight(&self) -> &crate::summary::FlightFields {
+    pub fn flight(&self) -> &rundir::summary::FlightFields {
         match self {
             Summary::Sim(s) => &s.flight,
             Summary::Run(s) => &s.flight,

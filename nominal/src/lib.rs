@@ -2,6 +2,10 @@
 //! multiplicative errors per coefficient, no control effect on forces, and control moments
 //! linear in the deflections. It yields the discrete affine form
 //! `x1(k+1) = F1 + G1 x2`, `x2(k+1) = F2 + G2 u` at the measured state.
+//!
+//! A crate of its own so that the law (`controller-proc`) and the flight metrics
+//! (`report`, model errors) share it without one depending on the other.
+#![warn(missing_docs)]
 
 use f16_model::engine::air_data;
 use f16_model::tables::{CHORD_FT, SPAN_FT, WING_AREA_FT2};

@@ -4,10 +4,9 @@
 //! the process that knows it. `measured + explained = expected`, or the summary says how
 //! many are unexplained; a late frame changes the counts, never that sum.
 
+use crate::process::{InboxCounters, Report, StageReport};
 use frame::{ControllerSlot, Mode, Process, Schedule};
 use latency::Percentiles;
-use runtime::InboxCounters;
-use runtime::report::{Report, StageReport};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -301,7 +300,7 @@ mod tests {
     fn report(p: Process, inbox: InboxCounters) -> Report {
         Report {
             process: p,
-            status: runtime::ReportStatus::Completed,
+            status: crate::run::ReportStatus::Completed,
             error: None,
             frames: 0,
             inbox,

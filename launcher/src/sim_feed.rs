@@ -5,9 +5,8 @@
 //! same entity paths the same way, and `hil` itself never links rerun. The run's end (the
 //! FINAL markers) travels on the chain topics, as in a run.
 
-use crate::children::{ChildExit, Kid, binary_dir, spawn_child};
+use crate::children::{Kid, binary_dir, spawn_child};
 use crate::recording::{Recording, RecordingSummary};
-use crate::sim::SimOutcome;
 use frame::{FrameRecord, Process, Schedule};
 use ipc::{
     Command, Delivery, Endpoint, Measurement, PlantState, Pub, RunControl, RunDomain, RunLock,
@@ -15,6 +14,7 @@ use ipc::{
 };
 use monitor::SimPacker;
 use scenario::Scenario;
+use sim::SimOutcome;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -148,7 +148,7 @@ impl SimFeed {
             if let Ok(Some(s)) = kid.child.try_wait() {
                 return Err(FeedError::Connect(format!(
                     "recorder {} before it connected{}",
-                    ChildExit::from_status(s, false).describe(),
+                    crate::children::exit_of(s, false).describe(),
                     kid.last_error()
                         .map(|l| format!(": {l}"))
                         .unwrap_or_default()
@@ -323,6 +323,9 @@ impl SimFeed {
         let domain = self.domain.clone();
         drop(self);
         domain.remove_all();
-        (RecordingSummary::new(&exit, report.as_ref()), failed)
+        (
+            crate::recording::recording_summary(&exit, report.as_ref()),
+            failed,
+        )
     }
 }

@@ -3,7 +3,7 @@
 //! supervision loop that connects, starts, watches and ends the run.
 
 use crate::children::Children;
-use crate::run_result::{LaunchError, MAX_MISSES_LISTED, RunResult, Status, io_err};
+use crate::result::{LaunchError, MAX_MISSES_LISTED, RunResult, Status, io_err};
 use crate::status_line::StatusLine;
 use frame::{Process, Schedule};
 use ipc::{

@@ -2,8 +2,7 @@
 
 use crate::children::ChildExit;
 use runtime::report::{Report, StageReport};
-use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+
 use std::path::PathBuf;
 
 pub use runtime::rrd::RrdCompression as Compression;
@@ -47,40 +46,21 @@ impl Recording {
     }
 }
 
-/// The `recording` object of a summary.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RecordingSummary {
-    /// The `.rrd` file (none when only streaming).
-    pub file: Option<String>,
-    /// Samples the recorder received per topic.
-    pub samples_per_topic: BTreeMap<String, u64>,
-    /// Samples lost on the way to it plus frames it could not rebuild.
-    pub dropped: u64,
-    /// Frame rows written.
-    pub rows: u64,
-    /// Every topic's FINAL marker arrived.
-    pub complete: bool,
-    /// Its own status (none when it wrote no report).
-    pub status: Option<runtime::ReportStatus>,
-    /// How it ended: "exited with code 0", "killed by SIGKILL".
-    pub exit: String,
-}
+pub use rundir::run::RecordingSummary;
 
-impl RecordingSummary {
-    /// From the recorder's exit and report.
-    pub fn new(exit: &ChildExit, report: Option<&Report>) -> Self {
-        let r = match report.map(|r| &r.extra) {
-            Some(StageReport::Recorder(r)) => r.clone(),
-            _ => Default::default(),
-        };
-        Self {
-            file: r.file,
-            samples_per_topic: r.samples_per_topic,
-            dropped: r.dropped,
-            rows: r.rows,
-            complete: r.complete,
-            status: report.map(|r| r.status),
-            exit: exit.describe(),
-        }
+/// The `recording` object of a summary, from the recorder's exit and report.
+pub fn recording_summary(exit: &ChildExit, report: Option<&Report>) -> RecordingSummary {
+    let r = match report.map(|r| &r.extra) {
+        Some(StageReport::Recorder(r)) => r.clone(),
+        _ => Default::default(),
+    };
+    RecordingSummary {
+        file: r.file,
+        samples_per_topic: r.samples_per_topic,
+        dropped: r.dropped,
+        rows: r.rows,
+        complete: r.complete,
+        status: report.map(|r| r.status),
+        exit: exit.describe(),
     }
 }
