@@ -115,34 +115,32 @@ fn cmdline_arg(name: &str) -> String {
 
 /// Gather the machine's facts (a few ms; no timer test).
 pub fn machine_facts() -> MachineFacts {
-    {
-        let (host, kernel, version) = uname();
-        let cpu_model = read("/proc/cpuinfo")
-            .lines()
-            .find_map(|l| {
-                l.strip_prefix("model name")
-                    .map(|r| r.trim_start_matches([' ', '\t', ':']).to_string())
-            })
-            .unwrap_or_default();
-        let governor = match read("/sys/devices/system/cpu/cpu0/cpufreq/scaling_governor") {
-            g if g.is_empty() => "none".into(),
-            g => g,
-        };
-        MachineFacts {
-            host,
-            preemption: preemption(&version),
-            kernel,
-            cpu_model,
-            cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
-            isolated_cores: read("/sys/devices/system/cpu/isolated"),
-            nohz_full: cmdline_arg("nohz_full"),
-            governor,
-            fifo_allowed: fifo_allowed(),
-            mlock_allowed: mlock_allowed(),
-            rt_runtime_us: read("/proc/sys/kernel/sched_rt_runtime_us")
-                .parse()
-                .unwrap_or(950_000),
-        }
+    let (host, kernel, version) = uname();
+    let cpu_model = read("/proc/cpuinfo")
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("model name")
+                .map(|r| r.trim_start_matches([' ', '\t', ':']).to_string())
+        })
+        .unwrap_or_default();
+    let governor = match read("/sys/devices/system/cpu/cpu0/cpufreq/scaling_governor") {
+        g if g.is_empty() => "none".into(),
+        g => g,
+    };
+    MachineFacts {
+        host,
+        preemption: preemption(&version),
+        kernel,
+        cpu_model,
+        cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        isolated_cores: read("/sys/devices/system/cpu/isolated"),
+        nohz_full: cmdline_arg("nohz_full"),
+        governor,
+        fifo_allowed: fifo_allowed(),
+        mlock_allowed: mlock_allowed(),
+        rt_runtime_us: read("/proc/sys/kernel/sched_rt_runtime_us")
+            .parse()
+            .unwrap_or(950_000),
     }
 }
 
