@@ -150,12 +150,13 @@ fn processes(r: &RunResult) -> BTreeMap<Process, ProcessInfo> {
         .collect()
 }
 
-/// The processes' scheduling warnings, deduplicated.
+/// The launcher's and the processes' scheduling warnings, deduplicated.
 fn warnings(r: &RunResult) -> Vec<String> {
     let mut w: Vec<String> = r
         .reports
         .values()
         .flat_map(|v| v.warnings.iter().cloned())
+        .chain(r.launcher_warnings.iter().cloned())
         .collect();
     w.sort();
     w.dedup();

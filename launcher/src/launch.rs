@@ -46,7 +46,7 @@ pub fn launch(
         let mut watch = crate::watch::Watch::new(scenario, dir, &endpoint, recording.enabled())?;
         let args = ProcessArgs::new(config.into(), run_id, dir.into(), ipc_base.into());
         // Held until the children are stopped: no other run takes the chain's core meanwhile.
-        let claim = claim_chain_core(scenario);
+        let (claim, unpinned) = claim_chain_core(scenario);
         let chain_core = claim.as_ref().map(runtime::sched::CoreClaim::core);
         let realtime_claims = hold_realtime_cores(scenario);
         let restore = RestoreAffinity(runtime::sched::allowed_cores());
@@ -71,6 +71,7 @@ pub fn launch(
         drop(restore);
         let mut r = watch.into_result(run_id, stale.runs.len(), outcome);
         r.chain_core = chain_core;
+        r.launcher_warnings.extend(unpinned);
         collect_children(&mut r, &kids, dir);
         r
     };
@@ -92,16 +93,26 @@ pub fn delivery(mode: Mode) -> Delivery {
 /// Lockstep with `pipeline.lockstep.share_core`: a core for the chain that no other run
 /// on this machine holds, from the cores the launcher may use. `None` in real time (its
 /// cores are `pipeline.realtime.cores`), with `share_core = false` or `wait = "spin"`, or
-/// when other runs hold every core: then the chain runs unpinned.
-fn claim_chain_core(scenario: &Scenario) -> Option<runtime::sched::CoreClaim> {
+/// when other runs hold every core: then the chain runs unpinned, and the warning says so.
+fn claim_chain_core(scenario: &Scenario) -> (Option<runtime::sched::CoreClaim>, Option<String>) {
     let p = &scenario.pipeline;
     // A spinning stage needs a core of its own: on the chain's core it would spin while
     // the stage it waits for cannot run.
     if p.mode != Mode::Lockstep || !p.lockstep.share_core || p.wait_strategy() == WaitStrategy::Spin
     {
-        return None;
+        return (None, None);
     }
-    runtime::sched::CoreClaim::take(&runtime::sched::allowed_cores())
+    let cores = runtime::sched::allowed_cores();
+    match runtime::sched::CoreClaim::take(&cores) {
+        Some(claim) => (Some(claim), None),
+        None => (
+            None,
+            Some(format!(
+                "pipeline.lockstep.share_core: other runs on this machine hold every core \
+                 {cores:?}; the chain runs unpinned"
+            )),
+        ),
+    }
 }
 
 /// Real time: hold the cores the stages are pinned to (those no other run holds), so that

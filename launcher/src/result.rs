@@ -61,6 +61,8 @@ pub struct RunResult {
     pub file_errors: Vec<String>,
     /// Lockstep: the core the chain's stages shared (`None`: unpinned).
     pub chain_core: Option<usize>,
+    /// What the launcher itself warns of (beside the processes' scheduling warnings).
+    pub launcher_warnings: Vec<String>,
     /// An external controller's name for itself (its iceoryx2 node).
     pub controller_name: Option<String>,
     /// The external controller never attached (bad input: exit code 2).

@@ -284,6 +284,7 @@ impl Watch {
             controller_name: self.external_name,
             attach_failed: end.attach_failed,
             chain_core: None,
+            launcher_warnings: Vec::new(),
         }
     }
 }

@@ -249,7 +249,7 @@ pub struct RunSummary {
     /// The machine that made it (`hil doctor`'s facts; absent in older files).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub machine: Option<MachineFacts>,
-    /// Scheduling warnings of the processes (deduplicated).
+    /// Scheduling warnings of the launcher and the processes (deduplicated).
     pub warnings: Vec<String>,
     /// Lockstep: the core the chain's four stages shared, held for the run
     /// (`pipeline.lockstep.share_core`; each process's `placement` says where it ran).

@@ -113,6 +113,18 @@ fn a_lockstep_chain_takes_a_core_no_other_run_holds() {
             None => assert_eq!(placement.cores, cores, "{p}"),
         }
     }
+    // With every core held, the chain runs unpinned and the run says why.
+    let rest: Vec<_> = std::iter::from_fn(|| runtime::sched::CoreClaim::take(&cores)).collect();
+    let v = short_lockstep_run(&s, "all-held");
+    drop(rest);
+    assert_eq!(v.chain_core, None, "cores {cores:?}");
+    assert!(
+        v.warnings
+            .iter()
+            .any(|w| w.contains("other runs on this machine hold every core")),
+        "{:?}",
+        v.warnings
+    );
     drop(held);
     // Released, the core is the next run's.
     let v = short_lockstep_run(&s, "run2");
@@ -455,10 +467,17 @@ fn a_lockstep_run_keeps_off_the_cores_of_a_real_time_run() {
         "the real-time run ended before the lockstep run"
     );
     // Real time pins its stages to core 0 by default; the lockstep chain takes another
-    // core, or none when there is no other.
+    // core, or none when there is no other: a one-core machine, or other runs on this
+    // machine (another test suite) holding the rest, which the run must say.
     assert_ne!(v.chain_core, Some(0), "cores {cores:?}");
-    if cores.len() > 1 {
-        assert!(v.chain_core.is_some(), "cores {cores:?}: a core was free");
+    if cores.len() > 1 && v.chain_core.is_none() {
+        assert!(
+            v.warnings
+                .iter()
+                .any(|w| w.contains("other runs on this machine hold every core")),
+            "cores {cores:?}: unpinned without saying why: {:?}",
+            v.warnings
+        );
     }
     assert_clean(&v);
 }
