@@ -10,7 +10,9 @@
 # (serde_json, bitflags, memchr, rustls, ...) that would rebuild iceoryx2, arrow and rerun
 # in a `--workspace` build. The link is built and tested on its own (its binary first: the
 # remote tests start it). Arguments go to both `cargo test`s; the link's is left out when
-# they pick test files (`--test NAME`, `--lib`) or only build (`--no-run`).
+# they pick test files (`--test NAME`, `--lib`) or only build (`--no-run`). The process
+# binaries the integration tests start are built first, as the quick start builds them:
+# `cargo test --test NAME` builds only that file's package, and would run stale ones.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${HIL_VENV:-$HOME/.cache/hil-venv}"
@@ -39,6 +41,7 @@ fi
 "$VENV/bin/pip" install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./python
 "$VENV/bin/rerun" analytics disable >/dev/null 2>&1 || true
 export HIL_PYTHON="$VENV/bin/python"
+cargo build --release
 cargo build --release -p link-proc --bins
 cargo test --release "$@"
 case " $* " in
