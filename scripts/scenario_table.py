@@ -5,7 +5,9 @@ with the actuators each scenario flies (ideal, the seed's 40 rad/s second order,
 F-16's first order with rate limits) and the surface instruments: time at the position
 and at the rate limit, the command rate over the rate limit, and the limit cycles found.
 
-usage: scenario_table.py HIL_BINARY [SCENARIO ...]   (default: every built-in)
+usage: scenario_table.py HIL_BINARY [--law LAW[,LAW...]] [SCENARIO ...]
+    (default: every built-in, each with its own law; --law flies each with each law named,
+    shin_kim, command_filtered, indi)
 """
 import json
 import os
@@ -22,6 +24,11 @@ def builtins(hil):
     p = subprocess.run([hil, "sim", "--scenario", "?"], capture_output=True, text=True)
     m = re.search(r"known: (.*)", p.stderr)
     return [n.strip() for n in m.group(1).split(",")] if m else []
+
+
+def law(config):
+    with open(config, "rb") as f:
+        return tomllib.load(f).get("controller", {}).get("law", "shin_kim")
 
 
 def actuators(config):
@@ -66,26 +73,33 @@ def main():
     if len(sys.argv) < 2:
         sys.exit(__doc__)
     hil = sys.argv[1]
-    names = sys.argv[2:] or builtins(hil)
+    args = sys.argv[2:]
+    laws = [None]
+    if args[:1] == ["--law"]:
+        laws = args[1].split(",")
+        args = args[2:]
+    names = args or builtins(hil)
     print(
-        "| scenario (actuators) | | alpha rms post [deg] | beta max [deg] | phi rms post [deg] "
+        "| scenario (actuators; law) | | alpha rms post [deg] | beta max [deg] | phi rms post [deg] "
         "| e / a / r at position limit [%] | at rate limit [%] | command rate / rate limit | limit cycles [deg@Hz] | end |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
-            out = os.path.join(tmp, name)
-            subprocess.run(
-                [hil, "sim", "--scenario", name, "--compare-baseline", "--no-record", "--out", out],
-                capture_output=True,
-            )
-            v = json.load(open(os.path.join(out, "summary.json")))
-            print(f"| {name} ({actuators(os.path.join(out, 'config.toml'))}) | | | | | | | | | |")
-            end = f"diverged at {v['diverged_at_s']:.2f} s" if v["diverged"] else "completed"
-            print(row("nn on", v["tracking"], v["surfaces"], end))
-            for key, label in (("baseline", "nn off"), ("bias", "bias")):
-                b = v[key]
-                print(row(label, b["tracking"], b["surfaces"], "diverged" if b["diverged"] else "completed"))
+            for chosen in laws:
+                out = os.path.join(tmp, f"{name}-{chosen}")
+                cmd = [hil, "sim", "--scenario", name, "--compare-baseline", "--no-record", "--out", out]
+                if chosen:
+                    cmd += ["--set", f'controller.law="{chosen}"']
+                subprocess.run(cmd, capture_output=True)
+                v = json.load(open(os.path.join(out, "summary.json")))
+                config = os.path.join(out, "config.toml")
+                print(f"| {name} ({actuators(config)}; {law(config)}) | | | | | | | | | |")
+                end = f"diverged at {v['diverged_at_s']:.2f} s" if v["diverged"] else "completed"
+                print(row("nn on", v["tracking"], v["surfaces"], end))
+                for key, label in (("baseline", "nn off"), ("bias", "bias")):
+                    b = v[key]
+                    print(row(label, b["tracking"], b["surfaces"], "diverged" if b["diverged"] else "completed"))
 
 
 if __name__ == "__main__":

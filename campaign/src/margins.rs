@@ -336,7 +336,9 @@ mod tests {
     /// A run that departs unperturbed has no margins, and says why.
     #[test]
     fn an_unperturbed_departure_gives_no_margins() {
-        let s = scenario::builtin("case1_act40").unwrap();
+        // Under the seed's law (its own, INDI, does not limit-cycle there).
+        let mut s = scenario::builtin("case1_act40").unwrap();
+        s.controller.law = scenario::Law::ShinKim;
         let m = margins(&s, Criterion::DivergenceOrLimitCycle, 2).unwrap();
         assert!(m.loops.is_empty());
         assert!(

@@ -13,11 +13,11 @@ pub use frame::ControlOutput;
 
 /// Stored from step k-1 for the updates at step k.
 #[derive(Debug, Clone, Copy)]
-struct Memory {
+pub(crate) struct Memory {
     /// `F1 + G1 x2 + W1^T h1` of step k-1.
-    pred1: Vector3<f64>,
+    pub(crate) pred1: Vector3<f64>,
     /// `F2 + G2 u - x2d + W2^T h2` of step k-1 (u as sent).
-    pred2: Vector3<f64>,
+    pub(crate) pred2: Vector3<f64>,
 }
 
 /// Why a controller could not be built.
@@ -31,19 +31,19 @@ pub enum ControllerError {
 /// The NN-augmented discrete backstepping controller of one run.
 #[derive(Debug, Clone)]
 pub struct Controller {
-    nominal: NominalModel,
-    period_s: f64,
+    pub(crate) nominal: NominalModel,
+    pub(crate) period_s: f64,
     k1: Vector3<f64>,
     k2: Vector3<f64>,
     kc: f64,
-    condition_limit: f64,
-    limits_rad: [(f64, f64); 3],
+    pub(crate) condition_limit: f64,
+    pub(crate) limits_rad: [(f64, f64); 3],
     throttle: f64,
     trim_alpha_deg: f64,
     manoeuvre: Scenario,
     filters: [CommandFilter; 3],
     /// x1d(k), x1d(k+1), ..., x1d(k+d+2), with d the compensated delay in steps.
-    refs: Vec<Vector3<f64>>,
+    pub(crate) refs: Vec<Vector3<f64>>,
     /// Compensated transport delay [controller steps] (0: the seed's law).
     delay_steps: usize,
     /// Commands sent and not yet applied, oldest first: u(k-d) .. u(k-1).
@@ -55,14 +55,16 @@ pub struct Controller {
     /// Use the estimate in the law's G2 and F2 too.
     estimator_in_law: bool,
     /// The networks run (on or frozen).
-    nn: bool,
+    pub(crate) nn: bool,
     /// The networks learn (on, not frozen).
-    learn: bool,
-    nn1: Network,
-    nn2: Network,
-    memory: Option<Memory>,
-    last_u: Vector3<f64>,
-    step: u64,
+    pub(crate) learn: bool,
+    pub(crate) nn1: Network,
+    pub(crate) nn2: Network,
+    pub(crate) memory: Option<Memory>,
+    pub(crate) last_u: Vector3<f64>,
+    pub(crate) step: u64,
+    /// The actuator-aware laws' state (`None`: the seed's law).
+    pub(crate) aware: Option<crate::aware::Aware>,
 }
 
 /// Network 1's input scaling by physical ranges: `[x1 (angles); x2 (rates); x1d(k+1)
@@ -78,7 +80,7 @@ pub fn input_scale2(r: &InputRange) -> [f64; 16] {
     [a, a, a, w, w, w, w, w, w, a, a, a, a, a, a, 1.0]
 }
 
-fn cond(m: &Matrix3<f64>) -> f64 {
+pub(crate) fn cond(m: &Matrix3<f64>) -> f64 {
     let sv = m.singular_values();
     let (mx, mn) = (sv.max(), sv.min());
     if mn > 0.0 { mx / mn } else { f64::INFINITY }
@@ -131,10 +133,15 @@ impl Controller {
         let l = CONTROL_LIMITS.range;
         let mut r1 = Rng::new(scenario.seed, Stream::Network1);
         let mut r2 = Rng::new(scenario.seed, Stream::Network2);
-        let nets = match c.nn {
+        let mut nets = match c.nn {
             NnMode::Bias => (c.nn1.as_bias(), c.nn2.as_bias()),
             _ => (c.nn1.clone(), c.nn2.clone()),
         };
+        if c.law != scenario::Law::ShinKim {
+            let [w1, w2] = c.actuator_aware.nn_bandwidth_rad_s;
+            nets.0.output_lowpass = crate::aware::Aware::lowpass(w1, t);
+            nets.1.output_lowpass = crate::aware::Aware::lowpass(w2, t);
+        }
         let u0 = Vector3::new(
             trim.control.elevator_deg,
             trim.control.aileron_deg,
@@ -169,6 +176,7 @@ impl Controller {
             memory: None,
             last_u: u0,
             step: 0,
+            aware: crate::aware::Aware::new(scenario, trim, &u0),
         }
     }
 
@@ -189,7 +197,7 @@ impl Controller {
 
     /// Advance the filters so that x1d(k) .. x1d(k+d+2) are known (zero-order hold of the
     /// command over each period: x1d(j) uses the command at (j-1) T).
-    fn advance_references(&mut self, k: u64) {
+    pub(crate) fn advance_references(&mut self, k: u64) {
         let t = self.period_s;
         let n = self.refs.len();
         let next = |filters: &mut [CommandFilter; 3], c: Vector3<f64>| {
@@ -272,6 +280,9 @@ impl Controller {
 
     /// One controller step on measurement `y` of step k (k counts controller steps).
     pub fn step(&mut self, y: &StateVector) -> ControlOutput {
+        if let Some(aw) = self.aware.take() {
+            return self.step_aware(y, aw);
+        }
         let k = self.step;
         self.step += 1;
         self.advance_references(k);
@@ -444,7 +455,7 @@ impl Controller {
 
     /// The networks' norms and instruments into `out`: with the networks on, both from one
     /// pass over each layer.
-    fn instruments(&self, out: &mut ControlOutput) {
+    pub(crate) fn instruments(&self, out: &mut ControlOutput) {
         if !self.nn {
             out.nn_norms = self.norms();
             return;
@@ -494,7 +505,7 @@ impl Controller {
     }
 
     /// Fail safe: keep the last command, skip the next update (its prediction is unknown).
-    fn hold(&mut self, mut out: ControlOutput) -> ControlOutput {
+    pub(crate) fn hold(&mut self, mut out: ControlOutput) -> ControlOutput {
         self.memory = None;
         out.held = true;
         out.command = self.command(&self.last_u);
@@ -502,7 +513,7 @@ impl Controller {
         out
     }
 
-    fn command(&self, u_rad: &Vector3<f64>) -> Control {
+    pub(crate) fn command(&self, u_rad: &Vector3<f64>) -> Control {
         Control {
             throttle: self.throttle,
             elevator_deg: u_rad[0] * RAD_TO_DEG,
@@ -536,14 +547,16 @@ impl frame::Stage for Controller {
 /// controller period. Not their input gain: that is a perturbation the law does not know
 /// of (a gain margin is found with it).
 #[derive(Debug, Clone, Copy)]
-struct ActuatorModel {
+pub(crate) struct ActuatorModel {
     surfaces: [actuator_proc::Surface; 3],
     substeps: u64,
     dynamics: bool,
+    /// Without dynamics: the last command (the surfaces are where it put them).
+    held: Vector3<f64>,
 }
 
 impl ActuatorModel {
-    fn new(s: &Scenario, trim: &Control) -> Self {
+    pub(crate) fn new(s: &Scenario, trim: &Control) -> Self {
         let a = &s.actuator;
         let l = CONTROL_LIMITS.range;
         let dt = s.base_period_s();
@@ -559,12 +572,22 @@ impl ActuatorModel {
             ],
             substeps: s.decimation(),
             dynamics: a.dynamics,
+            held: Vector3::new(trim.elevator_deg, trim.aileron_deg, trim.rudder_deg) / RAD_TO_DEG,
         }
     }
 
-    /// One controller period with command `u` [rad]: the mean position over it [rad].
-    fn advance(&mut self, u: &Vector3<f64>) -> Vector3<f64> {
+    /// The surfaces' positions now [rad].
+    pub(crate) fn position(&self) -> Vector3<f64> {
         if !self.dynamics {
+            return self.held;
+        }
+        Vector3::from_fn(|i, _| self.surfaces[i].position_deg / RAD_TO_DEG)
+    }
+
+    /// One controller period with command `u` [rad]: the mean position over it [rad].
+    pub(crate) fn advance(&mut self, u: &Vector3<f64>) -> Vector3<f64> {
+        if !self.dynamics {
+            self.held = *u;
             return *u;
         }
         let mut sum = Vector3::zeros();

@@ -12,6 +12,7 @@
 #[cfg(feature = "process")]
 pub mod process;
 
+mod aware;
 pub mod estimator;
 pub mod filter;
 pub mod law;

@@ -130,10 +130,10 @@ fn within_limits(c: &Control) -> bool {
         .all(|(v, (lo, hi))| v.is_finite() && *v >= lo && *v <= hi)
 }
 
-/// Scenarios with the F-16's own actuators (first order 20.2 rad/s, rate limits 60 / 80 /
-/// 120 deg/s) in which the law, as the seed gives it, departs (README, "Scenario
-/// results"): `(name, networks on departs, networks off departs)`.
-const DEPART_WITH_F16_ACTUATORS: [(&str, bool, bool); 3] = [
+/// Scenarios with realistic actuators in which the seed's law (`controller.law =
+/// "shin_kim"`) departs (README, "Scenario results"): `(name, networks on departs, networks
+/// off departs)`. Their own law (INDI) flies each to the end.
+const SEED_LAW_DEPARTS: [(&str, bool, bool); 3] = [
     ("case1_f16_act", true, false),
     ("sensor_noise_f16_act", true, false),
     ("delay_50ms_f16_act", true, true),
@@ -141,36 +141,97 @@ const DEPART_WITH_F16_ACTUATORS: [(&str, bool, bool); 3] = [
 
 /// high_alpha_40_hold is left out: with the throttle at trim the held 40 deg pull takes
 /// the aircraft to a vertical climb and bleeds its speed below the envelope (README, "High
-/// alpha"). Its own test below pins that behaviour, and the full-throttle variant. So are
-/// the F-16-actuator scenarios in which the law departs: there the departure is caught,
-/// named and ends the run with every command within limits.
+/// alpha"). Its own test below pins that behaviour, and the full-throttle variant. The
+/// realistic-actuator scenarios are flown with their own law and with the seed's: where
+/// the seed's departs, the departure is caught, named and ends the run with every command
+/// within limits.
 #[test]
 fn every_scenario_flies_to_the_end_with_commands_within_limits() {
     for (name, _) in scenario::BUILTIN
         .iter()
         .filter(|(n, _)| *n != "high_alpha_40_hold")
     {
-        let s = scenario::builtin(name).unwrap();
-        let departs = DEPART_WITH_F16_ACTUATORS.iter().find(|d| d.0 == *name);
-        for nn in [NnMode::On, NnMode::Off] {
-            let (out, commands) = run(&with_nn(s.clone(), nn));
-            assert!(
-                commands.iter().all(within_limits),
-                "{name} {nn:?}: command out of limits"
-            );
-            let expected = departs.is_some_and(|d| if nn == NnMode::On { d.1 } else { d.2 });
-            if expected {
-                let (t, reason) = out.diverged.expect("a departure");
-                assert!(
-                    t > 0.0 && reason.contains("outside"),
-                    "{name} {nn:?}: {reason}"
-                );
-                continue;
-            }
-            assert!(out.diverged.is_none(), "{name} {nn:?}: {:?}", out.diverged);
-            assert_eq!(out.flight.frames, s.frames(), "{name}");
-            assert_eq!(commands.len() as u64, s.frames() / s.decimation());
+        let own = scenario::builtin(name).unwrap();
+        let departs = SEED_LAW_DEPARTS.iter().find(|d| d.0 == *name);
+        let mut laws = vec![(own.clone(), None)];
+        if let Some(d) = departs {
+            let mut seed = own.clone();
+            seed.controller.law = scenario::Law::ShinKim;
+            laws.push((seed, Some(*d)));
         }
+        for (s, departs) in laws {
+            let law = s.controller.law.name();
+            for nn in [NnMode::On, NnMode::Off] {
+                let (out, commands) = run(&with_nn(s.clone(), nn));
+                assert!(
+                    commands.iter().all(within_limits),
+                    "{name} {law} {nn:?}: command out of limits"
+                );
+                let expected = departs.is_some_and(|d| if nn == NnMode::On { d.1 } else { d.2 });
+                if expected {
+                    let (t, reason) = out.diverged.expect("a departure");
+                    assert!(
+                        t > 0.0 && reason.contains("outside"),
+                        "{name} {law} {nn:?}: {reason}"
+                    );
+                    continue;
+                }
+                assert!(
+                    out.diverged.is_none(),
+                    "{name} {law} {nn:?}: {:?}",
+                    out.diverged
+                );
+                assert_eq!(out.flight.frames, s.frames(), "{name}");
+                assert_eq!(commands.len() as u64, s.frames() / s.decimation());
+            }
+        }
+    }
+}
+
+/// The actuator-aware default on the F-16's actuators (README, "Laws for real actuators"):
+/// it tracks alpha after the damage (0.089 deg rms measured; the seed's law departs), with
+/// no limit cycle, commands at under half of each surface's rate limit and surfaces at a
+/// rate limit under 5 % of the time; networks off track worse.
+#[test]
+fn the_default_law_flies_case1_on_the_f16_actuators() {
+    let s = scenario::builtin("case1_f16_act").unwrap();
+    assert_eq!(s.controller.law, scenario::Law::Indi);
+    let (on, _) = run(&s);
+    let (off, _) = run(&with_nn(s.clone(), NnMode::Off));
+    assert!(on.diverged.is_none(), "{:?}", on.diverged);
+    let [alpha, _, _] = post(&on.flight);
+    let [alpha_off, _, _] = post(&off.flight);
+    assert!(alpha < 0.12, "alpha rms post {alpha}");
+    assert!(alpha_off > 2.0 * alpha, "off {alpha_off} vs on {alpha}");
+    let sf = &on.flight.surfaces;
+    for (n, u) in [
+        ("elevator", sf.elevator),
+        ("aileron", sf.aileron),
+        ("rudder", sf.rudder),
+    ] {
+        assert!(!u.oscillation.limit_cycle, "{n}: {:?}", u.oscillation);
+        assert!(
+            u.rms_rate_over_limit < 0.5,
+            "{n}: {}",
+            u.rms_rate_over_limit
+        );
+        let limited = u.rate_limited_fraction.expect("a rate limit");
+        assert!(limited < 0.05, "{n}: at its rate limit {limited}");
+    }
+}
+
+/// The seed's law stays the default where nothing says otherwise, and the actuator-aware
+/// laws change the flight only when chosen.
+#[test]
+fn the_seed_law_is_the_default_and_the_others_differ() {
+    let case1 = scenario::builtin("case1").unwrap();
+    assert_eq!(case1.controller.law, scenario::Law::ShinKim);
+    let digest = |s: &Scenario| run(s).0.flight.trajectory_digest.clone();
+    let seed = digest(&case1);
+    for law in [scenario::Law::CommandFiltered, scenario::Law::Indi] {
+        let mut s = case1.clone();
+        s.controller.law = law;
+        assert_ne!(digest(&s), seed, "{}", law.name());
     }
 }
 

@@ -267,7 +267,14 @@ fn margins_name_every_loop_and_refuse_a_departing_run() {
         }
         assert!(l["delay_margin_ms"].as_f64().unwrap() > 0.0, "{lp}: {l}");
     }
-    let o = hil(&["margins", "--scenario", "case1_act40"]);
+    // The seed's law on the seed's actuators limit-cycles (case1_act40's own, INDI, does not).
+    let o = hil(&[
+        "margins",
+        "--scenario",
+        "case1_act40",
+        "--set",
+        "controller.law=\"shin_kim\"",
+    ]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{out}");
     assert!(

@@ -299,10 +299,176 @@ impl NetworkSettings {
     }
 }
 
+/// Which law computes the command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Law {
+    /// The seed's discrete backstepping (`controller.md`), bit for bit: `k1`, `k2`, the
+    /// networks' `output_lowpass`, no model of the actuators.
+    #[default]
+    ShinKim,
+    /// Command-filtered backstepping (beyond the seed): the virtual rates and the surface
+    /// commands pass through magnitude- and rate-limited filters, the gains are bandwidths
+    /// chosen below the actuators', and the networks learn against the controller's copy of
+    /// the actuators (`controller.actuator_aware`).
+    CommandFiltered,
+    /// The same slow loop with an incremental (INDI) fast loop: the angular acceleration
+    /// from the filtered measured rates and the surface positions of the controller's
+    /// actuator copy, filtered alike, replace the model's F2; network 2 is not used.
+    Indi,
+}
+
+impl Law {
+    /// Its name in a scenario file and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::ShinKim => "shin_kim",
+            Law::CommandFiltered => "command_filtered",
+            Law::Indi => "indi",
+        }
+    }
+}
+
+/// The second-order low-pass INDI filters the measured rates with (and, synchronised, the
+/// surface positions): `wn^2 / (s^2 + 2 zeta wn s + wn^2)`, discretised exactly.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IndiFilter {
+    /// Natural frequency [rad/s], (0, 1000].
+    #[serde(default = "default_indi_wn")]
+    pub wn_rad_s: f64,
+    /// Damping ratio, (0, 5].
+    #[serde(default = "default_indi_zeta")]
+    pub zeta: f64,
+}
+
+/// The limited filter the virtual rates pass through (`command_filtered` and `indi`): a
+/// first-order low-pass whose output is kept within a magnitude and a rate limit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateCommandFilter {
+    /// Bandwidth [rad/s], (0, 1000].
+    #[serde(default = "default_rate_filter_bandwidth")]
+    pub bandwidth_rad_s: f64,
+    /// Magnitude limit of p, q, r [rad/s], each (0, 100].
+    #[serde(default = "default_rate_limit")]
+    pub limit_rad_s: [f64; 3],
+    /// Rate limit of p, q, r (an angular acceleration) [rad/s^2], each (0, 1000].
+    #[serde(default = "default_accel_limit")]
+    pub accel_limit_rad_s2: [f64; 3],
+}
+
+/// Settings of the actuator-aware laws (`law = "command_filtered"` or `"indi"`). Gains are
+/// bandwidths, so that they mean the same at every controller period: a loop of bandwidth
+/// `w` has the discrete error gain `exp(-w T)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorAware {
+    /// Slow loop (alpha, beta, phi) error bandwidth [rad/s], each (0, 100].
+    #[serde(default = "default_slow_bandwidth")]
+    pub slow_bandwidth_rad_s: [f64; 3],
+    /// Fast loop (p, q, r) error bandwidth [rad/s], each (0, 1000]: below the actuators'.
+    #[serde(default = "default_fast_bandwidth")]
+    pub fast_bandwidth_rad_s: [f64; 3],
+    /// The virtual rates' filter.
+    #[serde(default = "default_rate_filter")]
+    pub rate_filter: RateCommandFilter,
+    /// Limit the surface commands' rate to the `[actuator]` rate limits (where set), so the
+    /// law never asks for a rate the surfaces do not have.
+    #[serde(default = "yes")]
+    pub limit_command_rate: bool,
+    /// Lead on the surface command against the actuators' lag, as a fraction of their time
+    /// constant (`1 / wn` of a first-order surface, `2 zeta / wn` of a second-order one),
+    /// [0, 1]: `tau_lead = actuator_lead tau`. 0 = none.
+    #[serde(default = "default_lead")]
+    pub actuator_lead: f64,
+    /// The lead's largest gain (at high frequency), [1, 100]: the lead is the lead-lag
+    /// `(1 + tau_lead s) / (1 + tau_lead s / max_gain)`, so sensor noise is amplified by
+    /// this much at most.
+    #[serde(default = "default_lead_gain")]
+    pub lead_max_gain: f64,
+    /// Bandwidth of the low-pass on each network's contribution [rad/s] (network 1,
+    /// network 2), each (0, 1000]: the law's adaptation bandwidth, separate from how fast
+    /// the weights learn. Replaces the networks' `output_lowpass` in these laws.
+    #[serde(default = "default_nn_bandwidth")]
+    pub nn_bandwidth_rad_s: [f64; 2],
+    /// INDI's rate filter (`law = "indi"`).
+    #[serde(default = "default_indi_filter")]
+    pub indi_filter: IndiFilter,
+}
+
+fn default_lead() -> f64 {
+    0.75
+}
+fn default_lead_gain() -> f64 {
+    2.0
+}
+fn yes() -> bool {
+    true
+}
+fn default_slow_bandwidth() -> [f64; 3] {
+    [3.0; 3]
+}
+fn default_fast_bandwidth() -> [f64; 3] {
+    [10.0; 3]
+}
+fn default_rate_filter_bandwidth() -> f64 {
+    80.0
+}
+fn default_rate_limit() -> [f64; 3] {
+    [3.0, 1.0, 1.0]
+}
+fn default_accel_limit() -> [f64; 3] {
+    [10.0, 5.0, 5.0]
+}
+fn default_rate_filter() -> RateCommandFilter {
+    RateCommandFilter {
+        bandwidth_rad_s: default_rate_filter_bandwidth(),
+        limit_rad_s: default_rate_limit(),
+        accel_limit_rad_s2: default_accel_limit(),
+    }
+}
+fn default_nn_bandwidth() -> [f64; 2] {
+    [10.0, 10.0]
+}
+fn default_indi_wn() -> f64 {
+    40.0
+}
+fn default_indi_zeta() -> f64 {
+    0.7
+}
+fn default_indi_filter() -> IndiFilter {
+    IndiFilter {
+        wn_rad_s: default_indi_wn(),
+        zeta: default_indi_zeta(),
+    }
+}
+
+impl Default for ActuatorAware {
+    fn default() -> Self {
+        Self {
+            slow_bandwidth_rad_s: default_slow_bandwidth(),
+            fast_bandwidth_rad_s: default_fast_bandwidth(),
+            rate_filter: default_rate_filter(),
+            limit_command_rate: true,
+            actuator_lead: default_lead(),
+            lead_max_gain: default_lead_gain(),
+            nn_bandwidth_rad_s: default_nn_bandwidth(),
+            indi_filter: default_indi_filter(),
+        }
+    }
+}
+
 /// The controller of `controller.md`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSettings {
+    /// The law (`"shin_kim"`, the seed's, by default).
+    #[serde(default)]
+    pub law: Law,
+    /// The actuator-aware laws' settings (ignored by `shin_kim`).
+    #[serde(default)]
+    pub actuator_aware: ActuatorAware,
     /// Networks on or off.
     #[serde(default)]
     pub nn: NnMode,
@@ -366,6 +532,10 @@ impl ControllerSettings {
 /// Delay-compensated variant of the law: the state is predicted over the transport delay
 /// with the nominal model, network 1's correction and the commands already in flight, and
 /// the law runs on the prediction against the reference advanced by the same delay.
+///
+/// With the actuator-aware laws only `enabled` and `delay_s` count: the commands reach the
+/// controller's copy of the actuators `delay_s` later, so INDI's surface positions and the
+/// networks' predictions describe the surfaces acting now.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct DelayCompensation {
@@ -466,6 +636,8 @@ fn default_condition_limit() -> f64 {
 impl Default for ControllerSettings {
     fn default() -> Self {
         Self {
+            law: Law::ShinKim,
+            actuator_aware: ActuatorAware::default(),
             nn: NnMode::On,
             k1: default_k1(),
             k2: default_k2(),

@@ -458,3 +458,36 @@ fn actuator_presets_fill_in_what_is_unset() {
         "{e}"
     );
 }
+
+/// The law is named in the file; an unknown one and an out-of-range actuator-aware setting
+/// are refused with the field and what is allowed.
+#[test]
+fn the_law_and_its_settings_are_checked() {
+    let s = p(&format!(
+        "{MINIMAL}[controller]\nlaw = \"indi\"\nactuator_aware = {{ fast_bandwidth_rad_s = [8.0, 9.0, 10.0] }}\n"
+    ))
+    .unwrap();
+    assert_eq!(s.controller.law, Law::Indi);
+    assert_eq!(
+        s.controller.actuator_aware.fast_bandwidth_rad_s,
+        [8.0, 9.0, 10.0]
+    );
+    // Unset sub-keys keep their defaults.
+    assert_eq!(
+        s.controller.actuator_aware.rate_filter,
+        ActuatorAware::default().rate_filter
+    );
+    let e = p(&format!("{MINIMAL}[controller]\nlaw = \"pid\"\n"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("shin_kim") && e.contains("indi"), "{e}");
+    let mut s = crate::builtin("case1_f16_act").unwrap();
+    s.controller.actuator_aware.slow_bandwidth_rad_s[1] = 0.0;
+    let e = s.validate().unwrap_err();
+    assert_eq!(e.path, "controller.actuator_aware.slow_bandwidth_rad_s[1]");
+    let mut s = crate::builtin("case1_f16_act").unwrap();
+    s.controller.actuator_aware.lead_max_gain = 0.5;
+    let e = s.validate().unwrap_err();
+    assert_eq!(e.path, "controller.actuator_aware.lead_max_gain");
+    assert!(e.allowed.contains('1'), "{e}");
+}

@@ -256,6 +256,67 @@ impl Scenario {
         Ok(())
     }
 
+    /// `controller.actuator_aware`, and what the actuator-aware laws do not combine with.
+    fn validate_actuator_aware(&self) -> R {
+        let c = &self.controller;
+        let a = &c.actuator_aware;
+        let p = "controller.actuator_aware";
+        for (n, w, hi) in [
+            ("slow_bandwidth_rad_s", a.slow_bandwidth_rad_s, 100.0),
+            ("fast_bandwidth_rad_s", a.fast_bandwidth_rad_s, 1000.0),
+        ] {
+            for (i, v) in w.iter().enumerate() {
+                num(&format!("{p}.{n}[{i}]"), *v, left_open(0.0, hi))?;
+            }
+        }
+        let f = &a.rate_filter;
+        num(
+            &format!("{p}.rate_filter.bandwidth_rad_s"),
+            f.bandwidth_rad_s,
+            left_open(0.0, 1000.0),
+        )?;
+        for i in 0..3 {
+            num(
+                &format!("{p}.rate_filter.limit_rad_s[{i}]"),
+                f.limit_rad_s[i],
+                left_open(0.0, 100.0),
+            )?;
+            num(
+                &format!("{p}.rate_filter.accel_limit_rad_s2[{i}]"),
+                f.accel_limit_rad_s2[i],
+                left_open(0.0, 1000.0),
+            )?;
+        }
+        num(
+            &format!("{p}.actuator_lead"),
+            a.actuator_lead,
+            closed(0.0, 1.0),
+        )?;
+        num(
+            &format!("{p}.lead_max_gain"),
+            a.lead_max_gain,
+            closed(1.0, 100.0),
+        )?;
+        for (i, v) in a.nn_bandwidth_rad_s.iter().enumerate() {
+            num(
+                &format!("{p}.nn_bandwidth_rad_s[{i}]"),
+                *v,
+                left_open(0.0, 1000.0),
+            )?;
+        }
+        num(
+            &format!("{p}.indi_filter.wn_rad_s"),
+            a.indi_filter.wn_rad_s,
+            left_open(0.0, 1000.0),
+        )?;
+        num(
+            &format!("{p}.indi_filter.zeta"),
+            a.indi_filter.zeta,
+            left_open(0.0, 5.0),
+        )?;
+        Ok(())
+    }
+
     /// The law's gains, filters, delay compensation, input ranges and networks.
     fn validate_controller(&self) -> R {
         let c = &self.controller;
@@ -280,6 +341,7 @@ impl Scenario {
             num(&format!("{p}.zeta"), f.zeta, left_open(0.0, 5.0))?;
             num(&format!("{p}.wa_rad_s"), f.wa_rad_s, left_open(0.0, 1000.0))?;
         }
+        self.validate_actuator_aware()?;
         let dc = &c.delay_compensation;
         num(
             "controller.delay_compensation.delay_s",

@@ -21,8 +21,8 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
         ("case1", "pipeline.wait=\"poll\""),
         ("sensor_noise", ""),
         ("delay_50ms", ""),
-        // The F-16's first-order, rate-limited actuators, in the actuator process and in the
-        // delay compensation's copy of them.
+        // The F-16's first-order, rate-limited actuators, in the actuator process and in
+        // INDI's copy of them (which receives the commands the delay later).
         ("delay_50ms_f16_act_comp", ""),
     ];
     let ipc_base = s.ipc_base();

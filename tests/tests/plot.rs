@@ -338,7 +338,7 @@ fn a_broken_run_directory_is_named() {
 /// `hil plot --seed DIR`: the seed's Fig. 2 to 5, each (a) tracking and (b) surfaces, with
 /// the scenarios' own and with the F-16's actuators, from runs it simulates itself: they
 /// are the runs `hil sim` gives (same digests, delay_50ms with the preset that of the
-/// built-in delay_50ms_f16_act), and every figure decodes with the seed's labels.
+/// built-in delay_50ms_f16_act under the seed's law), and every figure decodes with the seed's labels.
 #[test]
 fn the_seed_figures_are_drawn_from_the_runs_they_name() {
     let s = Scratch::new("plot-seed");
@@ -362,10 +362,13 @@ fn the_seed_figures_are_drawn_from_the_runs_they_name() {
     let d50 = runs.join("delay_50ms_f16_act").display().to_string();
     // It diverges (hil sim exits 1): the digest is of the frames up to there.
     let own = s.join("d50");
+    // The seed's figures fly the seed's law; the built-in scenario's own law is INDI.
     run_hil(&[
         "sim",
         "--scenario",
         "delay_50ms_f16_act",
+        "--set",
+        "controller.law=\"shin_kim\"",
         "--no-record",
         "--out",
         &own,

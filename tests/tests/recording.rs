@@ -335,8 +335,8 @@ fn spawn_starts_the_viewer_on_path_and_streams_to_it() {
     assert_eq!(c["frames"], 3000, "{c}");
 }
 
-/// The surface instruments are in the recording as in the summary: the seed's actuators
-/// (case1_act40, and delay_100ms_comp's 100 ms before them) drive the surfaces into a limit
+/// The surface instruments are in the recording as in the summary: under the seed's law
+/// the seed's actuators (case1_act40, and delay_100ms_comp's 100 ms before them) drive the surfaces into a limit
 /// cycle the recording logs for the same surfaces the summary flags; case1 (ideal
 /// actuators) has none in either.
 #[test]
@@ -348,7 +348,17 @@ fn limit_cycles_are_in_the_recording_as_in_the_summary() {
         ("delay_100ms_comp", true),
         ("case1", false),
     ] {
-        let out = sim_in(&s, scenario, &["--scenario", scenario]);
+        // The seed's law: case1_act40's own (INDI) has no limit cycle.
+        let out = sim_in(
+            &s,
+            scenario,
+            &[
+                "--scenario",
+                scenario,
+                "--set",
+                "controller.law=\"shin_kim\"",
+            ],
+        );
         let v = sim_summary(&out);
         let sf = &v.flight.surfaces;
         let flagged: Vec<&str> = [
