@@ -117,6 +117,8 @@ pub(crate) struct Aware {
     command_step_limit: Vector3<f64>,
     actuator: ActuatorModel,
     indi: Option<Indi>,
+    /// The slow loop's angle filter (`angle_filter_rad_s`; `None`: measured angles).
+    angles: Option<SecondOrder>,
     /// Commands sent and not yet at the copy, oldest first (`delay_compensation.delay_s`;
     /// allocated once).
     in_flight: Vec<Vector3<f64>>,
@@ -155,7 +157,17 @@ impl Aware {
                 lagged: u0,
             })
         };
+        let x1 = Vector3::new(
+            trim.state[idx::ALPHA_RAD],
+            trim.state[idx::BETA_RAD],
+            trim.state[idx::PHI_RAD],
+        );
+        let angle_filter = IndiFilter {
+            wn_rad_s: a.angle_filter_rad_s,
+            zeta: 0.7,
+        };
         Some(Self {
+            angles: (a.angle_filter_rad_s > 0.0).then(|| SecondOrder::new(&angle_filter, t, &x1)),
             in_flight: vec![*u0; s.compensation_steps()],
             lead: [
                 lead(&act.elevator, u0[0]),
@@ -264,8 +276,16 @@ impl Controller {
         let lo1 = if self.nn { self.nn1.smooth(o1) } else { o1 };
 
         // Slow loop: the raw virtual rates, then their limited filter.
-        let e1 = x1 - xd0;
-        let x2d = g1_inv * (xd1 - f1 - lo1 + aw.k1.component_mul(&e1));
+        // F1 = x1 + T f1: the filtered angles replace the measured ones in both.
+        let (lx1, lf1) = match &mut aw.angles {
+            Some(f) => {
+                let (x1f, _) = f.advance(&x1);
+                (x1f, f1 - x1 + x1f)
+            }
+            None => (x1, f1),
+        };
+        let e1 = lx1 - xd0;
+        let x2d = g1_inv * (xd1 - lf1 - lo1 + aw.k1.component_mul(&e1));
         let x2c = aw.rates.output;
         let x2c_next = aw.rates.advance(&x2d);
         let e2 = x2 - x2c;

@@ -189,7 +189,7 @@ fn every_scenario_flies_to_the_end_with_commands_within_limits() {
 }
 
 /// The actuator-aware default on the F-16's actuators (README, "Laws for real actuators"):
-/// it tracks alpha after the damage (0.089 deg rms measured; the seed's law departs), with
+/// it tracks alpha after the damage (0.088 deg rms measured; the seed's law departs), with
 /// no limit cycle, commands at under half of each surface's rate limit and surfaces at a
 /// rate limit under 5 % of the time; networks off track worse.
 #[test]

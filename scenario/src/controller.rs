@@ -392,6 +392,12 @@ pub struct ActuatorAware {
     /// the weights learn. Replaces the networks' `output_lowpass` in these laws.
     #[serde(default = "default_nn_bandwidth")]
     pub nn_bandwidth_rad_s: [f64; 2],
+    /// Low-pass of the measured angles (alpha, beta, phi) the slow loop acts on [rad/s],
+    /// second order with zeta 0.7, [0, 1000]; 0 = none. Angle noise otherwise reaches the
+    /// surfaces through the fast loop's one-step target, divided by `T g2`. The networks
+    /// still learn from the measured angles.
+    #[serde(default = "default_angle_filter")]
+    pub angle_filter_rad_s: f64,
     /// INDI's rate filter (`law = "indi"`).
     #[serde(default = "default_indi_filter")]
     pub indi_filter: IndiFilter,
@@ -402,6 +408,9 @@ fn default_lead() -> f64 {
 }
 fn default_lead_gain() -> f64 {
     2.0
+}
+fn default_angle_filter() -> f64 {
+    0.0
 }
 fn yes() -> bool {
     true
@@ -429,7 +438,7 @@ fn default_rate_filter() -> RateCommandFilter {
     }
 }
 fn default_nn_bandwidth() -> [f64; 2] {
-    [10.0, 10.0]
+    [3.0, 10.0]
 }
 fn default_indi_wn() -> f64 {
     40.0
@@ -454,6 +463,7 @@ impl Default for ActuatorAware {
             actuator_lead: default_lead(),
             lead_max_gain: default_lead_gain(),
             nn_bandwidth_rad_s: default_nn_bandwidth(),
+            angle_filter_rad_s: default_angle_filter(),
             indi_filter: default_indi_filter(),
         }
     }
