@@ -154,7 +154,9 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     stats.misses = misses;
     stats.tick(k, plant.time_s(), true)?;
     if let Some(why) = stalled {
-        // Everyone downstream got the FINAL state and ends normally; the plant fails.
+        // Everyone downstream got the FINAL state and ends normally; the plant fails,
+        // reporting the frames it ran (the monitor may have rebuilt fewer).
+        ctx.frames_handled = k;
         return Err(ProcessError::Stalled(why));
     }
     ctx.wait_stop(Duration::from_secs(10))?;

@@ -189,6 +189,9 @@ pub struct Ctx {
     pub warnings: Vec<String>,
     /// Lockstep: the core the chain shares (`--chain-core`).
     pub chain_core: Option<usize>,
+    /// Frames handled, for the report of a body that fails after some (a plant that gives
+    /// up on its peers): the accounting expects every frame a process handled.
+    pub frames_handled: u64,
 }
 
 impl Ctx {
@@ -406,6 +409,7 @@ pub fn main_with<A: clap::Args>(
                     complain!("error: {}: {e}", name.binary());
                     report.status = ReportStatus::Failed;
                     report.error = Some(e.to_string());
+                    report.frames = ctx.frames_handled;
                     e.exit_code()
                 }
             }
@@ -470,6 +474,7 @@ fn setup(name: Process, args: &ProcessArgs) -> Result<Ctx, ProcessError> {
         control,
         warnings: Vec::new(),
         chain_core: args.chain_core,
+        frames_handled: 0,
     })
 }
 

@@ -77,8 +77,14 @@ impl Scratch {
 }
 
 impl Drop for Scratch {
+    /// A failing test keeps its run directories (the evidence of a rare race) and says
+    /// where; its shared-memory files go either way.
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.path);
+        if std::thread::panicking() {
+            eprintln!("kept the failed test's runs in {}", self.path.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
         let _ = std::fs::remove_dir_all(&self.ipc);
     }
 }
@@ -361,11 +367,37 @@ pub fn assert_accounted(run: &RunSummary, expected: &[(&str, u64)]) {
             run.accounting.keys()
         );
     }
+    // What the accounting was made from, for a failure to be read without the run.
+    let context = || {
+        let reports: Vec<String> = run
+            .processes
+            .iter()
+            .map(|(p, i)| {
+                let frames = i.report.as_ref().map(|r| r.frames);
+                let exit = i
+                    .exit
+                    .as_ref()
+                    .map(|e| (e.exit_code, e.signal.clone(), e.stopped_by_launcher));
+                format!("{p}: report frames {frames:?}, exit {exit:?}")
+            })
+            .collect();
+        format!(
+            "status {:?} ({:?}), frames {}, monitor frames seen {} dropped {}, samples {:?}, {}",
+            run.status,
+            run.reason,
+            run.frames,
+            run.monitor.frames_seen,
+            run.monitor.frames_dropped,
+            run.monitor.samples_per_topic,
+            reports.join("; ")
+        )
+    };
     for (name, a) in &run.accounting {
         let missing: u64 = a.missing.values().sum();
         assert!(
             a.unexplained == 0 && a.measured + missing == a.expected,
-            "{name}: {a:?}"
+            "{name}: {a:?}; {}",
+            context()
         );
         assert_eq!(a.measured, latency_count(run, name), "{name}");
     }

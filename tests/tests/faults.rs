@@ -282,6 +282,15 @@ fn a_stopped_stage_never_stalls_the_real_time_plant() {
                 v.deadline.causes
             );
             assert_misses_explained(&v);
+            // The plant gave up, and its report still counts the frames it ran (with 0 an
+            // accounting made of the frames the monitor rebuilt found surplus samples).
+            let plant = report(&v, Process::Plant);
+            assert!(
+                plant.frames >= v.monitor.frames_seen && plant.frames > 0,
+                "{case}: plant reported {} frames, the monitor rebuilt {}",
+                plant.frames,
+                v.monitor.frames_seen
+            );
             assert_accounted(&v, &[]);
             assert!(shm_files(v.run_id).is_empty(), "{case}");
         }
