@@ -39,35 +39,48 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn stepping_every_model_allocates_nothing() {
-    // Noise, actuator dynamics and delay on, networks on: every code path of a step.
-    let mut s = scenario::builtin("sensor_noise").unwrap();
-    s.actuator.dynamics = true;
-    s.actuator.delay_s = 0.02;
-    s.controller.nn1.dead_zone = 1e-9;
-    let trim = s.trim().unwrap();
-    let mut plant = plant_proc::Plant::new(&s).unwrap();
-    let mut sensor = sensor_proc::Sensor::new(&s);
-    let mut controller = controller_proc::Controller::with_trim(&s, &trim);
-    let mut actuator = actuator_proc::Actuator::new(&s, &trim.control);
-    let mut command = trim.control;
     // The counter itself works: an allocation on this thread is seen.
     let probe = allocations();
     drop(std::hint::black_box(vec![1u8; 64]));
     assert_eq!(allocations(), probe + 1);
-    let before = allocations();
-    for k in 0..3000u64 {
-        let y = sensor.measure(plant.state());
-        if k % s.decimation() == 0 {
-            command = controller.step(&y).command;
+    // Noise, actuator dynamics and delay on, networks on: every code path of a step, under
+    // each law (the actuator-aware ones with their copy's delay line).
+    for law in [
+        scenario::Law::ShinKim,
+        scenario::Law::CommandFiltered,
+        scenario::Law::Indi,
+    ] {
+        let mut s = scenario::builtin("sensor_noise").unwrap();
+        s.actuator.dynamics = true;
+        s.actuator.delay_s = 0.02;
+        s.controller.nn1.dead_zone = 1e-9;
+        s.controller.law = law;
+        if law != scenario::Law::ShinKim {
+            s.controller.delay_compensation.enabled = true;
+            s.controller.delay_compensation.delay_s = 0.02;
         }
-        let u = actuator.step(&command);
-        plant.step(&u).unwrap();
+        let trim = s.trim().unwrap();
+        let mut plant = plant_proc::Plant::new(&s).unwrap();
+        let mut sensor = sensor_proc::Sensor::new(&s);
+        let mut controller = controller_proc::Controller::with_trim(&s, &trim);
+        let mut actuator = actuator_proc::Actuator::new(&s, &trim.control);
+        let mut command = trim.control;
+        let before = allocations();
+        for k in 0..3000u64 {
+            let y = sensor.measure(plant.state());
+            if k % s.decimation() == 0 {
+                command = controller.step(&y).command;
+            }
+            let u = actuator.step(&command);
+            plant.step(&u).unwrap();
+        }
+        let after = allocations();
+        assert_eq!(
+            after - before,
+            0,
+            "{}: {} allocations in 3000 frames",
+            law.name(),
+            after - before
+        );
     }
-    let after = allocations();
-    assert_eq!(
-        after - before,
-        0,
-        "{} allocations in 3000 frames",
-        after - before
-    );
 }
