@@ -15,7 +15,7 @@
 //!   adaptation is driven by tracking errors; here it is driven by prediction errors).
 //! - Each network's contribution passes through a low-pass of stated bandwidth.
 
-use crate::law::{ActuatorModel, Controller, Memory, cond};
+use crate::law::{ActuatorModel, Controller, Memory, cond, input1, input2};
 use f16_model::{StateVector, idx};
 use nalgebra::{Matrix3, Vector2, Vector3};
 use scenario::{ActuatorAware, IndiFilter, Law, Scenario};
@@ -266,10 +266,7 @@ impl Controller {
             }
         }
         let o1 = if self.nn {
-            let z1 = [
-                x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], xd1[0], xd1[1], xd1[2], 1.0,
-            ];
-            self.nn1.forward(&z1)
+            self.nn1.forward(&input1(&x1, &x2, &xd1))
         } else {
             Vector3::zeros()
         };
@@ -299,12 +296,7 @@ impl Controller {
             }
             None => {
                 let o2 = if self.nn {
-                    #[rustfmt::skip]
-                    let z2 = [
-                        x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], x2c[0], x2c[1], x2c[2],
-                        xd1[0], xd1[1], xd1[2], xd2[0], xd2[1], xd2[2], 1.0,
-                    ];
-                    self.nn2.forward(&z2)
+                    self.nn2.forward(&input2(&x1, &x2, &x2c, &xd1, &xd2))
                 } else {
                     Vector3::zeros()
                 };

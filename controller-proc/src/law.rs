@@ -80,6 +80,30 @@ pub fn input_scale2(r: &InputRange) -> [f64; 16] {
     [a, a, a, w, w, w, w, w, w, a, a, a, a, a, a, 1.0]
 }
 
+/// Network 1's input `[x1; x2; x1d(k+1); 1]` (the layout of [`input_scale1`]).
+pub(crate) fn input1(x1: &Vector3<f64>, x2: &Vector3<f64>, r1: &Vector3<f64>) -> [f64; 10] {
+    [
+        x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], r1[0], r1[1], r1[2], 1.0,
+    ]
+}
+
+/// Network 2's input `[x1; x2; x2d(k); x1d(k+1); x1d(k+2); 1]` (the layout of
+/// [`input_scale2`]).
+pub(crate) fn input2(
+    x1: &Vector3<f64>,
+    x2: &Vector3<f64>,
+    x2d: &Vector3<f64>,
+    r1: &Vector3<f64>,
+    r2: &Vector3<f64>,
+) -> [f64; 16] {
+    #[rustfmt::skip]
+    let z = [
+        x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], x2d[0], x2d[1], x2d[2],
+        r1[0], r1[1], r1[2], r2[0], r2[1], r2[2], 1.0,
+    ];
+    z
+}
+
 pub(crate) fn cond(m: &Matrix3<f64>) -> f64 {
     let sv = m.singular_values();
     let (mx, mn) = (sv.max(), sv.min());
@@ -249,10 +273,7 @@ impl Controller {
             // subsystem is predicted with the nominal model (tried otherwise: worse).
             let correction = if self.nn {
                 let r1 = self.refs[j + 1];
-                let z1 = [
-                    x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], r1[0], r1[1], r1[2], 1.0,
-                ];
-                self.nn1.predict(&z1)
+                self.nn1.predict(&input1(&x1, &x2, &r1))
             } else {
                 Vector3::zeros()
             };
@@ -317,10 +338,7 @@ impl Controller {
         }
         // Network 1 at the measured state: the prediction it will be trained on.
         let o1 = if self.nn {
-            let z1 = [
-                x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], xd1[0], xd1[1], xd1[2], 1.0,
-            ];
-            self.nn1.forward(&z1)
+            self.nn1.forward(&input1(&x1, &x2, &xd1))
         } else {
             Vector3::zeros()
         };
@@ -370,10 +388,7 @@ impl Controller {
         let lo1 = if d == 0 || !self.nn {
             o1
         } else {
-            let z1 = [
-                lx1[0], lx1[1], lx1[2], lx2[0], lx2[1], lx2[2], r1[0], r1[1], r1[2], 1.0,
-            ];
-            self.nn1.predict(&z1)
+            self.nn1.predict(&input1(&lx1, &lx2, &r1))
         };
         // The law uses the output low-passed (`output_lowpass`; 1 leaves it as it is).
         let lo1 = if self.nn { self.nn1.smooth(lo1) } else { lo1 };
@@ -392,24 +407,14 @@ impl Controller {
         }
         // Step 6: actual control.
         let o2 = if self.nn {
-            #[rustfmt::skip]
-            let z2 = [
-                x1[0], x1[1], x1[2], x2[0], x2[1], x2[2], x2d[0], x2d[1], x2d[2],
-                xd1[0], xd1[1], xd1[2], xd2[0], xd2[1], xd2[2], 1.0,
-            ];
-            self.nn2.forward(&z2)
+            self.nn2.forward(&input2(&x1, &x2, &x2d, &xd1, &xd2))
         } else {
             Vector3::zeros()
         };
         let lo2 = if d == 0 || !self.nn {
             o2
         } else {
-            #[rustfmt::skip]
-            let z2 = [
-                lx1[0], lx1[1], lx1[2], lx2[0], lx2[1], lx2[2], x2d[0], x2d[1], x2d[2],
-                r1[0], r1[1], r1[2], r2[0], r2[1], r2[2], 1.0,
-            ];
-            self.nn2.predict(&z2)
+            self.nn2.predict(&input2(&lx1, &lx2, &x2d, &r1, &r2))
         };
         let lo2 = if self.nn { self.nn2.smooth(lo2) } else { lo2 };
         let nu = -self.kc * (lg1.transpose() * self.k1.component_mul(&e1));
