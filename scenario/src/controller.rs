@@ -375,7 +375,7 @@ pub struct ActuatorAware {
     pub rate_filter: RateCommandFilter,
     /// Limit the surface commands' rate to the `[actuator]` rate limits (where set), so the
     /// law never asks for a rate the surfaces do not have.
-    #[serde(default = "yes")]
+    #[serde(default = "crate::pipeline::yes")]
     pub limit_command_rate: bool,
     /// Lead on the surface command against the actuators' lag, as a fraction of their time
     /// constant (`1 / wn` of a first-order surface, `2 zeta / wn` of a second-order one),
@@ -411,9 +411,6 @@ fn default_lead_gain() -> f64 {
 }
 fn default_angle_filter() -> f64 {
     0.0
-}
-fn yes() -> bool {
-    true
 }
 fn default_slow_bandwidth() -> [f64; 3] {
     [3.0; 3]

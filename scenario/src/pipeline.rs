@@ -184,7 +184,8 @@ pub struct RealtimeSettings {
     pub spin_us: f64,
 }
 
-fn yes() -> bool {
+/// `true`, as a serde default.
+pub(crate) fn yes() -> bool {
     true
 }
 fn default_slack() -> u64 {
