@@ -44,6 +44,61 @@ pub enum Command {
     /// Stability margins by simulation, one loop at a time: gain up and down on each
     /// surface's command, and extra delay on it, bisected until the run departs.
     Margins(MarginsArgs),
+    /// Regression test a controller against a recorded run, open loop: the run's recorded
+    /// measurements into the controller of its scenario (changed with --set), frame by
+    /// frame; its commands against the recorded ones. Exit 0 within tolerance, 1 differs.
+    Replay(ReplayArgs),
+    /// Compare two run directories closed loop: every trajectory.csv signal frame by frame
+    /// (the first divergence), and the flight figures side by side. Exit 0 within
+    /// tolerance, 1 differs.
+    Diff(DiffArgs),
+}
+
+/// `hil replay`
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The run directory (of `hil run` or `hil sim`): its config.toml and trajectory.csv.
+    #[arg(value_name = "RUN_DIR")]
+    pub run_dir: std::path::PathBuf,
+    /// Change the run's scenario before validation, as a TOML value (repeatable, applied in
+    /// order): the change under test, e.g. `--set controller.k1=[0.91,0.9,0.9]`.
+    #[arg(long = "set", value_name = "PATH=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// Override the scenario's `controller.nn`.
+    #[arg(long, value_enum)]
+    pub nn: Option<NnArg>,
+    /// Start the networks from these saved weights instead of the scenario's.
+    #[arg(long, value_name = "FILE")]
+    pub load_weights: Option<std::path::PathBuf>,
+    /// Absolute tolerance of a command signal, `SIGNAL=ABS` (repeatable; `*=ABS` for every
+    /// one): throttle_cmd, elevator_cmd_deg, aileron_cmd_deg, rudder_cmd_deg. Default 0:
+    /// bit for bit.
+    #[arg(long = "tol", value_name = "SIGNAL=ABS")]
+    pub tol: Vec<String>,
+    /// Where replay.json goes (default: out/<scenario>/replay).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Print replay.json instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `hil diff`
+#[derive(Debug, Args)]
+pub struct DiffArgs {
+    /// The first run directory (the reference).
+    #[arg(value_name = "RUN_A")]
+    pub run_a: std::path::PathBuf,
+    /// The second run directory (the one under test).
+    #[arg(value_name = "RUN_B")]
+    pub run_b: std::path::PathBuf,
+    /// Absolute tolerance of a signal, `SIGNAL=ABS` with SIGNAL a trajectory.csv column
+    /// (repeatable; `*=ABS` for every one). Default 0: bit for bit.
+    #[arg(long = "tol", value_name = "SIGNAL=ABS")]
+    pub tol: Vec<String>,
+    /// Print one JSON object (signals, first divergence, metrics) instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `hil margins`

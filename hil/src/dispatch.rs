@@ -24,6 +24,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Sweep(a) => cmd::sweep::sweep(&a),
         Command::Doctor(a) => cmd::doctor::doctor(&a),
         Command::Margins(a) => cmd::margins::margins(&a),
+        Command::Replay(a) => cmd::replay::replay(&a),
+        Command::Diff(a) => cmd::replay::diff(&a),
     };
     match result {
         Ok(code) => code,

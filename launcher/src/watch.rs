@@ -13,6 +13,7 @@ use ipc::{
 use latency::Latency;
 use monitor::{Miss, Monitor, Observer, Rebuilt};
 use report::metrics::FlightMetrics;
+use rundir::controller_log::ControllerLogWriter;
 use rundir::trajectory::TrajectoryWriter;
 use scenario::{Mode, Scenario};
 use std::collections::BTreeMap;
@@ -50,6 +51,9 @@ struct Sink {
     metrics: FlightMetrics,
     csv: Option<TrajectoryWriter<BufWriter<std::fs::File>>>,
     csv_path: PathBuf,
+    /// `controller.csv`: every fresh command as it arrives, late or not.
+    steps: Option<ControllerLogWriter<BufWriter<std::fs::File>>>,
+    steps_path: PathBuf,
     status: StatusLine,
     misses: u64,
     late_discarded: u64,
@@ -80,6 +84,17 @@ impl Observer for Sink {
     }
     fn command(&mut self, c: &Command) {
         monitor::timing::controller(&mut self.latency, c, self.remote);
+        if c.flags & ipc::flags::FRESH != 0
+            && let Some(w) = &mut self.steps
+            && let Err(e) = w.push(c.header.frame, c.command)
+        {
+            self.file_errors.push(format!(
+                "{}: {e}; the file stops at frame {}",
+                self.steps_path.display(),
+                c.header.frame
+            ));
+            self.steps = None;
+        }
     }
     fn surfaces(&mut self, s: &Surfaces) {
         monitor::timing::actuator(&mut self.latency, s, self.remote);
@@ -135,6 +150,11 @@ impl Watch {
             trim.slow_state(),
         )
         .map_err(io_err("writing", &csv_path))?;
+        let steps_path = dir.join(rundir::controller_log::FILE);
+        let file = runtime::files::create_replacing(&steps_path)
+            .map_err(io_err("creating", &steps_path))?;
+        let steps = ControllerLogWriter::new(BufWriter::new(file), scenario.base_period_s())
+            .map_err(io_err("writing", &steps_path))?;
         let log_dir = dir.join("latency");
         let latency = Latency::new(Some((&log_dir, scenario.base_period_s())))
             .map_err(io_err("creating", &log_dir))?;
@@ -157,6 +177,8 @@ impl Watch {
                 metrics: FlightMetrics::new(scenario, trim.control.throttle),
                 csv: Some(csv),
                 csv_path,
+                steps: Some(steps),
+                steps_path,
                 status: StatusLine::new(scenario.base_period_s(), scenario.duration_s),
                 misses: 0,
                 late_discarded: 0,
@@ -248,6 +270,11 @@ impl Watch {
             && let Err(e) = w.finish()
         {
             file_errors.push(format!("{}: {e}", self.sink.csv_path.display()));
+        }
+        if let Some(w) = self.sink.steps.take()
+            && let Err(e) = w.finish()
+        {
+            file_errors.push(format!("{}: {e}", self.sink.steps_path.display()));
         }
         let latency_logs = match self.sink.latency.finish_logs() {
             Ok(files) => files,

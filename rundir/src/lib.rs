@@ -4,6 +4,7 @@
 //! - [`summary`]: `summary.json` of `hil sim` and `hil run`, with [`accounting`] (every
 //!   measurement's expected, measured and missing samples);
 //! - [`attach`]: `attach.json`, for an external controller;
+//! - [`controller_log`]: `controller.csv`, every step the controller computed, late or not;
 //! - [`deadline`]: a run's deadline misses and their causes;
 //! - [`id`]: [`id::RunId`], the run's name in files, argv and samples;
 //! - [`process`]: `proc/<name>.json`, each process's report;
@@ -15,6 +16,7 @@
 
 pub mod accounting;
 pub mod attach;
+pub mod controller_log;
 pub mod deadline;
 pub mod id;
 pub mod process;

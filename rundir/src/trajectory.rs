@@ -124,6 +124,13 @@ pub enum Column {
     Eps1(Channel),
     /// Network 2's prediction error of the fast state [rad/s] (`eps2_p_rad_s`, ...).
     Eps2(BodyRate),
+    /// 1 on a frame whose command the controller computed from this frame's measurement,
+    /// 0 where the command in force was held (`controller_step`): the frames a replay feeds.
+    ControllerStep,
+    /// Component `i` of the sensor's output y(t_k), the controller's input, named
+    /// `measured_` + [`f16_model::STATE_NAMES`] (`measured_alpha_rad`, ...); NaN where the
+    /// run did not record it (a measurement lost on the way to the monitor).
+    Measured(usize),
 }
 
 impl Column {
@@ -149,6 +156,8 @@ impl Column {
             .chain(Weights::ALL.map(Column::Norm))
             .chain(CHANNELS.map(Column::Eps1))
             .chain(BodyRate::ALL.map(Column::Eps2))
+            .chain([Column::ControllerStep])
+            .chain((0..N_STATES).map(Column::Measured))
     }
 
     /// Its name in the header.
@@ -165,6 +174,10 @@ impl Column {
             Column::Norm(w) => format!("{}_norm", w.name()).into(),
             Column::Eps1(c) => format!("eps1_{}_rad", channel_name(c)).into(),
             Column::Eps2(r) => format!("eps2_{}_rad_s", r.name()).into(),
+            Column::ControllerStep => "controller_step".into(),
+            Column::Measured(i) => {
+                format!("measured_{}", STATE_NAMES.get(i).copied().unwrap_or("?")).into()
+            }
         }
     }
 }
@@ -214,13 +227,17 @@ impl<W: std::io::Write> TrajectoryWriter<W> {
         self.line.clear();
         let _ = write!(self.line, "{},{}", r.frame as f64 * self.dt_s, r.frame);
         let (cmd, pos) = (r.command.as_array(), r.surfaces.as_array());
+        let step = [f64::from(u8::from(r.controller.is_some()))];
+        let measured = r.measured.unwrap_or([f64::NAN; N_STATES]);
         let values = r
             .state
             .iter()
             .chain(&self.reference)
             .chain(&cmd)
             .chain(&pos)
-            .chain(&self.nn);
+            .chain(&self.nn)
+            .chain(&step)
+            .chain(&measured);
         for v in values {
             self.line.push(',');
             // zmij: the shortest round-trip form, like `Display` (and ryu), faster than both.
@@ -404,6 +421,16 @@ impl Trajectory {
     /// Parse the text of a `trajectory.csv` that must have the `required` columns (older
     /// runs lack some, such as the networks').
     pub fn parse(text: &str, required: &[Column]) -> Result<Self, TrajectoryError> {
+        Self::parse_keeping(text, required, false)
+    }
+
+    /// [`Trajectory::parse`] keeping only the `required` columns: the others are neither
+    /// parsed nor kept (a replay reads 22 of the file's 86, in a quarter of the time).
+    pub fn parse_only(text: &str, required: &[Column]) -> Result<Self, TrajectoryError> {
+        Self::parse_keeping(text, required, true)
+    }
+
+    fn parse_keeping(text: &str, required: &[Column], only: bool) -> Result<Self, TrajectoryError> {
         if !text.is_empty() && !text.ends_with('\n') {
             return Err(TrajectoryError::NoLineEnd {
                 line: text.lines().count() as u64,
@@ -425,6 +452,11 @@ impl Trajectory {
                 });
             }
         }
+        let wanted: Vec<String> = required.iter().map(|c| c.name().into_owned()).collect();
+        let keep: Vec<bool> = names
+            .iter()
+            .map(|n| !only || wanted.iter().any(|w| w == n))
+            .collect();
         let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
         for record in reader.records() {
             let record = record.map_err(|source| match source.kind() {
@@ -443,7 +475,8 @@ impl Trajectory {
                 },
             })?;
             let line = line_of(record.position());
-            for ((field, col), name) in record.iter().zip(&mut columns).zip(&names) {
+            let fields = record.iter().zip(&mut columns).zip(&names).zip(&keep);
+            for (((field, col), name), _) in fields.filter(|(_, k)| **k) {
                 let v: f64 = field.parse().map_err(|_| TrajectoryError::NotANumber {
                     line,
                     column: name.clone(),
@@ -452,6 +485,13 @@ impl Trajectory {
                 col.push(v);
             }
         }
+        let (names, columns) = names
+            .into_iter()
+            .zip(columns)
+            .zip(keep)
+            .filter(|(_, k)| *k)
+            .map(|(nc, _)| nc)
+            .unzip();
         Ok(Self { names, columns })
     }
 
@@ -492,13 +532,25 @@ mod tests {
     fn the_writer_and_the_reader_agree_on_every_column() {
         let mut w = TrajectoryWriter::new(Vec::new(), 0.02, [0.01, 0.02, 0.03]).unwrap();
         for k in 0..3 {
-            w.push(&record(k)).unwrap();
+            let mut r = record(k);
+            // Frame 1 is a controller step, with the sensor's output on record.
+            if k == 1 {
+                r.controller = Some(Default::default());
+                let mut y = r.state;
+                y[f16_model::idx::ALPHA_RAD] += 1e-3;
+                r.measured = Some(y);
+            }
+            w.push(&r).unwrap();
         }
         let text = String::from_utf8(w.finish().unwrap()).unwrap();
         let first = text.lines().next().unwrap();
         assert!(first.starts_with("t_s,frame,vt_ft_s,alpha_rad,"), "{first}");
         assert!(
-            first.ends_with(",eps2_p_rad_s,eps2_q_rad_s,eps2_r_rad_s"),
+            first.contains(",eps2_p_rad_s,eps2_q_rad_s,eps2_r_rad_s,controller_step,"),
+            "{first}"
+        );
+        assert!(
+            first.ends_with(",measured_vt_ft_s,measured_alpha_rad,measured_beta_rad,measured_phi_rad,measured_theta_rad,measured_psi_rad,measured_p_rad_s,measured_q_rad_s,measured_r_rad_s,measured_north_ft,measured_east_ft,measured_altitude_ft,measured_power_pct"),
             "{first}"
         );
         let all: Vec<Column> = Column::all().collect();
@@ -510,6 +562,10 @@ mod tests {
         assert_eq!(t.get(Column::Reference(Channel::Phi)).unwrap()[0], 0.03);
         assert_eq!(t.get(Column::Position(Surface::Elevator)).unwrap()[1], -1.5);
         assert_eq!(t.get(Column::Norm(Weights::V2)).unwrap(), [0.0; 3]);
+        assert_eq!(t.get(Column::ControllerStep).unwrap(), [0.0, 1.0, 0.0]);
+        let measured = t.get(Column::Measured(f16_model::idx::ALPHA_RAD)).unwrap();
+        assert_eq!(measured[1], 0.1 + 1e-3);
+        assert!(measured[0].is_nan() && measured[2].is_nan(), "{measured:?}");
         // Each row has one value per column.
         for line in text.lines() {
             assert_eq!(line.split(',').count(), all.len(), "{line}");

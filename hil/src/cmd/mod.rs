@@ -6,6 +6,7 @@ pub mod doctor;
 pub mod margins;
 pub mod model;
 pub mod plot;
+pub mod replay;
 pub mod run;
 pub mod sim;
 pub mod sweep;

@@ -4,10 +4,11 @@
 use crate::args::SimArgs;
 use crate::error::CliError;
 use crate::prepare::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
-use crate::sim::{SimOutcome, simulate_to_csv, simulate_to_csv_and};
+use crate::sim::{SimOutcome, simulate_to_csv_and};
 use crate::sim_feed::SimFeed;
 use crate::summary::{Baseline, Improvement, RunMode, SimSummary};
 use anyhow::Context as _;
+use rundir::controller_log::ControllerLogWriter;
 use scenario::{NnMode, Scenario};
 use std::path::Path;
 use std::process::ExitCode;
@@ -17,11 +18,28 @@ fn run_one(s: &Scenario, dir: &Path, feed: Option<&mut SimFeed>) -> Result<SimOu
     let file = runtime::files::create_replacing(&path)
         .with_context(|| format!("creating {}", path.display()))?;
     let csv = std::io::BufWriter::new(file);
-    let (outcome, _) = match feed {
-        Some(f) => simulate_to_csv_and(s, csv, |r| f.frame(r)),
-        None => simulate_to_csv(s, csv),
-    }
+    let steps_path = dir.join(rundir::controller_log::FILE);
+    let steps_file = runtime::files::create_replacing(&steps_path)
+        .with_context(|| format!("creating {}", steps_path.display()))?;
+    let mut steps =
+        ControllerLogWriter::new(std::io::BufWriter::new(steps_file), s.base_period_s())
+            .with_context(|| format!("writing {}", steps_path.display()))?;
+    let mut feed = feed;
+    let (outcome, _) = simulate_to_csv_and(s, csv, |r| {
+        if r.controller.is_some() {
+            steps
+                .push(r.frame, r.command.as_array())
+                .map_err(|e| std::io::Error::other(format!("{}: {e}", steps_path.display())))?;
+        }
+        match feed.as_mut() {
+            Some(f) => f.frame(r),
+            None => Ok(()),
+        }
+    })
     .map_err(|e| CliError::failed(format!("{}: {e}", path.display())))?;
+    steps
+        .finish()
+        .with_context(|| format!("writing {}", steps_path.display()))?;
     Ok(outcome)
 }
 
