@@ -10,7 +10,8 @@ sim_time, frame and wall_time timelines exist; alpha has one row per frame recor
 blueprint travels with the recording; the surface rates equal those of trajectory.csv's
 positions. The JSON names the surfaces the recording logged a limit cycle for
 (`limit_cycles`). --latency also requires the per-second latency
-entities; --partial (a run that ended early) requires at least one frame and compares the
+entities, in RUN_DIR/run.timing.rrd (the same recording; run.rrd holds no wall-clock data
+but its wall_time timeline); --partial (a run that ended early) requires at least one frame and compares the
 frames both files hold instead of requiring the same count. --streamed FILE checks FILE,
 a stream a viewer received (`rerun --port P --save FILE`, fed by `--connect`), instead of
 RUN_DIR/run.rrd; such a file has no footer when the viewer is stopped by a signal, so
@@ -128,8 +129,24 @@ def main():
     unnamed = [p for p in GROUPS if p in rows and p not in series_named]
     if unnamed:
         fail(f"no series names (SeriesLines) for {unnamed}")
-    if need_latency:
-        missing += [p for p in ["/latency/turnaround/p99_us", "/latency/hop_plant_sensor/p50_us"] if p not in rows]
+    latency_paths = ["/latency/turnaround/p99_us", "/latency/hop_plant_sensor/p50_us"]
+    if need_latency and streamed:
+        # A viewer receives both files' streams as the one recording they are.
+        missing += [p for p in latency_paths if p not in rows]
+    elif need_latency:
+        timing = os.path.join(run_dir, "run.timing.rrd")
+        v = subprocess.run([rerun_cli, "rrd", "verify", timing], capture_output=True, text=True)
+        if v.returncode != 0:
+            fail(f"rerun rrd verify rejected {timing}: {v.stderr.strip()[-500:]}")
+        timing_reader = RrdReader(timing)
+        if [r.recording_id for r in timing_reader.recordings()] != [r.recording_id for r in stores]:
+            fail(f"{timing} is not the same recording as {rrd}")
+        timing_rows = {c.entity_path for c in timing_reader.stream()}
+        missing += [p for p in latency_paths if p not in timing_rows]
+    if not streamed:
+        wall_clock = [p for p in rows if p.startswith("/latency/") or p == "/events/deadline_miss"]
+        if wall_clock:
+            fail(f"wall-clock data in {rrd} (it belongs in run.timing.rrd): {wall_clock[:3]}")
     if missing:
         fail(f"missing entity paths: {missing}")
     for t in ("sim_time", "frame", "wall_time"):

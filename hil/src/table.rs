@@ -271,7 +271,10 @@ pub fn print_run(s: &RunSummary, dir: &Path) {
 /// The recording's line: its file (none when it only streamed), or that it failed.
 fn print_recording(r: &crate::recording::RecordingSummary) {
     let what = match (&r.file, r.status) {
-        (Some(f), _) => f.clone(),
+        (Some(f), _) => match &r.timing_file {
+            Some(t) => format!("{f} + {t}"),
+            None => f.clone(),
+        },
         (None, Some(runtime::ReportStatus::Completed)) => "(live only)".into(),
         (None, _) => format!("FAILED (recorder {})", r.exit),
     };

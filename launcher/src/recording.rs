@@ -56,6 +56,7 @@ pub fn recording_summary(exit: &ChildExit, report: Option<&Report>) -> Recording
     };
     RecordingSummary {
         file: r.file,
+        timing_file: r.timing_file,
         samples_per_topic: r.samples_per_topic,
         dropped: r.dropped,
         rows: r.rows,

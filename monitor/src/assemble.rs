@@ -306,6 +306,14 @@ impl Assembler {
         if missed && late.is_none() && !gave_up {
             return Next::Wait;
         }
+        // The frame's measurement (the controller's input, on record) comes on a topic of
+        // its own and can be drained after the frame's later samples: wait for it unless a
+        // newer one came (it was lost) or the run is over.
+        let measurement_lost = self.measurements.range(k + 1..).next().is_some()
+            || newer_state(self, k + LATE_WAIT_FRAMES);
+        if !self.measurements.contains_key(&k) && !measurement_lost && !self.closed {
+            return Next::Wait;
+        }
         // Between controller frames the command is in force, not fresh.
         let in_force = |c: &Command| c.in_force();
         let c = match received {

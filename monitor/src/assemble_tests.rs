@@ -8,6 +8,15 @@ fn state(k: u64) -> PlantState {
     s
 }
 
+/// A plant state and the sensor's measurement of it, as a run publishes them.
+fn push_state(a: &mut Assembler, s: PlantState) {
+    let mut m = Measurement::default();
+    m.header.frame = s.header.frame;
+    m.measured[1] = 0.01 * s.header.frame as f64;
+    a.push_measurement(m);
+    a.push_state(s);
+}
+
 fn command(k: u64) -> Command {
     let mut c = Command::default();
     c.header.frame = k;
@@ -23,9 +32,9 @@ fn command(k: u64) -> Command {
 fn frames_come_out_in_order_with_the_next_frames_applied_positions() {
     let mut a = Assembler::default();
     a.push_command(command(0));
-    a.push_state(state(0));
+    push_state(&mut a, state(0));
     assert!(a.pop().is_none(), "needs state 1 first");
-    a.push_state(state(1));
+    push_state(&mut a, state(1));
     let (r, miss) = a.pop().unwrap();
     assert!(miss.is_none());
     assert_eq!((r.record.frame, r.record.surfaces.elevator_deg), (0, 1.0));
@@ -39,11 +48,11 @@ fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
     let mut a = Assembler::with(budget, 1);
     let mut late_wake = state(0);
     late_wake.wake_late_ns = 2_000_000;
-    a.push_state(late_wake);
+    push_state(&mut a, late_wake);
     a.push_command(command(0));
     let mut s1 = state(1);
     s1.flags = flags::PREV_MISSED;
-    a.push_state(s1);
+    push_state(&mut a, s1);
     assert!(a.pop().is_none(), "waits for frame 0's late positions");
     let mut p0 = Surfaces::default();
     p0.header.frame = 0;
@@ -64,7 +73,7 @@ fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
     a.push_command(c1);
     let mut s2 = state(2);
     s2.flags = flags::PREV_MISSED;
-    a.push_state(s2);
+    push_state(&mut a, s2);
     let mut p1 = Surfaces::default();
     p1.header.frame = 1;
     p1.header.publish_ns = 1_250_000;
@@ -81,7 +90,7 @@ fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
     a.push_command(command(2));
     let mut s3 = state(3);
     s3.flags = flags::PREV_MISSED;
-    a.push_state(s3);
+    push_state(&mut a, s3);
     let mut p2 = Surfaces::default();
     p2.header.frame = 2;
     p2.header.publish_ns = 200_000;
@@ -95,7 +104,7 @@ fn misses_are_explained_by_wake_up_or_the_slowest_stage() {
 fn with_commands_on_controller_frames_only_the_command_stays_in_force() {
     let mut a = Assembler::with(0, 10);
     for k in 0..=25 {
-        a.push_state(state(k));
+        push_state(&mut a, state(k));
     }
     let mut c0 = command(0);
     c0.command = [0.1, 1.0, 0.0, 0.0];
@@ -131,7 +140,7 @@ fn a_lost_sample_drops_its_frame_and_the_rest_goes_on() {
     let mut a = Assembler::default();
     for k in 0..6 {
         if k != 2 {
-            a.push_state(state(k));
+            push_state(&mut a, state(k));
         }
         a.push_command(command(k));
     }
@@ -149,11 +158,11 @@ fn a_missed_frame_that_cannot_be_rebuilt_is_still_explained() {
     let mut a = Assembler::with(900_000, 1);
     let mut s0 = state(0);
     s0.wake_late_ns = 3_000_000;
-    a.push_state(s0);
+    push_state(&mut a, s0);
     let mut s1 = state(1);
     s1.flags = flags::PREV_MISSED;
-    a.push_state(s1);
-    a.push_state(state(2));
+    push_state(&mut a, s1);
+    push_state(&mut a, state(2));
     // Command 0 never came (the controller skipped the frame); command 1 did.
     a.push_command(command(1));
     assert_eq!(a.pop().map(|(r, _)| r.record.frame), Some(1));
@@ -179,7 +188,7 @@ fn missed_frames_without_a_command_hold_the_last_one() {
         if k >= 3 {
             s.flags = flags::PREV_MISSED;
         }
-        a.push_state(s);
+        push_state(&mut a, s);
     }
     let out: Vec<_> = std::iter::from_fn(|| a.pop()).collect();
     // Frames 0..=1 as sent; 2.. are missed and held once 50 newer frames are here.
@@ -218,7 +227,7 @@ fn a_chain_that_stops_on_a_late_wake_up_misses_for_want_of_positions() {
         if k >= 3 {
             s.flags = flags::PREV_MISSED;
         }
-        a.push_state(s);
+        push_state(&mut a, s);
     }
     let missed: Vec<Miss> = std::iter::from_fn(|| a.pop())
         .filter_map(|(_, m)| m)
@@ -250,7 +259,7 @@ fn across_the_link_a_slow_round_trip_is_the_links_and_the_next_frame_queued_behi
         if k > 10 {
             s.flags = flags::PREV_MISSED;
         }
-        a.push_state(s);
+        push_state(&mut a, s);
     }
     for k in 10..12 {
         let mut p = Surfaces::default();
@@ -273,4 +282,30 @@ fn across_the_link_a_slow_round_trip_is_the_links_and_the_next_frame_queued_behi
         m11.explanation
             .starts_with("its positions queued behind frame 10's")
     );
+}
+
+/// The measurement comes on a topic of its own and can be drained after the frame's other
+/// samples: the frame waits for it and records it, unless a newer one shows it was lost.
+#[test]
+fn a_frame_waits_for_its_measurement_and_records_it() {
+    let mut a = Assembler::default();
+    a.push_command(command(0));
+    a.push_state(state(0));
+    a.push_state(state(1));
+    assert!(a.pop().is_none(), "waits for measurement 0");
+    let mut m0 = Measurement::default();
+    m0.header.frame = 0;
+    m0.measured[1] = 0.25;
+    a.push_measurement(m0);
+    let (r, _) = a.pop().unwrap();
+    assert_eq!(r.record.measured.unwrap()[1], 0.25);
+    // Measurement 1 lost: measurement 2 came.
+    a.push_command(command(1));
+    a.push_state(state(2));
+    let mut m2 = Measurement::default();
+    m2.header.frame = 2;
+    a.push_measurement(m2);
+    let (r, _) = a.pop().unwrap();
+    assert_eq!(r.record.frame, 1);
+    assert!(r.record.measured.is_none());
 }

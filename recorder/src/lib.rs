@@ -1,5 +1,7 @@
 //! The recorder: a process outside the real-time chain that subscribes to every topic and
-//! writes the run through the rerun SDK, to a `.rrd` file and/or a live viewer.
+//! writes the run through the rerun SDK, to a `.rrd` file and/or a live viewer. The flight
+//! and the wall-clock data (latency, misses) are one recording in two files
+//! (`run.rrd`, `run.timing.rrd`), so a lockstep `run.rrd` is the same run after run.
 //!
 //! It watches the run with the same [`monitor::Monitor`] as the launcher (polling, so
 //! nobody in the chain wakes it or waits for it), and sends columns in batches (a chunk
@@ -116,11 +118,11 @@ pub const ENTITIES: &[(&str, &str)] = &[
     ("events/damage", "damage events (text log at their time)"),
     (
         "events/deadline_miss",
-        "every deadline miss, with the frame's timing (text log)",
+        "every deadline miss, with the frame's timing (text log; in the timing file)",
     ),
     (
         "latency/<measurement>/{p50,p99,p999,max}_us",
-        "per-second percentiles from each process's stats",
+        "per-second percentiles from each process's stats (in the timing file)",
     ),
     (
         "nn/hidden_sd_units [nn1, nn2]",
@@ -251,27 +253,42 @@ fn rerr(e: impl std::fmt::Display) -> ProcessError {
     ProcessError::Model(format!("rerun: {e}"))
 }
 
+/// The timing file beside a recording: `run.rrd` -> `run.timing.rrd`.
+pub fn timing_file(record: &std::path::Path) -> PathBuf {
+    record.with_extension("timing.rrd")
+}
+
+/// The recording's two streams and the files they close.
+struct Streams {
+    /// The flight (frames, events, configuration, blueprint).
+    flight: RecordingStream,
+    /// The wall-clock data, the same recording in a file of its own.
+    timing: RecordingStream,
+    closed: Vec<sink::RrdFileClosed>,
+}
+
+/// One stream of the run's recording (its id), to `file` and/or the viewer at `grpc_url`.
 fn open_stream(
-    ctx: &Ctx,
-    sink: &SinkArgs,
+    run_id: &str,
+    file: Option<&std::path::Path>,
+    grpc_url: Option<&str>,
+    compression: sink::Compression,
+    flight: bool,
 ) -> Result<(RecordingStream, Option<sink::RrdFileClosed>), ProcessError> {
-    let run_id = ctx.endpoint.domain().run_id().to_string();
-    let builder = rerun::RecordingStreamBuilder::new("hil")
-        .recording_id(run_id)
-        .with_blueprint(blueprint::layout());
-    let grpc_url = if sink.spawn {
-        let opts = rerun::SpawnOptions {
-            extra_args: vec!["--bind".into(), "127.0.0.1".into()],
-            ..Default::default()
-        };
-        let info = rerun::spawn(&opts).map_err(rerr)?;
-        Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port))
-    } else {
-        sink.connect.clone()
-    };
-    let (file, closed) = match &sink.record {
+    let mut builder = rerun::RecordingStreamBuilder::new("hil").recording_id(run_id);
+    if flight {
+        // Every row logged (the rare events) is a chunk of its own: chunks do not follow
+        // the batcher's clock. The frames are sent as chunks of fixed frame counts.
+        builder = builder.with_blueprint(blueprint::layout()).batcher_config(
+            rerun::log::ChunkBatcherConfig {
+                flush_num_rows: 0,
+                ..rerun::log::ChunkBatcherConfig::DEFAULT
+            },
+        );
+    }
+    let (file, closed) = match file {
         Some(p) => {
-            let (f, closed) = sink::RrdFile::create(p, sink.compression).map_err(rerr)?;
+            let (f, closed) = sink::RrdFile::create(p, compression).map_err(rerr)?;
             (Some(f), Some(closed))
         }
         None => (None, None),
@@ -305,6 +322,40 @@ fn open_stream(
     Ok((stream, closed))
 }
 
+fn open_streams(ctx: &Ctx, sink: &SinkArgs) -> Result<Streams, ProcessError> {
+    let run_id = ctx.endpoint.domain().run_id().to_string();
+    let grpc_url = if sink.spawn {
+        let opts = rerun::SpawnOptions {
+            extra_args: vec!["--bind".into(), "127.0.0.1".into()],
+            ..Default::default()
+        };
+        let info = rerun::spawn(&opts).map_err(rerr)?;
+        Some(format!("rerun+http://127.0.0.1:{}/proxy", info.port))
+    } else {
+        sink.connect.clone()
+    };
+    let timing_path = sink.record.as_deref().map(timing_file);
+    let (flight, c1) = open_stream(
+        &run_id,
+        sink.record.as_deref(),
+        grpc_url.as_deref(),
+        sink.compression,
+        true,
+    )?;
+    let (timing, c2) = open_stream(
+        &run_id,
+        timing_path.as_deref(),
+        grpc_url.as_deref(),
+        sink.compression,
+        false,
+    )?;
+    Ok(Streams {
+        flight,
+        timing,
+        closed: c1.into_iter().chain(c2).collect(),
+    })
+}
+
 /// Record the run until every topic has delivered its FINAL marker and the launcher says
 /// STOP (or a signal arrives: what was received so far is flushed and the file closed).
 pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
@@ -312,14 +363,23 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     // rerun's start-up (threads, file) is over before frame 0.
     stay_off_the_chain(ctx);
     keep_freed_memory();
-    let (rec, closed) = open_stream(ctx, sink)?;
+    let Streams {
+        flight: rec,
+        timing,
+        closed,
+    } = open_streams(ctx, sink)?;
     let s = ctx.scenario.clone();
     let schedule = Schedule::of(&s);
     let mut monitor = Monitor::open(&ctx.endpoint, &schedule)?;
     // `hil sim` sends its frames in batches; a run never does, and the port costs nothing.
     monitor.accept_sim_frames(&ctx.endpoint)?;
-    let mut w = FrameWriter::new(rec, &s)?;
+    let mut w = FrameWriter::new(rec, &s)?.with_timing(timing);
     let mut last_flush = Instant::now();
+    // A viewer watching live, or a real-time run, also gets what arrived every 250 ms;
+    // a lockstep recording to a file only by frame count, so its chunks do not follow the
+    // wall clock.
+    let flush_by_clock =
+        ctx.mode() == scenario::Mode::Realtime || sink.spawn || sink.connect.is_some();
     ctx.wait_start()?;
     let mut stop_seen = false;
     loop {
@@ -333,7 +393,7 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
         if let Some(e) = w.error.take() {
             return Err(e);
         }
-        if last_flush.elapsed() > Duration::from_millis(250) || w.flush_due() {
+        if flush_by_clock && last_flush.elapsed() > Duration::from_millis(250) {
             w.flush()?;
             last_flush = Instant::now();
         }
@@ -357,12 +417,15 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
     let complete = monitor.all_final();
     drop(monitor);
     w.rec.flush_blocking().map_err(rerr)?;
+    if let Some(t) = &w.timing {
+        t.flush_blocking().map_err(rerr)?;
+    }
     let rows = w.rows;
     let stats_samples = w.stats_samples;
     let misses_logged = w.misses_logged;
     // Dropping the stream closes the file (its footer); a write that failed fails the run.
     drop(w);
-    if let Some(c) = closed {
+    for c in closed {
         c.wait(Duration::from_secs(30)).map_err(rerr)?;
     }
     let interrupted = runtime::signals::stop_requested();
@@ -384,6 +447,10 @@ pub fn run(ctx: &mut Ctx, sink: &SinkArgs) -> Result<Outcome, ProcessError> {
             deadline_misses_logged: misses_logged,
             complete,
             file: sink.record.as_ref().map(|p| p.display().to_string()),
+            timing_file: sink
+                .record
+                .as_deref()
+                .map(|p| timing_file(p).display().to_string()),
         }),
     })
 }
@@ -451,6 +518,9 @@ fn limit_line(rec: &RecordingStream, path: String, v: f64, end_t: f64) -> Result
 /// write path can be measured without a run (`cargo bench -p recorder`).
 pub struct FrameWriter {
     rec: RecordingStream,
+    /// Where the wall-clock data goes (latency per second, deadline misses): the timing
+    /// file's stream, or `rec` when there is none.
+    timing: Option<RecordingStream>,
     /// Base-frame series.
     frames: Columns<BaseFrame>,
     /// Controller-frame series.
@@ -506,6 +576,7 @@ impl FrameWriter {
             .map_or(0.0, |d| d.as_secs_f64());
         Ok(Self {
             rec,
+            timing: None,
             frames: Columns::new(&layout::FRAME_GROUPS),
             ctrl: Columns::new(&layout::CTRL_GROUPS),
             windows: Columns::new(&layout::WINDOW_GROUPS),
@@ -532,6 +603,18 @@ impl FrameWriter {
             misses_logged: 0,
             error: None,
         })
+    }
+
+    /// Send the wall-clock data (latency per second, deadline misses) to `timing`
+    /// instead: the run's flight then stays in a recording of its own that is the same
+    /// from run to run in lockstep.
+    pub fn with_timing(mut self, timing: RecordingStream) -> Self {
+        self.timing = Some(timing);
+        self
+    }
+
+    fn timing_stream(&self) -> &RecordingStream {
+        self.timing.as_ref().unwrap_or(&self.rec)
     }
 
     /// Base frames buffered and not yet sent.
@@ -605,17 +688,16 @@ impl FrameWriter {
 impl Observer for FrameWriter {
     fn stats(&mut self, st: &ProcessStats) {
         self.stats_samples += 1;
-        let r = log_stats(&self.rec, st);
+        let r = log_stats(self.timing_stream(), st);
         self.keep(r);
     }
 
     fn miss(&mut self, m: &Miss) {
         self.misses_logged += 1;
-        self.rec
-            .set_duration_secs("sim_time", m.frame as f64 * self.dt_s);
-        self.rec.set_time_sequence("frame", m.frame as i64);
-        let r = self
-            .rec
+        let timing = self.timing_stream();
+        timing.set_duration_secs("sim_time", m.frame as f64 * self.dt_s);
+        timing.set_time_sequence("frame", m.frame as i64);
+        let r = timing
             .log(
                 "events/deadline_miss",
                 &TextLog::new(format!(
@@ -676,6 +758,12 @@ impl Observer for FrameWriter {
         };
         self.frames.push(t, k, wall, &input);
         self.oscillation(t, k, wall, pos);
+        // Chunks end at fixed frames, however the frames arrived: a lockstep recording's
+        // chunks are the same run after run (`rerun rrd compare`).
+        if self.flush_due() {
+            let r = self.flush();
+            self.keep(r);
+        }
     }
 }
 

@@ -180,4 +180,8 @@ pub struct RecorderReport {
     pub complete: bool,
     /// The `.rrd` file, when writing one.
     pub file: Option<String>,
+    /// Its timing file (latency per second, deadline misses: the wall-clock data), the
+    /// same recording in a file of its own (absent in older reports).
+    #[serde(default)]
+    pub timing_file: Option<String>,
 }

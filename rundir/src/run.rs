@@ -56,8 +56,14 @@ impl ChildExit {
 /// The `recording` object of a summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RecordingSummary {
-    /// The `.rrd` file (none when only streaming).
+    /// The `.rrd` file (none when only streaming): the flight, the same from run to run in
+    /// lockstep.
     pub file: Option<String>,
+    /// The timing file beside it (`run.timing.rrd`: latency per second, deadline misses),
+    /// the same recording: open both (`rerun run.rrd run.timing.rrd`). Absent in older
+    /// summaries.
+    #[serde(default)]
+    pub timing_file: Option<String>,
     /// Samples the recorder received per topic.
     pub samples_per_topic: BTreeMap<String, u64>,
     /// Samples lost on the way to it plus frames it could not rebuild.

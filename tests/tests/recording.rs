@@ -381,3 +381,52 @@ fn limit_cycles_are_in_the_recording_as_in_the_summary() {
         assert_eq!(logged, flagged, "{scenario}: {c}");
     }
 }
+
+/// Two lockstep recordings of the same scenario, seed and build compare equal with rerun's
+/// own `rerun rrd compare` (ordered: chunks end at fixed frames, not on the wall clock; the
+/// `wall_time` timeline is the one wall-clock column left in `run.rrd`, ignored by name;
+/// latency and misses are in `run.timing.rrd`). A changed gain does not.
+#[test]
+fn two_lockstep_recordings_of_one_scenario_compare_equal_with_rerun() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rec-compare");
+    let run = |tag: &str, extra: &[&str]| {
+        let out = s.join(tag);
+        let mut args = vec![
+            "run",
+            "--scenario",
+            "case1",
+            "--duration",
+            "6",
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        let base = s.ipc_base();
+        args.extend(["--ipc-base", &base]);
+        let o = run_hil(&args);
+        assert!(o.status.success(), "{}", why_failed(&out));
+        format!("{out}/run.rrd")
+    };
+    let (a, b) = (run("a", &[]), run("b", &[]));
+    let c = run("c", &["--set", "controller.k1=[0.91,0.9,0.9]"]);
+    let rerun = std::path::Path::new(&python()).with_file_name("rerun");
+    let compare = |x: &str, y: &str| {
+        std::process::Command::new(&rerun)
+            .args(["rrd", "compare", "--ignore-timeline", "wall_time", x, y])
+            .output()
+            .unwrap()
+    };
+    let o = compare(&a, &b);
+    assert!(
+        o.status.success(),
+        "{}",
+        &String::from_utf8_lossy(&o.stderr)[..4000.min(o.stderr.len())]
+    );
+    assert!(
+        !compare(&a, &c).status.success(),
+        "a changed gain compares equal"
+    );
+    // The timing files are the same recording as their flights', with the latency.
+    check_recording(&s.join("a"), &["--latency"]);
+}

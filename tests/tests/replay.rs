@@ -39,11 +39,14 @@ fn a_lockstep_run_with_sensor_noise_replays_bit_for_bit() {
     let csv = std::fs::read_to_string(std::path::Path::new(&out).join("trajectory.csv")).unwrap();
     let (alpha, measured) = (rundir::Column::State(1), rundir::Column::Measured(1));
     let t = rundir::Trajectory::parse(&csv, &[alpha, measured]).unwrap();
+    let y = t.get(measured).unwrap();
+    // Every frame's measurement is on record (the monitor waits for it).
+    assert!(y.iter().all(|v| v.is_finite()), "a measurement missing");
     let noisy = t
         .get(alpha)
         .unwrap()
         .iter()
-        .zip(t.get(measured).unwrap())
+        .zip(y)
         .filter(|(x, y)| x != y)
         .count();
     assert!(
