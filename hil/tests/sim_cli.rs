@@ -102,9 +102,14 @@ fn sim_writes_summary_and_trajectory_with_the_documented_names() {
         header.contains("alpha_ref_rad")
             && header.contains("elevator_cmd_deg")
             && header.contains(",rudder_deg,")
-            && header.ends_with("eps2_r_rad_s")
+            && header.contains(",eps2_r_rad_s,controller_step,measured_vt_ft_s,")
+            && header.ends_with(",measured_power_pct")
     );
     assert_eq!(lines.count(), 15000);
+    // Every controller step, with its command.
+    let steps = std::fs::read_to_string(out.join("controller.csv")).unwrap();
+    assert!(steps.starts_with("t_s,frame,throttle_cmd,elevator_cmd_deg,"));
+    assert_eq!(steps.lines().count(), 1 + 1500);
     // The resolved config is a valid scenario that reproduces the run.
     let cfg = out.join("config.toml");
     let again = t.0.join("again");

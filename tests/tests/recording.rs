@@ -383,9 +383,10 @@ fn limit_cycles_are_in_the_recording_as_in_the_summary() {
 }
 
 /// Two lockstep recordings of the same scenario, seed and build compare equal with rerun's
-/// own `rerun rrd compare` (ordered: chunks end at fixed frames, not on the wall clock; the
-/// `wall_time` timeline is the one wall-clock column left in `run.rrd`, ignored by name;
-/// latency and misses are in `run.timing.rrd`). A changed gain does not.
+/// own `rerun rrd compare` (chunks end at fixed frames, not on the wall clock; `--unordered`,
+/// as rerun advises: the order of chunks from rerun's batcher and from the frames differs
+/// run to run; the `wall_time` timeline is the one wall-clock column left in `run.rrd`,
+/// ignored by name; latency and misses are in `run.timing.rrd`). A changed gain does not.
 #[test]
 fn two_lockstep_recordings_of_one_scenario_compare_equal_with_rerun() {
     let _g = pipeline_lock();
@@ -413,7 +414,15 @@ fn two_lockstep_recordings_of_one_scenario_compare_equal_with_rerun() {
     let rerun = std::path::Path::new(&python()).with_file_name("rerun");
     let compare = |x: &str, y: &str| {
         std::process::Command::new(&rerun)
-            .args(["rrd", "compare", "--ignore-timeline", "wall_time", x, y])
+            .args([
+                "rrd",
+                "compare",
+                "--unordered",
+                "--ignore-timeline",
+                "wall_time",
+                x,
+                y,
+            ])
             .output()
             .unwrap()
     };
