@@ -2,32 +2,11 @@
 //! replays to the same commands bit for bit, a changed controller is caught at its first
 //! frame, and bad input is refused with exit code 2.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("hil-replay-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Self(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn hil(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hil"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+mod common;
+use common::{TempDir, hil};
 
 fn text(o: &Output) -> String {
     format!(
@@ -63,7 +42,7 @@ fn json(o: &Output) -> serde_json::Value {
 
 #[test]
 fn a_run_replays_to_its_own_commands_and_a_changed_gain_is_caught_at_its_first_frame() {
-    let t = TempDir::new("open");
+    let t = TempDir::new("replay-open");
     let run = t.0.join("run");
     // Damage at 5 s, the aware law's delay line: the networks and every filter in play.
     sim(&run, "delay_50ms_f16_act_comp", "6", &[]);
@@ -128,7 +107,7 @@ fn a_run_replays_to_its_own_commands_and_a_changed_gain_is_caught_at_its_first_f
 
 #[test]
 fn two_runs_are_compared_signal_by_signal_with_their_first_divergence() {
-    let t = TempDir::new("closed");
+    let t = TempDir::new("replay-closed");
     let (a, b, c) = (t.0.join("a"), t.0.join("b"), t.0.join("c"));
     sim(&a, "case1", "3", &[]);
     sim(&b, "case1", "3", &[]);
@@ -179,7 +158,7 @@ fn two_runs_are_compared_signal_by_signal_with_their_first_divergence() {
 
 #[test]
 fn bad_input_is_refused_naming_the_file_or_argument() {
-    let t = TempDir::new("bad");
+    let t = TempDir::new("replay-bad");
     let run = t.0.join("run");
     sim(&run, "case1", "1", &[]);
     let r = run.to_str().unwrap();

@@ -1,32 +1,9 @@
 //! `hil sim` as a user runs it: files written, schema names kept, errors on bad input.
 
 use hil::summary::{RunMode, SimSummary};
-use std::path::PathBuf;
-use std::process::Command;
 
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("hil-test-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        Self(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn hil(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hil"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+mod common;
+use common::{TempDir, hil};
 
 #[test]
 fn sim_writes_summary_and_trajectory_with_the_documented_names() {
