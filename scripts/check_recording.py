@@ -42,6 +42,7 @@ GROUPS = {
     "/surfaces/rudder_deg": ["commanded", "actual"],
     "/rates/state_deg_s": ["p", "q", "r"],
     "/rates/virtual_deg_s": ["p virtual", "q virtual", "r virtual"],
+    "/controller/reference_deg": ["alpha", "beta", "phi"],
     "/nn/norm": ["w1", "v1", "w2", "v2"],
     "/nn/eps1": ["alpha_rad", "beta_rad", "phi_rad"],
     "/nn/eps2": ["p_rad_s", "q_rad_s", "r_rad_s"],

@@ -16,7 +16,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${HIL_VENV:-$HOME/.cache/hil-venv}"
-if ! "$VENV/bin/python" -c 'import sys, rerun, hdrh, iceoryx2, PIL; sys.exit(rerun.__version__ != "0.36.3")' 2>/dev/null; then
+if ! "$VENV/bin/python" -c 'import sys, rerun, hdrh, iceoryx2, PIL, flit_core; sys.exit(rerun.__version__ != "0.36.3")' 2>/dev/null; then
   echo "setting up $VENV (rerun-sdk 0.36.3, hdrhistogram, iceoryx2 0.10.0) ..." >&2
   python3 -m venv "$VENV"
   "$VENV/bin/pip" install --quiet --disable-pip-version-check -r scripts/requirements.txt
@@ -43,6 +43,8 @@ fi
 export HIL_PYTHON="$VENV/bin/python"
 cargo build --release
 cargo build --release -p link-proc --bins
+# The Rust client's examples are flown by the tests (tests/tests/external.rs).
+cargo build --release -p hil-client --examples
 cargo test --release "$@"
 case " $* " in
   *" --test "* | *" --lib "* | *" --no-run "*) ;;

@@ -94,7 +94,7 @@ pub fn metric(o: &SimOutcome, name: &str) -> Option<f64> {
     match name {
         "diverged" => Some(if o.diverged.is_some() { 1.0 } else { 0.0 }),
         "diverged_at_s" => o.diverged.as_ref().map(|d| d.0),
-        "controller.held_steps" => Some(f.controller.held_steps as f64),
+        "controller.held_steps" => f.controller.held_steps.map(|n| n as f64),
         _ => None,
     }
 }

@@ -14,7 +14,8 @@ pub mod process;
 
 mod aware;
 pub mod estimator;
-pub mod filter;
+/// The command filter lives in the `reference` crate (shared with the flight metrics).
+pub use reference::filter;
 pub mod law;
 pub mod network;
 /// The nominal model (its own crate, shared with the flight metrics).

@@ -21,8 +21,9 @@ pub mod tables;
 pub mod trim;
 
 pub use model::{
-    AeroAdjust, AeroCoefficients, CONTROL_LIMITS, CONTROL_NAMES, Control, ControlLimits, F16,
-    InertiaForm, ModelOptions, N_STATES, Outputs, STATE_NAMES, StateVector, idx,
+    AeroAdjust, AeroCoefficients, CONTROL_LIMITS, CONTROL_NAMES, CONTROL_SIGNS, Control,
+    ControlLimits, F16, InertiaForm, ModelOptions, N_STATES, Outputs, STATE_NAMES, StateVector,
+    idx,
 };
 pub use trim::{LimitHit, RESIDUAL_NAMES, TRIM_TOLERANCE, Trim, TrimError, TrimSpec, trim};
 

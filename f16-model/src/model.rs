@@ -111,6 +111,17 @@ pub const CONTROL_LIMITS: ControlLimits = ControlLimits {
     ],
 };
 
+/// What a positive value of each control does, in [`Control::as_array`] order: the sign
+/// conventions of Stevens & Lewis, which the model's tables use (checked against the
+/// model's derivatives at a trim by a test). A controller written for the other
+/// convention flies the wrong way; this is the text `attach.json` carries.
+pub const CONTROL_SIGNS: [&str; 4] = [
+    "more thrust (0 idle .. 1 full; above 0.77 the afterburner lights)",
+    "trailing edge down: nose-down pitching moment (dq/dt < 0)",
+    "right aileron trailing edge down (left up): rolls left (dp/dt < 0)",
+    "trailing edge left: nose-left yawing moment (dr/dt < 0)",
+];
+
 /// Which inertia constants the rotational equations use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum InertiaForm {
@@ -526,6 +537,33 @@ pub fn exact_inertia_constants() -> [f64; 9] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The signs [`CONTROL_SIGNS`] states, at a trimmed 500 ft/s: +1 deg of elevator,
+    /// aileron, rudder give dq/dt, dp/dt, dr/dt < 0, and more throttle more power.
+    #[test]
+    fn the_documented_control_signs_are_the_models() {
+        let m = F16::new(ModelOptions::default());
+        let spec = crate::TrimSpec {
+            vt_ft_s: 500.0,
+            altitude_ft: 15_000.0,
+            turn_rate_rad_s: 0.0,
+        };
+        let t = crate::trim(&m, &spec).expect("trim");
+        let adj = AeroAdjust::default();
+        let base = m.derivatives(&t.state, &t.control, &adj);
+        let nudged = |i: usize, by: f64| {
+            let mut u = t.control.as_array();
+            u[i] += by;
+            m.derivatives(&t.state, &Control::from_array(u), &adj)
+        };
+        assert!(nudged(1, 1.0)[idx::Q_RAD_S] < base[idx::Q_RAD_S]);
+        assert!(nudged(2, 1.0)[idx::P_RAD_S] < base[idx::P_RAD_S]);
+        assert!(nudged(3, 1.0)[idx::R_RAD_S] < base[idx::R_RAD_S]);
+        assert!(nudged(0, 0.1)[idx::POWER_PCT] > base[idx::POWER_PCT]);
+        assert!(CONTROL_SIGNS[1].contains("dq/dt < 0"));
+        assert!(CONTROL_SIGNS[2].contains("dp/dt < 0"));
+        assert!(CONTROL_SIGNS[3].contains("dr/dt < 0"));
+    }
 
     /// Stevens & Lewis Table 3.5-2: the published state-derivative check case.
     const CHECK_X: StateVector = [

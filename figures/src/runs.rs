@@ -222,7 +222,7 @@ pub fn nn(runs: &[RunData]) -> Option<Figure> {
     let main = &runs[0];
     let flight = main.summary.flight();
     let norms = col(main, Column::Norm(Weights::V1));
-    if !flight.nn.enabled || norms.iter().all(|v| *v == 0.0) {
+    if !flight.nn.is_some_and(|n| n.enabled) || norms.iter().all(|v| *v == 0.0) {
         return None;
     }
     let mut f = Figure::new(format!("Networks: {}", what(main)), time("time [s]"));

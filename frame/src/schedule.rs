@@ -29,7 +29,8 @@ pub struct Schedule {
     pub frames: u64,
     /// Lockstep or real time.
     pub mode: Mode,
-    /// Base period [ns].
+    /// Base period on the wall clock [ns]: the simulated period over `pipeline.speed`
+    /// (the same in lockstep, where nobody waits for the clock).
     pub period_ns: u64,
     /// Time from the plant's publish of x(t_k) to the deadline of frame k's positions [ns]:
     /// the period minus the plant's own integration budget.
@@ -43,7 +44,8 @@ pub struct Schedule {
 impl Schedule {
     /// The schedule of `scenario` in its `pipeline.mode`.
     pub fn of(scenario: &Scenario) -> Self {
-        let period_s = scenario.base_period_s();
+        // Paced real time: the wall-clock frame is the simulated one over the speed.
+        let period_s = scenario.base_period_s() / scenario.pipeline.speed;
         Self {
             decimation: scenario.decimation().max(1),
             frames: scenario.frames(),
@@ -128,6 +130,19 @@ mod tests {
         let mut s = scenario::builtin("case1").unwrap();
         s.pipeline.mode = mode;
         Schedule::of(&s)
+    }
+
+    /// `pipeline.speed`: the wall-clock frame and its deadline scale, the plant's budget
+    /// does not.
+    #[test]
+    fn a_paced_run_stretches_the_wall_clock_frame_and_its_deadline() {
+        let mut s = scenario::builtin("case1").unwrap();
+        s.pipeline.mode = Mode::Realtime;
+        s.pipeline.speed = 0.2;
+        let paced = Schedule::of(&s);
+        assert_eq!(paced.period_ns, 5_000_000);
+        assert_eq!(paced.deadline_budget_ns, 4_900_000);
+        assert_eq!(paced.frames, 15_000);
     }
 
     #[test]

@@ -81,6 +81,26 @@ pub struct ReplayArgs {
     /// Print replay.json instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// The controller under test: the built-in law of the (changed) scenario, or a client
+    /// of yours (`external`: it attaches to OUT/attach.json as to a lockstep `hil run`).
+    #[arg(long, value_enum, default_value = "builtin")]
+    pub controller: ReplayController,
+    /// With `--controller external`: how long to wait for it to attach [s] (default: the
+    /// scenario's `pipeline.attach_timeout_s`).
+    #[arg(long, value_name = "S")]
+    pub attach_timeout: Option<f64>,
+    /// Base directory of iceoryx2's per-run files (`--controller external`).
+    #[arg(long, value_name = "DIR", default_value = ipc::run::DEFAULT_BASE, hide = true)]
+    pub ipc_base: std::path::PathBuf,
+}
+
+/// Who `hil replay` replays through.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReplayController {
+    /// The built-in law of the run's scenario.
+    Builtin,
+    /// An external controller that attaches over iceoryx2 (Rust, C, Python clients).
+    External,
 }
 
 /// `hil diff`
@@ -443,6 +463,10 @@ pub struct RunArgs {
     /// Deadline misses allowed for a passing verdict (default: the scenario's).
     #[arg(long, value_name = "N")]
     pub max_misses: Option<u64>,
+    /// Real time paced at F x the wall clock (0.2: five times slower, deadlines scaled
+    /// alike; 2: twice as fast); `pipeline.speed`.
+    #[arg(long, value_name = "F")]
+    pub speed: Option<f64>,
     /// Draw the figures into DIR/figures at the end (as `hil plot DIR`).
     #[arg(long)]
     pub plot: bool,
@@ -537,9 +561,13 @@ pub struct ControllerHostArgs {
 /// Which scenario to run.
 #[derive(Debug, Clone, Args)]
 pub struct ScenarioArgs {
-    /// A built-in scenario (scenarios/*.toml: case1, case1_act40, case1_f16_act,
-    /// sensor_noise, delay_50ms, ...; an unknown name lists them all). Default: case1.
-    #[arg(long, value_name = "NAME", conflicts_with = "config")]
+    /// A built-in scenario (scenarios/*.toml). Default: case1.
+    #[arg(
+        long,
+        value_name = "NAME",
+        conflicts_with = "config",
+        value_parser = clap::builder::PossibleValuesParser::new(scenario::BUILTIN.iter().map(|(n, _)| *n))
+    )]
     pub scenario: Option<String>,
     /// A scenario file (see scenarios/reference.toml).
     #[arg(long, value_name = "FILE")]

@@ -4,6 +4,17 @@ use crate::summary::{Baseline, FlightFields, RunSummary, SimSummary};
 use report::metrics::{SurfaceSet, TrackingSet};
 use std::path::Path;
 
+/// Who flew: `nn on` (the built-in law's network mode) or `external NAME`.
+pub fn controller_label(f: &FlightFields) -> String {
+    match &f.nn {
+        Some(n) => format!("nn {}", n.mode.name()),
+        None => match &f.controller.name {
+            Some(name) => format!("external {name}"),
+            None => "external".into(),
+        },
+    }
+}
+
 fn opt(v: Option<f64>, prec: usize) -> String {
     v.map_or_else(|| "-".into(), |x| format!("{x:.prec$}"))
 }
@@ -15,7 +26,7 @@ pub fn flight_table(f: &FlightFields, baselines: &[(&str, &Baseline)]) -> String
     // Wide enough for the longest label ("elevator rms command rate [deg/s]").
     const W: usize = 34;
     let mut o = String::new();
-    let own = format!("nn {}", f.nn.mode.name());
+    let own = controller_label(f);
     let mut hdr = format!("{:<W$} {own:>12}", "");
     for (name, _) in baselines {
         let _ = write!(hdr, " {name:>12}");
@@ -106,26 +117,38 @@ pub fn flight_table(f: &FlightFields, baselines: &[(&str, &Baseline)]) -> String
             each(&|b| osc(b)),
         );
     }
-    let a = &f.ame;
-    let _ = writeln!(
-        o,
-        "AME [%]: slow CX {:.1} CY {:.1} CZ {:.1}; fast Cl {:.1} Cm {:.1} Cn {:.1}",
-        a.slow.CX, a.slow.CY, a.slow.CZ, a.fast.Cl, a.fast.Cm, a.fast.Cn
-    );
-    let n = &f.nn;
-    let _ = writeln!(
-        o,
-        "NN norms max: W1 {:.4} V1 {:.4} W2 {:.4} V2 {:.4}; held steps {}",
-        n.w1_norm_max, n.v1_norm_max, n.w2_norm_max, n.v2_norm_max, n.held_steps
-    );
+    if let Some(a) = &f.ame {
+        let _ = writeln!(
+            o,
+            "AME [%]: slow CX {:.1} CY {:.1} CZ {:.1}; fast Cl {:.1} Cm {:.1} Cn {:.1}",
+            a.slow.CX, a.slow.CY, a.slow.CZ, a.fast.Cl, a.fast.Cm, a.fast.Cn
+        );
+    }
+    if let Some(n) = &f.nn {
+        let _ = writeln!(
+            o,
+            "NN norms max: W1 {:.4} V1 {:.4} W2 {:.4} V2 {:.4}; held steps {}",
+            n.w1_norm_max, n.v1_norm_max, n.w2_norm_max, n.v2_norm_max, n.held_steps
+        );
+    }
     let l = &f.controller;
-    let _ = writeln!(
-        o,
-        "law: cond(G1) max {:.1}, cond(G2) max {:.1}, theta max {} deg",
-        l.condition_max_g1,
-        l.condition_max_g2,
-        opt(l.theta_max_deg, 1)
-    );
+    match (l.condition_max_g1, l.condition_max_g2) {
+        (Some(g1), Some(g2)) => {
+            let _ = writeln!(
+                o,
+                "law: cond(G1) max {g1:.1}, cond(G2) max {g2:.1}, theta max {} deg",
+                opt(l.theta_max_deg, 1)
+            );
+        }
+        _ => {
+            let _ = writeln!(
+                o,
+                "{}: theta max {} deg (tracking against the scenario's reference)",
+                controller_label(f),
+                opt(l.theta_max_deg, 1)
+            );
+        }
+    }
     if let Some(e) = &l.fast_estimator {
         let _ = writeln!(
             o,
@@ -135,7 +158,7 @@ pub fn flight_table(f: &FlightFields, baselines: &[(&str, &Baseline)]) -> String
             e.rudder_effectiveness_final
         );
     }
-    if n.enabled {
+    if let Some(n) = f.nn.as_ref().filter(|n| n.enabled) {
         for (name, f) in [("nn1", &n.nn1), ("nn2", &n.nn2)] {
             let _ = writeln!(
                 o,
@@ -155,9 +178,9 @@ pub fn flight_table(f: &FlightFields, baselines: &[(&str, &Baseline)]) -> String
 /// The report `hil sim` prints.
 pub fn print_sim(sum: &SimSummary, dir: &Path) {
     runtime::say!(
-        "hil sim {} (nn {}): {} frames, {:.3} s simulated in {:.3} s ({:.0}x real time)",
+        "hil sim {} ({}): {} frames, {:.3} s simulated in {:.3} s ({:.0}x real time)",
         sum.scenario,
-        sum.flight.nn.mode.name(),
+        controller_label(&sum.flight),
         sum.frames,
         sum.sim_time_s,
         sum.wall_time_s,
@@ -192,10 +215,10 @@ pub fn print_sim(sum: &SimSummary, dir: &Path) {
 /// The report `hil run` prints; its last line is the verdict.
 pub fn print_run(s: &RunSummary, dir: &Path) {
     runtime::say!(
-        "hil run {} ({}, nn {}): {} frames, {:.3} s simulated in {:.3} s ({:.1}x real time)",
+        "hil run {} ({}, {}): {} frames, {:.3} s simulated in {:.3} s ({:.1}x real time)",
         s.scenario,
         s.mode.name(),
-        s.flight.nn.mode.name(),
+        controller_label(&s.flight),
         s.frames,
         s.sim_time_s,
         s.wall_time_s,

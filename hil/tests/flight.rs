@@ -46,7 +46,7 @@ fn case1_networks_beat_the_baseline_and_meet_the_targets() {
         assert!(n < &b, "channel {i}: nn {n} not better than baseline {b}");
     }
     // The hidden layers do vary: the networks are functions of the state, not biases.
-    let f = &nn.flight.nn;
+    let f = nn.flight.nn.expect("networks");
     for (name, n) in [("nn1", f.nn1), ("nn2", f.nn2)] {
         assert!(n.hidden_sd_steps >= 0.10, "{name}: {n:?}");
         assert!(n.residual_r2.is_some_and(|r| r > 0.9), "{name}: {n:?}");
@@ -59,7 +59,7 @@ fn with_the_specs_defaults_every_hidden_unit_sits_at_one_half() {
     // within +-2e-4, so each network is a one-step adaptive bias. It still tracks.
     let s = scenario::builtin("case1_spec_defaults").unwrap();
     let (out, _) = run(&s);
-    let f = &out.flight.nn;
+    let f = out.flight.nn.expect("networks");
     for n in [f.nn1, f.nn2] {
         assert!(
             n.hidden_sd_steps < 1e-3 && n.hidden_sd_units < 1e-3,
@@ -119,8 +119,9 @@ fn frozen_weights_learned_on_case1_help_on_a_new_manoeuvre() {
     assert!(fa / oa <= 0.95, "alpha: frozen {fa} vs off {oa}");
     assert!(fp / op <= 1.15, "phi: frozen {fp} vs off {op}");
     // Frozen means frozen.
-    assert_eq!(f.flight.nn.nn1.w_change_rel, 0.0);
-    assert_eq!(f.flight.nn.nn2.v_change_rel, 0.0);
+    let nn = f.flight.nn.expect("networks");
+    assert_eq!(nn.nn1.w_change_rel, 0.0);
+    assert_eq!(nn.nn2.v_change_rel, 0.0);
 }
 
 fn within_limits(c: &Control) -> bool {

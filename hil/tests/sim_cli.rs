@@ -51,7 +51,7 @@ fn sim_writes_summary_and_trajectory_with_the_documented_names() {
         assert!(s.max_abs_deg.is_finite() && s.rms_deg.is_finite());
         assert!((0.0..=1.0).contains(&s.saturated_fraction));
     }
-    let a = f.ame;
+    let a = f.ame.expect("the built-in law's AME");
     assert!(
         [
             a.slow.CX, a.slow.CY, a.slow.CZ, a.fast.Cl, a.fast.Cm, a.fast.Cn
@@ -59,7 +59,7 @@ fn sim_writes_summary_and_trajectory_with_the_documented_names() {
         .iter()
         .all(|v| v.is_finite())
     );
-    let n = f.nn;
+    let n = f.nn.expect("the built-in law's networks");
     assert!(
         [n.w1_norm_max, n.v1_norm_max, n.w2_norm_max, n.v2_norm_max]
             .iter()
@@ -154,8 +154,9 @@ fn weights_saved_by_one_run_load_into_another_and_wrong_ones_are_refused() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: SimSummary = hil::summary::read(&t.0.join("frozen/summary.json")).unwrap();
-    assert_eq!(v.flight.nn.nn1.w_change_rel, 0.0);
-    assert!(v.flight.nn.enabled);
+    let nn = v.flight.nn.expect("networks");
+    assert_eq!(nn.nn1.w_change_rel, 0.0);
+    assert!(nn.enabled);
     // A network of another shape (or scaling) refuses them: bad input, one line.
     let cfg = t.0.join("other.toml");
     let case1 = std::fs::read_to_string(
@@ -196,7 +197,10 @@ fn sim_rejects_bad_input_with_exit_code_2() {
     let bad = t.0.join("bad.toml");
     std::fs::write(&bad, "name = \"x\"\nduration_s = 1.0\n[flight]\nvt_ft_s = 600.0\naltitude_ft = 0.0\n[manoeuvre]\n[controller]\nk2 = [0.8, 1.5, 0.8]\n").unwrap();
     let cases: Vec<(Vec<String>, &str)> = vec![
-        (vec!["--scenario".into(), "nope".into()], "known: case1"),
+        (
+            vec!["--scenario".into(), "nope".into()],
+            "[possible values: case1, case2",
+        ),
         (
             vec!["--config".into(), bad.display().to_string()],
             "controller.k2[1]",
@@ -265,4 +269,21 @@ fn margins_name_every_loop_and_refuse_a_departing_run() {
     );
     let o = hil(&["margins", "--scenario", "nope"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// `hil run --help` and `hil sim --help` name every built-in scenario, from the scenario
+/// crate's own list (a hand-kept list in the help named 10 of 14 once).
+#[test]
+fn the_help_lists_every_built_in_scenario() {
+    for cmd in ["run", "sim"] {
+        let o = hil(&[cmd, "--help"]);
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success());
+        for (name, _) in scenario::BUILTIN {
+            assert!(
+                text.contains(&format!(" {name},")) || text.contains(&format!(" {name}]")),
+                "{cmd}: {name} missing"
+            );
+        }
+    }
 }

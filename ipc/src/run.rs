@@ -124,6 +124,34 @@ impl RunDomain {
         })
     }
 
+    /// The domain an `attach.json` names: its `root_path` (`<base>/<tag><run id>`) and
+    /// `prefix` (`hil<tag><run id>_`). Refused unless both are what [`RunDomain::at`]
+    /// makes of the same run id (a file of another version or a hand-edited one).
+    pub fn from_attach(run_id: RunId, root_path: &StdPath, prefix: &str) -> Result<Self, IpcError> {
+        let site = if prefix.starts_with(&format!("hil{}", Site::Controller.tag())) {
+            Site::Controller
+        } else {
+            Site::Plant
+        };
+        let bad = |detail: String| IpcError::Name {
+            what: "attach.json's root_path and prefix",
+            name: format!("{} and {prefix}", root_path.display()),
+            detail,
+        };
+        let base = root_path
+            .parent()
+            .ok_or_else(|| bad("the root path has no parent".into()))?;
+        let d = Self::at(run_id, base, site)?;
+        if d.root() != root_path || d.prefix() != prefix {
+            return Err(bad(format!(
+                "run {run_id} has root {} and prefix {}",
+                d.root().display(),
+                d.prefix()
+            )));
+        }
+        Ok(d)
+    }
+
     /// The file prefix of this domain's shared memory (iceoryx2's `global.prefix`).
     pub fn prefix(&self) -> String {
         format!("hil{}{}_", self.site.tag(), self.run_id)

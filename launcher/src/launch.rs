@@ -36,6 +36,7 @@ pub fn launch(
     let domain = RunDomain::new(run_id, ipc_base)?;
     let lock = domain.lock()?;
     let _ = std::fs::remove_dir_all(dir.join("proc"));
+    crate::attach::remove_stale(dir);
     let mut result = {
         let endpoint = Endpoint::open(
             &domain,
@@ -53,7 +54,10 @@ pub fn launch(
         let mut kids = start_children(&bins, &args, scenario, recording, chain_core)?;
         keep_off_the_chain(scenario, chain_core);
         match scenario.pipeline.controller {
-            ControllerSlot::External => crate::attach::write(&domain, scenario, config, dir)?,
+            ControllerSlot::External => {
+                crate::attach::write(&domain, scenario, config, dir)?;
+                runtime::say!("{}", crate::attach::how_to_attach(scenario, dir));
+            }
             ControllerSlot::Remote => runtime::say!(
                 "waiting for the controller host: run `hil controller --link {}` there \
                  (the plant host listens on {})",

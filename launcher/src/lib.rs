@@ -18,6 +18,7 @@ pub mod attach;
 pub mod children;
 pub mod launch;
 pub mod recording;
+pub mod replay_feed;
 pub mod result;
 pub mod sim_feed;
 pub mod status_line;

@@ -70,6 +70,31 @@ struct Sink {
     link_seen: monitor::TopicSeen,
     /// Base frames per controller period.
     decimation: u64,
+    /// An external controller's commands are checked against these (the channels of
+    /// `attach.json`); the built-in law's are not (it clips to the same limits itself).
+    command_ranges: Option<[(f64, f64); 4]>,
+    /// The first command outside them: frame and what was wrong.
+    bad_command: Option<(u64, String)>,
+    /// The scenario's filtered reference per controller step: an external run's tracking
+    /// is measured against it, not against what the controller reports.
+    reference: Option<Vec<[f64; 3]>>,
+}
+
+/// What is wrong with `command`, given the allowed `(min, max)` per channel: the first
+/// channel that is not finite or out of range.
+pub(crate) fn check_command(command: &[f64; 4], ranges: &[(f64, f64); 4]) -> Option<String> {
+    (0..4).find_map(|i| {
+        let v = command[i];
+        let (lo, hi) = ranges[i];
+        let name = f16_model::CONTROL_NAMES[i];
+        if !v.is_finite() {
+            Some(format!("{name} = {v} (must be finite)"))
+        } else if v < lo || v > hi {
+            Some(format!("{name} = {v} (allowed {lo} ..= {hi})"))
+        } else {
+            None
+        }
+    })
 }
 
 impl Observer for Sink {
@@ -83,6 +108,12 @@ impl Observer for Sink {
         monitor::timing::sensor(&mut self.latency, m);
     }
     fn command(&mut self, c: &Command) {
+        if self.bad_command.is_none()
+            && let Some(ranges) = &self.command_ranges
+            && let Some(what) = check_command(&c.command, ranges)
+        {
+            self.bad_command = Some((c.header.frame, what));
+        }
         monitor::timing::controller(&mut self.latency, c, self.remote);
         if c.flags & ipc::flags::FRESH != 0
             && let Some(w) = &mut self.steps
@@ -114,18 +145,24 @@ impl Observer for Sink {
         }
     }
     fn frame(&mut self, f: &Rebuilt) {
-        self.metrics.push(&f.record);
+        let mut record = f.record;
+        if let (Some(refs), Some(c)) = (&self.reference, &mut record.controller)
+            && let Some(r) = refs.get((record.frame / self.decimation.max(1)) as usize)
+        {
+            c.reference_rad = *r;
+        }
+        self.metrics.push(&record);
         self.frames_seen += 1;
         self.wall_time_s = self.started.elapsed().as_secs_f64();
         // A file that cannot be written (full disk) stops being written; the run goes on
         // undisturbed and the error is reported at the end.
         if let Some(w) = &mut self.csv
-            && let Err(e) = w.push(&f.record)
+            && let Err(e) = w.push(&record)
         {
             self.file_errors.push(format!(
                 "{}: {e}; the file stops at frame {}",
                 self.csv_path.display(),
-                f.record.frame
+                record.frame
             ));
             self.csv = None;
         }
@@ -141,6 +178,7 @@ impl Watch {
     ) -> Result<Self, LaunchError> {
         let trim = scenario.trim()?;
         let schedule = Schedule::of(scenario);
+        let external = scenario.pipeline.controller == scenario::ControllerSlot::External;
         let csv_path = dir.join("trajectory.csv");
         let file =
             runtime::files::create_replacing(&csv_path).map_err(io_err("creating", &csv_path))?;
@@ -165,7 +203,7 @@ impl Watch {
             recording,
             connect_timeout_s: scenario.pipeline.connect_timeout_s,
             watchdog_s: scenario.pipeline.watchdog_s,
-            external: scenario.pipeline.controller == scenario::ControllerSlot::External,
+            external,
             remote: scenario.pipeline.controller == scenario::ControllerSlot::Remote,
             attach_timeout_s: scenario.pipeline.attach_timeout_s,
             external_name: None,
@@ -191,6 +229,14 @@ impl Watch {
                 link: None,
                 link_seen: monitor::TopicSeen::default(),
                 decimation: schedule.decimation,
+                command_ranges: external.then_some(f16_model::CONTROL_LIMITS.range),
+                bad_command: None,
+                reference: external.then(|| {
+                    reference::Reference::of_run(scenario, &trim.state)
+                        .into_iter()
+                        .map(|p| p.filtered_rad)
+                        .collect()
+                }),
             },
         })
     }
@@ -483,6 +529,18 @@ fn check_end(
     domain: &RunDomain,
     last_progress: Instant,
 ) -> Option<Ending> {
+    // A bad command first: a run that completed after one still applied it.
+    if let Some((k, what)) = &w.sink.bad_command {
+        let reason = format!(
+            "the external controller{} sent a bad command at frame {k}: {what}",
+            w.external_name
+                .as_ref()
+                .map(|n| format!(" {n}"))
+                .unwrap_or_default(),
+        );
+        kids.abort_all(Duration::from_millis(500));
+        return Some(Ending::aborted(reason));
+    }
     if w.monitor.all_final() {
         return Some(Ending {
             status: Status::Completed,

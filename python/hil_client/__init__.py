@@ -7,14 +7,22 @@
                 break
             s.send(m.frame, [throttle, elevator_deg, aileron_deg, rudder_deg])
 
-Start the run first (`hil run --controller external`), then attach: the launcher writes
-`DIR/attach.json` and waits for a command publisher and a measurement subscriber. The
-contract (topics, layouts, the frame protocol in each mode) is docs/wire.md.
+Start the run first (`hil run --controller external`), or the client first: `attach`
+waits for the run's `DIR/attach.json` (an earlier run's file, whose launcher is gone, is
+not taken). The contract (topics, layouts, units, limits, signs, the reference, the frame
+protocol in each mode) is docs/wire.md.
+
+Each measurement of a controller frame carries the scenario's reference at that frame
+(`m.reference_rad`: the built-in command filter's output, what tracking is measured
+against; `m.command_rad`: the raw commanded steps). `send` refuses a command that is not
+finite or outside the channel's limits (`Session.limits`, `Session.clip`) with HilError
+naming the channel; the run would abort on it.
 """
 
 import ctypes
 import dataclasses
 import json
+import math
 import os
 import time
 
@@ -23,7 +31,13 @@ import iceoryx2 as iox2
 from . import samples
 from .samples import Command, Measurement as MeasurementSample
 
-__all__ = ["attach", "Session", "Measurement", "HilError", "RunGone", "STATE_NAMES", "samples"]
+__all__ = [
+    "attach", "Session", "Measurement", "HilError", "RunGone", "STATE_NAMES", "COMMAND_NAMES",
+    "pin_to_core", "set_realtime_priority", "samples",
+]
+
+FORMAT = "hil-attach/2"
+COMMAND_NAMES = ("throttle", "elevator_deg", "aileron_deg", "rudder_deg")
 
 # The 13 states, in the model's order and units.
 STATE_NAMES = (
@@ -59,6 +73,39 @@ class Measurement:
     is_final: bool
     publish_ns: int  # the sensor's CLOCK_MONOTONIC publish time
     recv_ns: int  # when this session received it (same clock)
+    # The scenario's reference at this controller frame [alpha, beta, phi] rad: the built-in
+    # command filter's output (what tracking is measured against) and the raw command.
+    # None on frames between controller frames and on the final marker.
+    reference_rad: tuple = None
+    command_rad: tuple = None
+
+
+def pin_to_core(core):
+    """Pin this process to CPU `core` (os.sched_setaffinity). Pick one the run does not
+    use: `hil run` prints the chain's core, and `hil doctor` lists the isolated ones."""
+    os.sched_setaffinity(0, {int(core)})
+
+
+def set_realtime_priority(priority=80):
+    """Run this process under SCHED_FIFO at `priority` (1-99): needs root or
+    CAP_SYS_NICE (or an rtprio limit, `ulimit -r`). Raises HilError saying so if refused."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except PermissionError as e:
+        raise HilError(
+            f"SCHED_FIFO {priority} refused ({e}): run as root, give the interpreter "
+            "CAP_SYS_NICE, or raise `ulimit -r`"
+        ) from e
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _now_ns():
@@ -78,14 +125,7 @@ class Session:
         self.run_dir = os.fspath(run_dir)
         path = os.path.join(self.run_dir, "attach.json")
         until = time.monotonic() + timeout_s
-        while not os.path.isfile(path):
-            if time.monotonic() > until:
-                raise HilError(f"{path}: no run to attach to (start `hil run --controller external` first)")
-            time.sleep(0.05)
-        with open(path) as f:
-            self.attach_info = a = json.load(f)
-        if a.get("format") != "hil-attach/1":
-            raise HilError(f"{path}: not a hil-attach/1 file")
+        self.attach_info = a = self._wait_live(path, until)
         self.run_id = int(a["run_id"], 16)
         self.decimation = int(a["decimation"])
         self.frames = int(a["frames"])
@@ -95,6 +135,11 @@ class Session:
         self.scenario_path = a["scenario"]
         self.trim_state = tuple(a["trim_state"])
         self.trim_control = tuple(a["trim_control"])
+        self.commands = a["commands"]  # name, min, max, rate_limit_per_s, positive
+        self.limits = tuple((c["min"], c["max"]) for c in self.commands)
+        ref = a["reference"]
+        self._ref_filtered = ref["filtered_rad"]
+        self._ref_command = ref["command_rad"]
         self._poll = a["wakeup"] == "poll"
         iox2.set_log_level(iox2.LogLevel.Error)
         cfg = iox2.config.default()
@@ -123,6 +168,28 @@ class Session:
         self._notifier = None if self._poll else self._open_event(c["event"], until).notifier_builder().create()
         self._received = {}  # frame -> (publish_ns, recv_ns) of the controller frames pending
         self._done = False
+
+    @staticmethod
+    def _wait_live(path, until):
+        """The run's attach file once it is there and its run is live (its launcher alive,
+        its domain present); an earlier run's file is waited past, not taken."""
+        why = "no run to attach to (start `hil run --controller external`)"
+        while True:
+            try:
+                with open(path) as f:
+                    a = json.load(f)
+                if a.get("format") != FORMAT:
+                    raise HilError(f"{path}: format {a.get('format')!r}, this hil_client reads {FORMAT}")
+                if _alive(int(a["launcher_pid"])) and os.path.isdir(a["root_path"]):
+                    return a
+                why = f"its run is over (launcher {a['launcher_pid']} gone); waiting for a new one"
+            except FileNotFoundError:
+                pass
+            except (json.JSONDecodeError, KeyError, ValueError) as e:
+                why = f"unreadable ({e})"
+            if time.monotonic() > until:
+                raise HilError(f"{path}: {why}")
+            time.sleep(0.05)
 
     @staticmethod
     def _check_type(topic, cls):
@@ -197,7 +264,12 @@ class Session:
                     self._done = True
                     self._send_final(frame, flags & samples.DIVERGED)
                 if fin or ctl or every_frame:
-                    yield Measurement(frame, t, measured, ctl, fin, pub, recv)
+                    ref = cmd = None
+                    if ctl:
+                        i = frame // self.decimation
+                        if i < len(self._ref_filtered):
+                            ref, cmd = tuple(self._ref_filtered[i]), tuple(self._ref_command[i])
+                    yield Measurement(frame, t, measured, ctl, fin, pub, recv, ref, cmd)
                 if fin:
                     return
             if got:
@@ -230,16 +302,45 @@ class Session:
         if self._notifier is not None:
             self._notifier.notify()
 
+    def place_like_builtin(self):
+        """Run this process where and as the built-in controller would in this run (real
+        time: its core, SCHED_FIFO priority, mlockall; attach.json's `placement`), so that
+        its hops are measured on the same terms. Nothing in lockstep. Raises HilError
+        naming the step refused (CAP_SYS_NICE, CAP_IPC_LOCK, or root)."""
+        p = self.attach_info.get("placement")
+        if not p:
+            return
+        if p.get("core") is not None:
+            pin_to_core(p["core"])
+        if p.get("fifo_priority") is not None:
+            set_realtime_priority(p["fifo_priority"])
+        if p.get("lock_memory"):
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.mlockall(3) != 0:  # MCL_CURRENT | MCL_FUTURE
+                raise HilError(f"mlockall refused ({os.strerror(ctypes.get_errno())}): needs CAP_IPC_LOCK or a memlock limit")
+
+    def clip(self, command):
+        """`command` with each channel clipped to its limits (`self.limits`)."""
+        return [min(max(float(v), lo), hi) for v, (lo, hi) in zip(command, self.limits)]
+
     def send(self, frame, command, **telemetry):
         """Publish the command for controller frame `frame`:
-        `[throttle, elevator_deg, aileron_deg, rudder_deg]`, within the F-16's limits (the
-        actuators clip to them). Optional telemetry (arrays of Command's fields, e.g.
-        `reference_rad=(a, b, p)`) is recorded like the built-in law's."""
+        `[throttle, elevator_deg, aileron_deg, rudder_deg]`, each finite and within its
+        limits (`self.limits`; `self.clip` clips), or HilError names the channel: the run
+        would abort on it. Signs: `self.commands[i]["positive"]` (docs/wire.md). Optional
+        telemetry (arrays of Command's fields, e.g. `reference_rad=(a, b, p)`, the
+        controller's own view) is recorded like the built-in law's."""
         if len(command) != 4:
             raise HilError(f"command: 4 values [throttle, elevator_deg, aileron_deg, rudder_deg], got {len(command)}")
+        values = [float(v) for v in command]
+        for name, v, (lo, hi) in zip(COMMAND_NAMES, values, self.limits):
+            if not math.isfinite(v):
+                raise HilError(f"command for frame {frame}: {name} = {v} is not finite")
+            if not lo <= v <= hi:
+                raise HilError(f"command for frame {frame}: {name} = {v} is outside {lo} ..= {hi}")
         start = _now_ns()
         c = Command()
-        c.command[:] = [float(v) for v in command]
+        c.command[:] = values
         for k, v in telemetry.items():
             if k not in TELEMETRY:
                 raise HilError(f"unknown telemetry field {k!r}; known: {', '.join(TELEMETRY)}")

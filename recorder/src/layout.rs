@@ -125,7 +125,16 @@ pub(crate) struct ControllerFrame {
 }
 
 /// Every controller frame.
-pub(crate) static CTRL_GROUPS: [Group<ControllerFrame>; 11] = [
+pub(crate) static CTRL_GROUPS: [Group<ControllerFrame>; 12] = [
+    group!(
+        "controller/reference_deg",
+        &["alpha", "beta", "phi"],
+        |c, v| {
+            for (v, x) in v.iter_mut().zip(c.output.reference_rad) {
+                *v = x * RAD_TO_DEG;
+            }
+        }
+    ),
     group!(
         "rates/virtual_deg_s",
         &["p virtual", "q virtual", "r virtual"],

@@ -104,6 +104,12 @@ pub const ENTITIES: &[(&str, &str)] = &[
         "throttle command and engine power, every base frame",
     ),
     (
+        "controller/reference_deg [alpha, beta, phi]",
+        "the reference the controller reports (its telemetry), controller frames [deg]: the \
+         built-in law's x1d; an external controller's own view (tracking/ shows the \
+         scenario's, which the summary measures against)",
+    ),
+    (
         "nn/norm [w1, v1, w2, v2]",
         "Frobenius norms of the network weights, controller frames",
     ),
@@ -543,6 +549,11 @@ pub struct FrameWriter {
     dt_s: f64,
     /// x1d [deg] in force (it changes on controller frames).
     reference: [f64; 3],
+    /// An external controller's run: the scenario's x1d per controller step [deg], which
+    /// the tracking entities show (as the summary measures them); what the controller
+    /// reports stays in its own `controller/` entities, its view.
+    scenario_reference: Option<Vec<[f64; 3]>>,
+    decimation: u64,
     wall_offset_s: f64,
     stats_samples: u64,
     misses_logged: u64,
@@ -598,6 +609,15 @@ impl FrameWriter {
             ame: AmeMeter::new(scenario, trim.control.throttle),
             dt_s: scenario.base_period_s(),
             reference: trim.slow_state().map(|v| v * RAD_TO_DEG),
+            scenario_reference: (scenario.pipeline.controller
+                == scenario::ControllerSlot::External)
+                .then(|| {
+                    reference::Reference::of_run(scenario, &trim.state)
+                        .into_iter()
+                        .map(|p| p.filtered_rad.map(|v| v * RAD_TO_DEG))
+                        .collect()
+                }),
+            decimation: scenario.decimation().max(1),
             wall_offset_s: epoch_now - ipc::clock::monotonic_ns() as f64 * 1e-9,
             stats_samples: 0,
             misses_logged: 0,
@@ -717,7 +737,13 @@ impl Observer for FrameWriter {
         let x = &r.state;
         let wall = f.published_ns as f64 * 1e-9 + self.wall_offset_s;
         if let Some(c) = &r.controller {
-            self.reference = c.reference_rad.map(|v| v * RAD_TO_DEG);
+            self.reference = match &self.scenario_reference {
+                Some(refs) => refs
+                    .get((k / self.decimation) as usize)
+                    .copied()
+                    .unwrap_or(self.reference),
+                None => c.reference_rad.map(|v| v * RAD_TO_DEG),
+            };
             let cmd = [
                 c.command.elevator_deg,
                 c.command.aileron_deg,

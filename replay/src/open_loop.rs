@@ -52,6 +52,15 @@ pub enum ReplayError {
     /// No step in `controller.csv`.
     #[error("controller.csv has no step: nothing to replay")]
     NoSteps,
+    /// The controller under test failed a step (an external one left, timed out, or sent
+    /// a bad command).
+    #[error("frame {frame}: {detail}")]
+    Controller {
+        /// The step's frame.
+        frame: u64,
+        /// What happened.
+        detail: String,
+    },
 }
 
 /// What a replay found.
@@ -74,8 +83,8 @@ fn col(t: &Trajectory, c: Column) -> &[f64] {
 }
 
 /// Replay the `steps` (`controller.csv`, read with its columns) on the measurements of
-/// `recorded` (`trajectory.csv`, read with [`trajectory_columns`]) through a controller of
-/// `scenario`.
+/// `recorded` (`trajectory.csv`, read with [`trajectory_columns`]) through the built-in
+/// controller of `scenario`.
 pub fn replay(
     scenario: &Scenario,
     steps: &Trajectory,
@@ -84,6 +93,20 @@ pub fn replay(
 ) -> Result<Replay, ReplayError> {
     let trim = scenario.trim()?;
     let mut controller = controller_proc::Controller::load(scenario, &trim)?;
+    replay_through(steps, recorded, tolerances, |_, _, y| {
+        Ok(controller.step(y).command.as_array())
+    })
+}
+
+/// [`replay`] through any controller: `step(frame, t_s, measured)` is one controller step,
+/// its command `[throttle, elevator_deg, aileron_deg, rudder_deg]` or why it failed (an
+/// external controller under test, `hil replay --controller external`).
+pub fn replay_through(
+    steps: &Trajectory,
+    recorded: &Trajectory,
+    tolerances: &Tolerances,
+    mut step: impl FnMut(u64, f64, &[f64; N_STATES]) -> Result<[f64; 4], String>,
+) -> Result<Replay, ReplayError> {
     // The trajectory's rows by frame (a real-time run can lack a frame the monitor lost).
     let frames = col(recorded, Column::Frame);
     let row_of: std::collections::HashMap<u64, usize> = frames
@@ -120,15 +143,12 @@ pub fn replay(
             return Err(ReplayError::MissingInput { frame });
         }
         late_steps += u64::from(on_time.get(row) != Some(&1.0));
-        let t0 = std::time::Instant::now();
-        let out = controller.step(&y);
-        compute_s += t0.elapsed().as_secs_f64();
         let t_s = step_times.get(i).copied().unwrap_or(f64::NAN);
-        for ((s, rec), replayed) in signals
-            .iter_mut()
-            .zip(&recorded_cmd)
-            .zip(out.command.as_array())
-        {
+        let t0 = std::time::Instant::now();
+        let command =
+            step(frame, t_s, &y).map_err(|detail| ReplayError::Controller { frame, detail })?;
+        compute_s += t0.elapsed().as_secs_f64();
+        for ((s, rec), replayed) in signals.iter_mut().zip(&recorded_cmd).zip(command) {
             s.push(Pair {
                 frame,
                 t_s,

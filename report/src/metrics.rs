@@ -164,10 +164,13 @@ pub struct FlightSummary {
     pub tracking: TrackingSet,
     /// Surface use.
     pub surfaces: SurfaceSet,
-    /// Average aerodynamic modelling error.
-    pub ame: Ame,
-    /// Networks.
-    pub nn: NnFigures,
+    /// Average aerodynamic modelling error of the built-in law's nominal model (none for
+    /// an external controller: the model is not its).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ame: Option<Ame>,
+    /// The built-in law's networks (none for an external controller).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nn: Option<NnFigures>,
     /// The control law itself.
     pub controller: ControllerFigures,
 }
@@ -191,12 +194,16 @@ pub struct ControllerFigures {
     /// An external controller's own name for itself (its iceoryx2 node name).
     pub name: Option<String>,
     /// Largest condition number of G1 = T g1 over the run (the law divides by G1; its
-    /// third row grows with tan theta, singular at theta = 90 deg).
-    pub condition_max_g1: f64,
+    /// third row grows with tan theta, singular at theta = 90 deg). The built-in law's
+    /// only, as the next two.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub condition_max_g1: Option<f64>,
     /// Largest condition number of G2 = T g2.
-    pub condition_max_g2: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub condition_max_g2: Option<f64>,
     /// Controller steps that held the last command (`controller.condition_limit`).
-    pub held_steps: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held_steps: Option<u64>,
     /// Largest pitch angle theta reached [deg] (none before the first frame).
     pub theta_max_deg: Option<f64>,
     /// The fast-subsystem estimator's final estimate (delay compensation with `kind =
@@ -556,6 +563,8 @@ impl FlightMetrics {
             oscillation: self.oscillation[i].finish(),
         };
         let running = self.ame.percent();
+        // An external controller has neither the built-in law's networks nor its model.
+        let builtin = self.slot != scenario::ControllerSlot::External;
         let (nn1, nn2) = (self.network_figures(0), self.network_figures(1));
         let ame = |i: usize| running[i];
         FlightSummary {
@@ -572,7 +581,7 @@ impl FlightMetrics {
                 aileron: surf(1),
                 rudder: surf(2),
             },
-            ame: Ame {
+            ame: builtin.then_some(Ame {
                 slow: AmeSlow {
                     CX: ame(0),
                     CY: ame(1),
@@ -583,8 +592,8 @@ impl FlightMetrics {
                     Cm: ame(4),
                     Cn: ame(5),
                 },
-            },
-            nn: NnFigures {
+            }),
+            nn: builtin.then_some(NnFigures {
                 enabled: self.nn_enabled,
                 mode: self.nn_mode,
                 w1_norm_max: self.norm_max[0],
@@ -595,15 +604,15 @@ impl FlightMetrics {
                 held_steps: self.held,
                 nn1,
                 nn2,
-            },
+            }),
             controller: ControllerFigures {
                 kind: self.slot,
                 name: None,
-                condition_max_g1: self.condition_max[0],
-                condition_max_g2: self.condition_max[1],
-                held_steps: self.held,
+                condition_max_g1: builtin.then_some(self.condition_max[0]),
+                condition_max_g2: builtin.then_some(self.condition_max[1]),
+                held_steps: builtin.then_some(self.held),
                 theta_max_deg: (self.frames > 0).then_some(self.theta_max_deg),
-                fast_estimator: self.estimating.then(|| EstimatorFigures {
+                fast_estimator: (builtin && self.estimating).then(|| EstimatorFigures {
                     elevator_effectiveness_final: self.effectiveness[0],
                     aileron_effectiveness_final: self.effectiveness[1],
                     rudder_effectiveness_final: self.effectiveness[2],

@@ -1,11 +1,14 @@
-//! `DIR/attach.json`: everything an external controller needs to join a run
-//! (docs/wire.md). The launcher writes it; `hil_client` (Python) and tools read it.
+//! `DIR/attach.json`: everything an external controller needs to join a run and fly it
+//! (docs/wire.md): where the run is, its topics and timing, what the signals mean (units,
+//! limits, signs) and the scenario's reference at every controller frame. The launcher
+//! writes it; the clients (`hil-client` in Rust and C, `hil_client` in Python) read it.
 
 use crate::id::RunId;
 use serde::{Deserialize, Serialize};
 
 /// The format tag of `attach.json`.
-pub const FORMAT: &str = "hil-attach/1";
+/// Version 2 added `launcher_pid`, `states`, `commands`, `reference` and `placement`.
+pub const FORMAT: &str = "hil-attach/2";
 
 /// One topic an external controller uses.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -18,6 +21,52 @@ pub struct TopicInfo {
     pub type_name: String,
     /// The payload's size [bytes].
     pub size: usize,
+}
+
+/// One command channel, as the run's actuators take it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CommandChannel {
+    /// Name with unit (`throttle`, `elevator_deg`, `aileron_deg`, `rudder_deg`).
+    pub name: String,
+    /// Smallest value accepted.
+    pub min: f64,
+    /// Largest value accepted. A command outside `min ..= max`, or not finite, aborts the
+    /// run naming the controller, the frame and the channel.
+    pub max: f64,
+    /// The rate limit of the actuator in force [unit/s], if any (the surface moves no
+    /// faster, whatever is commanded).
+    pub rate_limit_per_s: Option<f64>,
+    /// What a positive value does (the sign convention).
+    pub positive: String,
+}
+
+/// The scenario's reference at every controller frame: row i is controller frame
+/// `i * decimation`. Known before the run starts (a schedule, not a signal), so it is
+/// here rather than in a sample: no layout changes, and a controller may look ahead.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceTable {
+    /// The three tracked signals, in row order: `alpha_rad`, `beta_rad`, `phi_rad`.
+    pub signals: [String; 3],
+    /// The scenario's commanded values (its `[manoeuvre]` steps).
+    pub command_rad: Vec<[f64; 3]>,
+    /// The built-in law's command filter's output: what tracking is measured against, for
+    /// the built-in and an external controller alike.
+    pub filtered_rad: Vec<[f64; 3]>,
+}
+
+/// Where and how the built-in controller would run in this run (real time only): a
+/// client that places itself alike (`Session::place_like_builtin` in both clients) is
+/// measured on the same terms.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Placement {
+    /// CPU core (the chain's), if the scenario pins the controller.
+    pub core: Option<usize>,
+    /// SCHED_FIFO priority, if the scenario gives the controller one.
+    pub fifo_priority: Option<u8>,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE).
+    pub lock_memory: bool,
+    /// Timer slack [ns] (prctl PR_SET_TIMERSLACK).
+    pub timer_slack_ns: u64,
 }
 
 /// `attach.json`.
@@ -60,4 +109,15 @@ pub struct Attach {
     pub trim_control: [f64; 4],
     /// Largest subscriber queue a client may ask for.
     pub subscriber_max_buffer_size: usize,
+    /// The launcher's process id: a client checks that it is alive (and that `root_path`
+    /// exists) before it trusts the file.
+    pub launcher_pid: u32,
+    /// The 13 measured states' names with units, in `measured` order.
+    pub states: Vec<String>,
+    /// The 4 command channels, in `command` order.
+    pub commands: Vec<CommandChannel>,
+    /// The scenario's reference per controller frame.
+    pub reference: ReferenceTable,
+    /// The built-in controller's placement (real time; none in lockstep).
+    pub placement: Option<Placement>,
 }

@@ -61,10 +61,12 @@ pub struct FlightFields {
     pub tracking: TrackingSet,
     /// Surfaces.
     pub surfaces: SurfaceSet,
-    /// AME.
-    pub ame: Ame,
-    /// Networks.
-    pub nn: NnFigures,
+    /// AME of the built-in law's nominal model (none for an external controller).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ame: Option<Ame>,
+    /// The built-in law's networks (none for an external controller).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nn: Option<NnFigures>,
     /// The control law itself (conditioning, the fast-subsystem estimator).
     pub controller: ControllerFigures,
 }

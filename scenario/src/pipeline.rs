@@ -249,6 +249,11 @@ pub struct Pipeline {
     /// Real-time: consecutive misses after which the run aborts (a stage stopped answering).
     #[serde(default = "default_abort_misses")]
     pub abort_after_consecutive_misses: u64,
+    /// Real time: simulated seconds per wall-clock second. 1 is real time; 0.2 runs each
+    /// frame in five times its period (a slow controller flown in paced time), 2 twice as
+    /// fast. The deadlines scale with the period (the plant's budget does not).
+    #[serde(default = "default_speed")]
+    pub speed: f64,
     /// Real-time: the plant's own integration budget [us]; the deadline for a frame's
     /// surfaces is the frame's end minus this.
     #[serde(default = "default_budget")]
@@ -417,6 +422,9 @@ fn default_attach() -> f64 {
 fn default_abort_misses() -> u64 {
     200
 }
+fn default_speed() -> f64 {
+    1.0
+}
 fn default_budget() -> f64 {
     100.0
 }
@@ -456,6 +464,7 @@ impl Default for Pipeline {
             batch_wakeups: true,
             max_misses: 0,
             abort_after_consecutive_misses: default_abort_misses(),
+            speed: default_speed(),
             plant_budget_us: default_budget(),
             watchdog_s: default_watchdog(),
             connect_timeout_s: default_connect(),

@@ -188,6 +188,16 @@ fn bad_values_name_the_field_and_the_range() {
             "[manoeuvre]\n[pipeline]\nabort_after_consecutive_misses = 0",
             "abort_after_consecutive_misses",
         ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[pipeline]\nmode = \"realtime\"\nspeed = 0.0",
+            "pipeline.speed",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[pipeline]\nspeed = 0.5",
+            "a paced speed needs mode = \"realtime\"",
+        ),
     ];
     for (from, to, needle) in cases {
         let text = MINIMAL.replace(from, to);
@@ -215,6 +225,21 @@ fn schema_errors_name_the_field_and_line() {
     assert!(e.contains("empty"), "{e}");
     let e = p("this is not toml").unwrap_err().to_string();
     assert!(e.starts_with("test.toml:1"), "{e}");
+}
+
+/// Paced real time: the plant's budget must fit in the wall-clock frame (the simulated
+/// one over the speed), so a fast speed can refuse a budget a paced one accepts.
+#[test]
+fn a_fast_speed_must_leave_room_for_the_plants_budget() {
+    let mut s = builtin("case1").unwrap();
+    s.pipeline.mode = Mode::Realtime;
+    s.pipeline.speed = 0.2;
+    s.pipeline.plant_budget_us = 4000.0;
+    assert!(s.validate().is_ok());
+    s.pipeline.speed = 20.0;
+    s.pipeline.plant_budget_us = 100.0;
+    let e = s.validate().unwrap_err().to_string();
+    assert!(e.contains("pipeline.plant_budget_us"), "{e}");
 }
 
 #[test]

@@ -538,7 +538,16 @@ impl Scenario {
             p.spin_wait_us,
             left_open(0.0, 1000.0),
         )?;
-        let frame_us = dt * 1e6;
+        num("pipeline.speed", p.speed, closed(0.001, 100.0))?;
+        if p.mode == Mode::Lockstep && p.speed != 1.0 {
+            return Err(err(
+                "pipeline.speed",
+                p.speed,
+                "1 in lockstep (it runs as fast as the chain does); a paced speed needs mode = \"realtime\"",
+            ));
+        }
+        // The plant's budget fits in the wall-clock frame (the simulated one over the speed).
+        let frame_us = dt * 1e6 / p.speed;
         let below_frame = Range {
             lo: 0.0,
             lo_open: false,

@@ -192,7 +192,7 @@ fn bad_command_lines_are_usage_errors() {
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
             vec!["run", "--scenario", "case9"],
-            "known: case1, case2, case3",
+            "[possible values: case1, case2, case3,",
         ),
         (
             vec!["run", "--scenario", "case1", "--config", "x.toml"],

@@ -105,3 +105,105 @@ fn a_real_time_run_with_misses_replays_bit_for_bit() {
     assert!(steps > 250, "{j}");
     assert!(shm_files(v.run_id).is_empty());
 }
+
+/// `hil replay RUN --controller external`: the user's controller build, attached as to a
+/// `hil run`, against a run it flew. The same build answers every recorded step bit for
+/// bit; another implementation of the same law (the Python twin of the Rust PD example)
+/// differs in the last bits and passes with a tolerance; nobody attaching is bad input.
+/// Nothing of the replay's domain is left behind.
+#[test]
+fn an_external_controller_is_regression_tested_against_a_recorded_run() {
+    use std::process::{Command, Stdio};
+    let _g = pipeline_lock();
+    let s = Scratch::new("replay-ext");
+    let pd_rs = || Command::new(bin_dir().join("examples").join("pd_controller"));
+    // The recorded run: the Rust PD flies 3 s of case1 in lockstep.
+    let run = s.join("run");
+    let mut h = spawn_hil(&[
+        "run",
+        "--scenario",
+        "case1",
+        "--duration",
+        "3",
+        "--controller",
+        "external",
+        "--no-record",
+        "--out",
+        &run,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    let c = pd_rs().arg(&run).status().unwrap();
+    let (st, _) = wait_exit(&mut h, Duration::from_secs(60));
+    assert!(st.success() && c.success(), "{}", why_failed(&run));
+    let base = s.ipc_base();
+    let replay_with = |client: &mut Command, out: &str, tol: &[&str]| {
+        let mut args = vec![
+            "replay",
+            &run,
+            "--controller",
+            "external",
+            "--out",
+            out,
+            "--json",
+        ];
+        args.extend(["--ipc-base", &base]);
+        args.extend(tol);
+        let h = hil().args(&args).stdout(Stdio::piped()).spawn().unwrap();
+        let cs = client.arg(out).status().unwrap();
+        let o = h.wait_with_output().unwrap();
+        assert!(cs.success());
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (o.status.code(), j)
+    };
+    let (code, j) = replay_with(&mut pd_rs(), &s.join("same"), &[]);
+    assert_eq!(code, Some(0), "{j}");
+    assert_eq!(j["identical"], true, "{j}");
+    assert_eq!(j["steps"], 300, "{j}");
+    assert_eq!(j["controller"], "external pd-controller-rs", "{j}");
+    let py = || {
+        let mut c = Command::new(python());
+        c.arg(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../examples/python/pd_controller.py"),
+        );
+        c
+    };
+    let (code, j) = replay_with(&mut py(), &s.join("python"), &[]);
+    assert_eq!(code, Some(1), "{j}");
+    assert!(j["first_divergence"]["frame"].is_u64(), "{j}");
+    let (code, j) = replay_with(&mut py(), &s.join("python-tol"), &["--tol", "*=1e-9"]);
+    assert_eq!(code, Some(0), "{j}");
+    assert_eq!(j["within_tolerance"], true, "{j}");
+    let o = run_hil(&[
+        "replay",
+        &run,
+        "--controller",
+        "external",
+        "--attach-timeout",
+        "0.5",
+        "--out",
+        &s.join("nobody"),
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("no external controller attached within 0.5 s")
+    );
+    // Run domains are directories under the base (its lock file is not one).
+    let left: Vec<_> = std::fs::read_dir(s.ipc_base())
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.is_dir())
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(left.is_empty(), "{left:?}");
+}

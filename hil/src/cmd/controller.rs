@@ -122,7 +122,8 @@ pub fn controller(a: &ControllerHostArgs) -> Result<ExitCode, CliError> {
         }
     }
     let run_id = hello.run_id;
-    // 2. This host's domain of the run.
+    // 2. This host's domain of the run (an earlier run's attach file goes first).
+    crate::attach::remove_stale(&dir);
     ipc::remove_stale_runs(&a.ipc_base);
     let domain =
         RunDomain::at(run_id, &a.ipc_base, Site::Controller).map_err(anyhow::Error::from)?;
@@ -150,6 +151,7 @@ pub fn controller(a: &ControllerHostArgs) -> Result<ExitCode, CliError> {
     }
     if a.external {
         crate::attach::write(&domain, &s, &config, &dir).map_err(anyhow::Error::from)?;
+        runtime::say!("{}", crate::attach::how_to_attach(&s, &dir));
     }
     runtime::say!(
         "hil controller: run {} of {} from {} ({}), {} controller",

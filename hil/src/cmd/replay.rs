@@ -1,7 +1,7 @@
 //! `hil replay` (open loop: a run's measurements into a controller) and `hil diff` (closed
 //! loop: two runs signal by signal); the comparisons are the `replay` crate's.
 
-use crate::args::{DiffArgs, ReplayArgs, ScenarioArgs, WeightsArgs};
+use crate::args::{DiffArgs, ReplayArgs, ReplayController, ScenarioArgs, WeightsArgs};
 use crate::error::CliError;
 use crate::prepare::{out_dir, prepare_out_dir, resolve_scenario, write_json};
 use replay::closed_loop::{self, FlightOf, MetricDelta, TrajectoryDiff};
@@ -51,6 +51,8 @@ struct ReplayJson {
     run_dir: PathBuf,
     /// Its scenario's name.
     scenario: String,
+    /// The controller under test: `builtin`, or `external NAME`.
+    controller: String,
     /// The changes made to it (`--set`, `--nn`, `--load-weights`).
     changes: Vec<String>,
     /// Controller steps replayed.
@@ -86,6 +88,44 @@ fn divergence(signals: &[SignalDiff]) -> Option<Divergence> {
         signal: s.into(),
         at,
     })
+}
+
+/// The replay through an external controller: this process stands in for the sensor
+/// (`launcher::replay_feed`) and the client attaches to `dir/attach.json`.
+fn external(
+    a: &ReplayArgs,
+    s: &scenario::Scenario,
+    dir: &Path,
+    steps: &Trajectory,
+    recorded: &Trajectory,
+    tol: &Tolerances,
+) -> Result<(open_loop::Replay, String), CliError> {
+    let mut s = s.clone();
+    // Open loop is lockstep whatever the run was: the client answers each step.
+    s.pipeline.mode = scenario::Mode::Lockstep;
+    s.pipeline.speed = 1.0;
+    s.pipeline.controller = scenario::ControllerSlot::External;
+    if let Some(t) = a.attach_timeout {
+        s.pipeline.attach_timeout_s = t;
+    }
+    let config = dir.join("config.toml");
+    std::fs::write(&config, s.to_toml())
+        .map_err(|e| CliError::failed(format!("writing {}: {e}", config.display())))?;
+    runtime::signals::install();
+    let mut feed = launcher::replay_feed::ExternalFeed::attach(&s, &config, dir, &a.ipc_base)
+        .map_err(|e| match e {
+            launcher::replay_feed::FeedError::NoController { .. } => CliError::usage(e.to_string()),
+            _ => CliError::failed(e.to_string()),
+        })?;
+    let name = format!("external {}", feed.name.clone().unwrap_or_default());
+    let mut last = 0;
+    let r = open_loop::replay_through(steps, recorded, tol, |frame, _, y| {
+        last = frame;
+        feed.step(frame, y)
+    });
+    feed.finish(last);
+    let r = r.map_err(|e| CliError::failed(format!("{}: {e}", a.run_dir.display())))?;
+    Ok((r, name.trim_end().to_string()))
 }
 
 fn changes(a: &ReplayArgs) -> Vec<String> {
@@ -130,12 +170,21 @@ pub fn replay(a: &ReplayArgs) -> Result<ExitCode, CliError> {
     )?;
     let recorded = read_trajectory(&a.run_dir, &open_loop::trajectory_columns(), true)?;
     let read_s = t0.elapsed().as_secs_f64();
-    let r = open_loop::replay(&s, &steps, &recorded, &tol)
-        .map_err(|e| CliError::usage(format!("{}: {e}", a.run_dir.display())))?;
+    let dir = out_dir(a.out.as_deref(), &s, "replay");
+    prepare_out_dir(&dir)?;
+    let (r, controller) = match a.controller {
+        ReplayController::Builtin => (
+            open_loop::replay(&s, &steps, &recorded, &tol)
+                .map_err(|e| CliError::usage(format!("{}: {e}", a.run_dir.display())))?,
+            "builtin".to_string(),
+        ),
+        ReplayController::External => external(a, &s, &dir, &steps, &recorded, &tol)?,
+    };
     let within = r.signals.iter().all(|s| s.over_tolerance == 0);
     let json = ReplayJson {
         run_dir: a.run_dir.clone(),
         scenario: s.name.clone(),
+        controller,
         changes: changes(a),
         steps: r.steps,
         late_steps: r.late_steps,
@@ -148,8 +197,6 @@ pub fn replay(a: &ReplayArgs) -> Result<ExitCode, CliError> {
         first_divergence: divergence(&r.signals),
         signals: r.signals,
     };
-    let dir = out_dir(a.out.as_deref(), &s, "replay");
-    prepare_out_dir(&dir)?;
     let path = dir.join("replay.json");
     write_json(&path, &json)?;
     if a.json {
@@ -215,9 +262,10 @@ fn signal_table(signals: &[SignalDiff], expected: &str, actual: &str) -> String 
 
 fn print_replay(j: &ReplayJson, path: &Path) {
     println!(
-        "replay of {} ({}{}): {} controller steps{}, {:.3} s of flight",
+        "replay of {} ({}, {}{}): {} controller steps{}, {:.3} s of flight",
         j.run_dir.display(),
         j.scenario,
+        j.controller,
         if j.changes.is_empty() {
             String::new()
         } else {
@@ -235,11 +283,16 @@ fn print_replay(j: &ReplayJson, path: &Path) {
         j.flight_s
     );
     println!(
-        "  read trajectory.csv in {:.1} ms; {} steps in {:.1} ms: {:.0}x real time",
+        "  read trajectory.csv in {:.1} ms; {} steps in {:.1} ms: {:.0}x real time{}",
         j.read_s * 1e3,
         j.steps,
         j.compute_s * 1e3,
-        j.speed_x_realtime
+        j.speed_x_realtime,
+        if j.controller.starts_with("external") {
+            " (round trips to the client)"
+        } else {
+            ""
+        }
     );
     print!("{}", signal_table(&j.signals, "recorded", "replayed"));
     match &j.first_divergence {

@@ -21,6 +21,9 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     if let Some(n) = a.max_misses {
         s.pipeline.max_misses = n;
     }
+    if let Some(f) = a.speed {
+        s.pipeline.speed = f;
+    }
     if let Some(c) = a.controller {
         s.pipeline.controller = match c {
             ControllerArg::Builtin => ControllerSlot::Builtin,
