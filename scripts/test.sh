@@ -16,7 +16,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${HIL_VENV:-$HOME/.cache/hil-venv}"
-if ! "$VENV/bin/python" -c 'import sys, rerun, hdrh, iceoryx2, PIL, flit_core; sys.exit(rerun.__version__ != "0.36.3")' 2>/dev/null; then
+if ! "$VENV/bin/python" -c 'import sys, rerun, hdrh, iceoryx2, PIL, flit_core, fmpy, pythonfmu; sys.exit(rerun.__version__ != "0.36.3")' 2>/dev/null; then
   echo "setting up $VENV (rerun-sdk 0.36.3, hdrhistogram, iceoryx2 0.10.0) ..." >&2
   python3 -m venv "$VENV"
   "$VENV/bin/pip" install --quiet --disable-pip-version-check -r scripts/requirements.txt

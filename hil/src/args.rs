@@ -52,6 +52,29 @@ pub enum Command {
     /// (the first divergence), and the flight figures side by side. Exit 0 within
     /// tolerance, 1 differs.
     Diff(DiffArgs),
+    /// FMI: the F-16 as a co-simulation FMU (FMI 2.0) for other tools.
+    #[command(subcommand)]
+    Fmu(FmuCommand),
+}
+
+/// `hil fmu`
+#[derive(Debug, Subcommand)]
+pub enum FmuCommand {
+    /// Write the plant of a scenario (the F-16, its damage schedule and actuators) as an
+    /// FMI 2.0 co-simulation FMU: inputs the four commands, outputs the 13 states and the
+    /// surface positions; one communication step is whole base periods.
+    Export(FmuExportArgs),
+}
+
+/// `hil fmu export`
+#[derive(Debug, Args)]
+pub struct FmuExportArgs {
+    /// Scenario selection.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// The FMU to write.
+    #[arg(long, value_name = "FILE.fmu")]
+    pub out: std::path::PathBuf,
 }
 
 /// `hil replay`

@@ -26,6 +26,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Margins(a) => cmd::margins::margins(&a),
         Command::Replay(a) => cmd::replay::replay(&a),
         Command::Diff(a) => cmd::replay::diff(&a),
+        Command::Fmu(crate::args::FmuCommand::Export(a)) => cmd::fmu::export(&a),
     };
     match result {
         Ok(code) => code,

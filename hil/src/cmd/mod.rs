@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod controller;
 pub mod doctor;
+pub mod fmu;
 pub mod margins;
 pub mod model;
 pub mod plot;
