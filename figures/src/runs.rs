@@ -82,7 +82,10 @@ fn end_s(r: &RunData) -> f64 {
 fn controller_name(r: &RunData) -> String {
     let c = &r.summary.flight().controller;
     if let Some(n) = &c.name {
-        return n.clone();
+        return match c.kind {
+            scenario::ControllerSlot::Builtin => format!("FMU {n}"),
+            _ => n.clone(),
+        };
     }
     let nn = r.scenario.controller.nn.name();
     match c.kind {

@@ -4,6 +4,10 @@ use crate::{ControlOutput, FrameRecord, Process, Schedule, Stage};
 use f16_model::{Control, StateVector};
 use std::convert::Infallible;
 
+/// One frame the chain ran: its record, and whether the plant's integration to the next
+/// frame succeeded (an error: it left its envelope, the chain stays at this frame).
+pub type FrameStep<E> = (FrameRecord, Result<(), E>);
+
 /// The four stages stepped in the order of `pipeline.md`, in one process, no IPC.
 pub struct Chain<P, S, C, A> {
     /// The plant.
@@ -24,7 +28,7 @@ impl<P, S, C, A> Chain<P, S, C, A>
 where
     P: Stage<Input = Control, Output = StateVector>,
     S: Stage<Input = StateVector, Output = StateVector, Error = Infallible>,
-    C: Stage<Input = StateVector, Output = ControlOutput, Error = Infallible>,
+    C: Stage<Input = StateVector, Output = ControlOutput>,
     A: Stage<Input = Control, Output = Control, Error = Infallible>,
 {
     /// A chain at frame 0 with the plant in `x0` and `command` in force (the trim).
@@ -61,17 +65,19 @@ where
 
     /// Run one frame. The record is complete whatever the plant's integration gave: on an
     /// error (the plant left its envelope) the record of the frame still stands and the
-    /// chain does not advance.
-    pub fn step(&mut self) -> (FrameRecord, Result<(), P::Error>) {
+    /// chain does not advance. A controller that fails (a hosted FMU whose call returned
+    /// an error) gives no command, so no record: its error, the chain where it was.
+    pub fn step(&mut self) -> Result<FrameStep<P::Error>, C::Error> {
         let k = self.frame;
         // 1. the plant publishes x(t_k); 2. the sensor measures it.
         let x = self.state;
         let y = ok(self.sensor.step(k, &x));
         // 3. the controller on its frames.
-        let out = self
-            .schedule
-            .runs(Process::Controller, k)
-            .then(|| ok(self.controller.step(k, &y)));
+        let out = if self.schedule.runs(Process::Controller, k) {
+            Some(self.controller.step(k, &y)?)
+        } else {
+            None
+        };
         if let Some(o) = &out {
             self.command = o.command;
         }
@@ -90,7 +96,7 @@ where
             self.state = next;
             self.frame += 1;
         });
-        (record, integrated)
+        Ok((record, integrated))
     }
 }
 

@@ -18,7 +18,7 @@ mod digest;
 mod record;
 mod schedule;
 
-pub use chain::Chain;
+pub use chain::{Chain, FrameStep};
 pub use digest::TrajectoryDigest;
 pub use record::{ControlOutput, FrameRecord};
 pub use scenario::{ControllerSlot, Mode, Process};

@@ -496,9 +496,15 @@ pub struct RunArgs {
     /// Override the scenario's `controller.nn`.
     #[arg(long, value_enum)]
     pub nn: Option<NnArg>,
-    /// Who fills the controller slot (default: the scenario's `pipeline.controller`).
-    #[arg(long, value_enum)]
+    /// Who fills the controller slot (default: the scenario's `pipeline.controller`):
+    /// `builtin`, `external` (a process of yours attaches over iceoryx2), `remote` (a
+    /// controller host over the link) or `fmu:PATH.fmu` (a co-simulation FMU hosted in the
+    /// controller process; docs/wire.md, "A controller FMU").
+    #[arg(long, value_name = "builtin|external|remote|fmu:PATH", value_parser = parse_controller)]
     pub controller: Option<ControllerArg>,
+    /// With `--controller fmu:PATH`.
+    #[command(flatten)]
+    pub fmu: FmuArgs,
     /// How long to wait for an external controller to attach, or a controller host to
     /// connect [s].
     #[arg(long, value_name = "S")]
@@ -532,7 +538,7 @@ pub struct RunArgs {
 }
 
 /// Who fills the controller slot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ControllerArg {
     /// The built-in Shin & Kim law.
     Builtin,
@@ -540,6 +546,46 @@ pub enum ControllerArg {
     External,
     /// A controller on another host, over the link (`hil controller` there).
     Remote,
+    /// A co-simulation FMU (FMI 2.0) in the controller process.
+    Fmu(std::path::PathBuf),
+}
+
+/// Options of a controller FMU.
+#[derive(Debug, Clone, Default, Args)]
+pub struct FmuArgs {
+    /// A mapping file for an FMU whose variable names differ from the convention's
+    /// (`[names] alpha_rad = "AoA"`; docs/wire.md); `controller.fmu.mapping`.
+    #[arg(long, value_name = "FILE.toml")]
+    pub fmu_mapping: Option<std::path::PathBuf>,
+    /// A shared library to load, symbols global, before the FMU's binary (repeatable): a
+    /// pythonfmu FMU needs libpython this way; `controller.fmu.preload`.
+    #[arg(long, value_name = "LIB.so")]
+    pub fmu_preload: Vec<std::path::PathBuf>,
+}
+
+/// `builtin`, `external`, `remote` or `fmu:PATH`.
+pub fn parse_controller(s: &str) -> Result<ControllerArg, String> {
+    match s {
+        "builtin" => Ok(ControllerArg::Builtin),
+        "external" => Ok(ControllerArg::External),
+        "remote" => Ok(ControllerArg::Remote),
+        _ => match s.strip_prefix("fmu:") {
+            Some(p) if !p.is_empty() => Ok(ControllerArg::Fmu(p.into())),
+            _ => Err(format!(
+                "{s:?}: one of builtin, external, remote, fmu:PATH.fmu"
+            )),
+        },
+    }
+}
+
+/// `hil sim --controller`: the sim flies in one process, so `builtin` or `fmu:PATH`.
+pub fn parse_sim_controller(s: &str) -> Result<ControllerArg, String> {
+    match parse_controller(s)? {
+        c @ (ControllerArg::Builtin | ControllerArg::Fmu(_)) => Ok(c),
+        _ => Err(format!(
+            "{s:?}: hil sim flies in one process: builtin or fmu:PATH.fmu (an external or remote controller needs hil run)"
+        )),
+    }
 }
 
 /// `hil controller`
@@ -672,6 +718,13 @@ pub struct SimArgs {
     /// Override the scenario's `controller.nn`.
     #[arg(long, value_enum)]
     pub nn: Option<NnArg>,
+    /// The controller: `builtin` (the scenario's law) or `fmu:PATH.fmu` (a co-simulation
+    /// FMU in the law's place; docs/wire.md, "A controller FMU").
+    #[arg(long, value_name = "builtin|fmu:PATH", value_parser = parse_sim_controller)]
+    pub controller: Option<ControllerArg>,
+    /// With `--controller fmu:PATH`.
+    #[command(flatten)]
+    pub fmu: FmuArgs,
     /// Output directory (default: out/<scenario>/sim).
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,

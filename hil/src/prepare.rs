@@ -90,3 +90,70 @@ pub fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<(), CliError> {
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
+
+/// `--controller fmu:PATH`: the scenario's law becomes the FMU; `--fmu-mapping` and
+/// `--fmu-preload` replace the scenario's own when given.
+pub fn use_fmu(s: &mut Scenario, path: &std::path::Path, a: &crate::args::FmuArgs) {
+    s.controller.law = scenario::Law::Fmu;
+    let old = s.controller.fmu.take();
+    let (mapping, preload) = old.map_or((None, Vec::new()), |f| (f.mapping, f.preload));
+    s.controller.fmu = Some(scenario::FmuSettings {
+        path: path.into(),
+        mapping: a.fmu_mapping.clone().or(mapping),
+        preload: if a.fmu_preload.is_empty() {
+            preload
+        } else {
+            a.fmu_preload.clone()
+        },
+    });
+}
+
+/// `--fmu-mapping` or `--fmu-preload` without `--controller fmu:PATH`.
+pub fn fmu_args_alone(a: &crate::args::FmuArgs, law: scenario::Law) -> Result<(), CliError> {
+    if law != scenario::Law::Fmu && (a.fmu_mapping.is_some() || !a.fmu_preload.is_empty()) {
+        return Err(CliError::usage(
+            "--fmu-mapping and --fmu-preload go with --controller fmu:PATH.fmu",
+        ));
+    }
+    Ok(())
+}
+
+/// With a controller FMU: its paths made absolute (the processes read them from the run's
+/// `config.toml`), and the FMU loaded and initialized once here, so that a file that is
+/// not an FMU, one whose names do not fit the convention or a bad mapping file is refused
+/// before anything starts, naming it.
+pub fn check_fmu(s: &mut Scenario) -> Result<(), CliError> {
+    if s.controller.law != scenario::Law::Fmu {
+        return Ok(());
+    }
+    let Some(f) = s.controller.fmu.as_mut() else {
+        return Err(CliError::usage(
+            "controller.fmu.path: required with controller.law = \"fmu\"",
+        ));
+    };
+    let abs = |field: &str, p: &std::path::Path| {
+        std::fs::canonicalize(p)
+            .map_err(|e| CliError::usage(format!("{field} = {}: {e}", p.display())))
+    };
+    f.path = abs("controller.fmu.path", &f.path)?;
+    if let Some(m) = &f.mapping {
+        f.mapping = Some(abs("controller.fmu.mapping", m)?);
+    }
+    for p in f.preload.iter_mut() {
+        // A bare name (libpython3.11.so.1.0) is the dynamic loader's to find.
+        if p.components().count() > 1 {
+            *p = abs("controller.fmu.preload", p)?;
+        }
+    }
+    let mapping = match &f.mapping {
+        Some(m) => fmu_host::Mapping::load(m).map_err(|e| CliError::usage(e.to_string()))?,
+        None => fmu_host::Mapping::default(),
+    };
+    let path = f.path.clone();
+    let trim = s
+        .trim()
+        .map_err(|e| CliError::usage(format!("initial trim: {e}")))?;
+    fmu_host::FmuController::load(&path, &mapping, s, &trim)
+        .map(drop)
+        .map_err(|e| CliError::usage(format!("--controller fmu: {e}")))
+}

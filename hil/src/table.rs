@@ -4,13 +4,15 @@ use crate::summary::{Baseline, FlightFields, RunSummary, SimSummary};
 use report::metrics::{SurfaceSet, TrackingSet};
 use std::path::Path;
 
-/// Who flew: `nn on` (the built-in law's network mode) or `external NAME`.
+/// Who flew: `nn on` (the built-in law's network mode), `fmu NAME` (a controller FMU in
+/// the controller process) or `external NAME`.
 pub fn controller_label(f: &FlightFields) -> String {
     match &f.nn {
         Some(n) => format!("nn {}", n.mode.name()),
-        None => match &f.controller.name {
-            Some(name) => format!("external {name}"),
-            None => "external".into(),
+        None => match (f.controller.kind, &f.controller.name) {
+            (scenario::ControllerSlot::Builtin, Some(name)) => format!("fmu {name}"),
+            (_, Some(name)) => format!("external {name}"),
+            _ => "external".into(),
         },
     }
 }

@@ -191,7 +191,8 @@ pub struct EstimatorFigures {
 pub struct ControllerFigures {
     /// Who filled the controller slot.
     pub kind: scenario::ControllerSlot,
-    /// An external controller's own name for itself (its iceoryx2 node name).
+    /// An external controller's own name for itself (its iceoryx2 node name), or a
+    /// controller FMU's (its file name).
     pub name: Option<String>,
     /// Largest condition number of G1 = T g1 over the run (the law divides by G1; its
     /// third row grows with tan theta, singular at theta = 90 deg). The built-in law's
@@ -320,6 +321,8 @@ pub struct FlightMetrics {
     estimating: bool,
     effectiveness: [f64; 3],
     slot: scenario::ControllerSlot,
+    /// A controller FMU's name (`controller.law = "fmu"`: not one of this project's laws).
+    fmu: Option<String>,
     /// The previous controller step's output, for the residual of the next.
     prev: Option<frame::ControlOutput>,
     r2: [R2; 2],
@@ -414,6 +417,14 @@ impl FlightMetrics {
                     == scenario::EstimatorKind::Rls,
             effectiveness: [1.0; 3],
             slot: scenario.pipeline.controller,
+            fmu: (scenario.controller.law == scenario::Law::Fmu).then(|| {
+                scenario
+                    .controller
+                    .fmu
+                    .as_ref()
+                    .and_then(|f| f.path.file_stem())
+                    .map_or_else(|| "fmu".into(), |n| n.to_string_lossy().into_owned())
+            }),
             prev: None,
             r2: [R2::default(); 2],
             skill: [(0.0, 0.0, None); 2],
@@ -563,8 +574,9 @@ impl FlightMetrics {
             oscillation: self.oscillation[i].finish(),
         };
         let running = self.ame.percent();
-        // An external controller has neither the built-in law's networks nor its model.
-        let builtin = self.slot != scenario::ControllerSlot::External;
+        // An external controller or an FMU has neither the built-in law's networks nor
+        // its model.
+        let builtin = self.slot != scenario::ControllerSlot::External && self.fmu.is_none();
         let (nn1, nn2) = (self.network_figures(0), self.network_figures(1));
         let ame = |i: usize| running[i];
         FlightSummary {
@@ -607,7 +619,7 @@ impl FlightMetrics {
             }),
             controller: ControllerFigures {
                 kind: self.slot,
-                name: None,
+                name: self.fmu.clone(),
                 condition_max_g1: builtin.then_some(self.condition_max[0]),
                 condition_max_g2: builtin.then_some(self.condition_max[1]),
                 held_steps: builtin.then_some(self.held),

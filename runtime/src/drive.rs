@@ -8,12 +8,13 @@ use crate::{Ctx, Outcome, ProcessError};
 use frame::{Schedule, Stage};
 use ipc::{Sample, clock};
 use scenario::Process;
-use std::convert::Infallible;
 
 /// How a downstream stage's model meets its topics.
 pub trait Shell {
     /// The model.
-    type Model: Stage<Error = Infallible>;
+    /// A step that fails (a hosted FMU's call returned an error) ends the process with
+    /// [`ProcessError::Model`] naming it.
+    type Model: Stage<Error: std::fmt::Display>;
     /// The sample it consumes.
     type In: Sample;
     /// The sample it publishes.
@@ -96,7 +97,7 @@ pub fn drive<S: Shell>(
         let mut sample = if runs {
             let output = match shell.model().step(k, &input) {
                 Ok(o) => o,
-                Err(never) => match never {},
+                Err(e) => return Err(ProcessError::Model(e.to_string())),
             };
             shell.encode(&output)
         } else {

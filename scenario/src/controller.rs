@@ -316,6 +316,27 @@ pub enum Law {
     /// from the filtered measured rates and the surface positions of the controller's
     /// actuator copy, filtered alike, replace the model's F2; network 2 is not used.
     Indi,
+    /// Not a law of this project: a co-simulation FMU (FMI 2.0) hosted in the controller's
+    /// place, `controller.fmu` (docs/wire.md, "A controller FMU"). The settings of the
+    /// built-in laws do not apply to it.
+    Fmu,
+}
+
+/// A controller FMU (`controller.law = "fmu"`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FmuSettings {
+    /// The `.fmu` file.
+    pub path: std::path::PathBuf,
+    /// A mapping file for an FMU whose variable names differ from the convention's
+    /// (`[names] alpha_rad = "AoA"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mapping: Option<std::path::PathBuf>,
+    /// Shared libraries to load, with their symbols global, before the FMU's binary: for
+    /// an FMU that expects its host to provide them (pythonfmu's need libpython, as they
+    /// assume a Python process).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub preload: Vec<std::path::PathBuf>,
 }
 
 impl Law {
@@ -325,6 +346,7 @@ impl Law {
             Law::ShinKim => "shin_kim",
             Law::CommandFiltered => "command_filtered",
             Law::Indi => "indi",
+            Law::Fmu => "fmu",
         }
     }
 }
@@ -524,6 +546,9 @@ pub struct ControllerSettings {
     /// Prediction over the transport delay (beyond the seed's law).
     #[serde(default)]
     pub delay_compensation: DelayCompensation,
+    /// The controller FMU, with `law = "fmu"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fmu: Option<FmuSettings>,
 }
 
 impl ControllerSettings {
@@ -658,6 +683,7 @@ impl Default for ControllerSettings {
             save_weights: None,
             throttle: ThrottleMode::Trim,
             delay_compensation: DelayCompensation::default(),
+            fmu: None,
         }
     }
 }

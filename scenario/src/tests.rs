@@ -516,3 +516,29 @@ fn the_law_and_its_settings_are_checked() {
     assert_eq!(e.path, "controller.actuator_aware.lead_max_gain");
     assert!(e.allowed.contains('1'), "{e}");
 }
+
+#[test]
+fn a_controller_fmu_needs_its_path_the_fmu_law_and_the_controller_process() {
+    let err = |extra: &str| p(&format!("{MINIMAL}\n{extra}")).unwrap_err().to_string();
+    let e = err("[controller]\nlaw = \"fmu\"\n");
+    assert!(
+        e.contains("controller.fmu.path") && e.contains("required"),
+        "{e}"
+    );
+    let e = err("[controller]\nfmu = { path = \"c.fmu\" }\n");
+    assert!(
+        e.contains("controller.fmu") && e.contains("shin_kim"),
+        "{e}"
+    );
+    let e = err(
+        "[controller]\nlaw = \"fmu\"\nfmu = { path = \"c.fmu\" }\n[pipeline]\ncontroller = \"external\"\n",
+    );
+    assert!(e.contains("controller.law") && e.contains("builtin"), "{e}");
+    let e = err("[controller]\nlaw = \"fmu\"\nfmu = { path = \"c.fmu\", solver = 1 }\n");
+    assert!(e.contains("solver"), "{e}");
+    let s = p(&format!(
+        "{MINIMAL}\n[controller]\nlaw = \"fmu\"\nfmu = {{ path = \"c.fmu\", preload = [\"libpython3.11.so\"] }}\n"
+    ))
+    .unwrap();
+    assert_eq!(s.controller.fmu.unwrap().preload.len(), 1);
+}

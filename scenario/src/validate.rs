@@ -341,6 +341,36 @@ impl Scenario {
             num(&format!("{p}.zeta"), f.zeta, left_open(0.0, 5.0))?;
             num(&format!("{p}.wa_rad_s"), f.wa_rad_s, left_open(0.0, 1000.0))?;
         }
+        match (c.law, &c.fmu) {
+            (crate::Law::Fmu, None) => {
+                return Err(err(
+                    "controller.fmu.path",
+                    "none",
+                    "required with controller.law = \"fmu\" (hil run --controller fmu:PATH)",
+                ));
+            }
+            (crate::Law::Fmu, Some(f)) if f.path.as_os_str().is_empty() => {
+                return Err(err("controller.fmu.path", "\"\"", "the .fmu file"));
+            }
+            (l, Some(_)) if l != crate::Law::Fmu => {
+                return Err(err(
+                    "controller.fmu",
+                    "set",
+                    format!(
+                        "only with controller.law = \"fmu\" (the law is \"{}\")",
+                        l.name()
+                    ),
+                ));
+            }
+            _ => {}
+        }
+        if c.law == crate::Law::Fmu && self.pipeline.controller != crate::ControllerSlot::Builtin {
+            return Err(err(
+                "controller.law",
+                "\"fmu\"",
+                "the FMU is hosted in the controller process: pipeline.controller must be \"builtin\"",
+            ));
+        }
         self.validate_actuator_aware()?;
         let dc = &c.delay_compensation;
         num(

@@ -5,6 +5,7 @@
 
 use actuator_proc::Actuator;
 use controller_proc::Controller;
+use fmu_host::FmuController;
 use frame::{Chain, FrameRecord, Schedule};
 use plant_proc::{Plant, PlantError};
 use report::metrics::{FlightMetrics, FlightSummary};
@@ -20,7 +21,8 @@ pub struct SimOutcome {
     pub flight: FlightSummary,
     /// Wall-clock time of the frame loop [s].
     pub wall_time_s: f64,
-    /// Time and reason, when the plant left its envelope.
+    /// Time and reason, when the run ended early: the plant left its envelope, or a
+    /// controller FMU failed a call (the reason names it).
     pub diverged: Option<(f64, String)>,
     /// The state after the last frame (x(t_N), or the first state outside the envelope).
     pub final_state: f16_model::StateVector,
@@ -38,18 +40,76 @@ pub enum SimError {
     /// The plant rejected its input.
     #[error("{0}")]
     Plant(PlantError),
+    /// The controller FMU could not be loaded.
+    #[error("{0}")]
+    Fmu(String),
     /// The networks' weights could not be loaded or saved.
     #[error("{0}")]
     Weights(#[from] controller_proc::weights::WeightsError),
 }
 
+/// What fills the controller slot of `hil sim`: the built-in law, or a co-simulation FMU
+/// hosted in its place (`controller.law = "fmu"`).
+#[derive(Debug)]
+pub enum SlotController {
+    /// One of this project's laws.
+    Law(Box<Controller>),
+    /// A controller FMU.
+    Fmu(Box<FmuController>),
+}
+
+impl SlotController {
+    /// The scenario's controller at its trim: an FMU when its law is `fmu`.
+    pub fn load(scenario: &Scenario, trim: &f16_model::Trim) -> Result<Self, SimError> {
+        if scenario.controller.law != scenario::Law::Fmu {
+            return Ok(Self::Law(Box::new(Controller::load(scenario, trim)?)));
+        }
+        let f = scenario.controller.fmu.as_ref().ok_or_else(|| {
+            SimError::Fmu("controller.law = \"fmu\" without controller.fmu.path".into())
+        })?;
+        let mapping = match &f.mapping {
+            Some(m) => fmu_host::Mapping::load(m).map_err(|e| SimError::Fmu(e.to_string()))?,
+            None => fmu_host::Mapping::default(),
+        };
+        let fmu = FmuController::load(&f.path, &mapping, scenario, trim)
+            .map_err(|e| SimError::Fmu(e.to_string()))?;
+        Ok(Self::Fmu(Box::new(fmu)))
+    }
+
+    /// After the last frame: the law saves its weights (`controller.save_weights`).
+    pub fn save(&self, scenario: &Scenario) -> Result<(), SimError> {
+        match self {
+            Self::Law(c) => Ok(c.save(scenario)?),
+            Self::Fmu(_) => Ok(()),
+        }
+    }
+}
+
+impl frame::Stage for SlotController {
+    type Input = f16_model::StateVector;
+    type Output = frame::ControlOutput;
+    type Error = fmu_host::StepError;
+    fn step(
+        &mut self,
+        frame: u64,
+        y: &f16_model::StateVector,
+    ) -> Result<frame::ControlOutput, fmu_host::StepError> {
+        match self {
+            Self::Law(c) => Ok(c.step(y)),
+            Self::Fmu(f) => f.step(frame, y),
+        }
+    }
+}
+
 /// The scenario's four models in a chain at frame 0.
-pub fn chain(scenario: &Scenario) -> Result<Chain<Plant, Sensor, Controller, Actuator>, SimError> {
+pub fn chain(
+    scenario: &Scenario,
+) -> Result<Chain<Plant, Sensor, SlotController, Actuator>, SimError> {
     let trim = scenario.trim()?;
     Ok(Chain::new(
         Plant::new(scenario).map_err(SimError::Plant)?,
         Sensor::new(scenario),
-        Controller::load(scenario, &trim)?,
+        SlotController::load(scenario, &trim)?,
         Actuator::new(scenario, &trim.control),
         Schedule::of(scenario),
         trim.state,
@@ -69,7 +129,17 @@ pub fn simulate(
     let mut diverged = None;
     let start = Instant::now();
     while chain.frame() < scenario.frames() {
-        let (record, integrated) = chain.step();
+        let (record, integrated) = match chain.step() {
+            Ok(r) => r,
+            // The run ends here as it would on divergence: what was flown is kept.
+            Err(e) => {
+                diverged = Some((
+                    chain.frame() as f64 * scenario.base_period_s(),
+                    e.to_string(),
+                ));
+                break;
+            }
+        };
         metrics.push(&record);
         on_frame(&record)?;
         match integrated {

@@ -116,3 +116,286 @@ fn fmu_export_of_a_bad_scenario_or_path_fails_naming_it() {
     assert!(err.contains("no/such/dir/x.fmu"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+// ---- Import: a controller FMU in the controller's place -------------------------------
+
+/// libpython of the test venv: pythonfmu's binaries expect their host to provide
+/// Python's symbols (they assume a Python process), so the host preloads it.
+fn libpython() -> String {
+    let o = Command::new(python())
+        .args([
+            "-c",
+            "import os, sysconfig; print(os.path.join(sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('LDLIBRARY')))",
+        ])
+        .output()
+        .expect("python");
+    String::from_utf8_lossy(&o.stdout).trim().to_string()
+}
+
+/// Build a controller FMU with pythonfmu (a third-party exporter) from `script` (relative
+/// to the repository) into `s`; its path.
+fn pythonfmu(s: &Scratch, script: &str, model: &str) -> String {
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(script);
+    let o = Command::new(python())
+        .args(["-m", "pythonfmu", "build", "-f"])
+        .arg(&src)
+        .args(["--dest", &s.join("")])
+        .output()
+        .expect("pythonfmu");
+    assert!(
+        o.status.success(),
+        "pythonfmu build {script}: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let fmu = s.join(&format!("{model}.fmu"));
+    assert!(std::path::Path::new(&fmu).is_file(), "{fmu}");
+    fmu
+}
+
+#[test]
+fn a_third_party_controller_fmu_flies_case1_in_lockstep_with_its_own_digest_run_to_run() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("fmu-pd");
+    let fmu = pythonfmu(&s, "examples/fmu/pd_controller.py", "PdController");
+    let ctl = format!("fmu:{fmu}");
+    let lib = libpython();
+    let fly = |tag: &str| {
+        sim_in(
+            &s,
+            tag,
+            &["--controller", &ctl, "--fmu-preload", &lib, "--no-record"],
+        )
+    };
+    let (a, b) = (sim_summary(&fly("sim-a")), sim_summary(&fly("sim-b")));
+    assert!(!a.diverged, "{:?}", a.diverged_reason);
+    assert_eq!(a.trajectory_digest, b.trajectory_digest);
+    assert_ne!(
+        a.trajectory_digest,
+        sim_summary(&sim_in(&s, "builtin", &["--no-record"])).trajectory_digest,
+        "the FMU flew the built-in law"
+    );
+    assert!(a.flight.nn.is_none() && a.flight.ame.is_none());
+    assert_eq!(a.flight.controller.name.as_deref(), Some("PdController"));
+    // It tracks: alpha within 1.5 deg rms after the damage (the PD's own figure, 1.16).
+    assert!(a.flight.tracking.alpha.rms_post_deg.unwrap() < 1.5);
+
+    // The process set hosts the same FMU in controller-proc: the same flight, bit for bit.
+    // Its own TMPDIR: the FMU is unpacked there (by hil's check and by controller-proc)
+    // and must be gone after.
+    let out = s.join("lockstep");
+    let tmp = s.join("tmp");
+    std::fs::create_dir_all(&tmp).unwrap();
+    let o = hil()
+        .args([
+            "run",
+            "--controller",
+            &ctl,
+            "--fmu-preload",
+            &lib,
+            "--no-record",
+            "--out",
+            &out,
+        ])
+        .args(["--ipc-base", &s.ipc_base()])
+        .env("TMPDIR", &tmp)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", why_failed(&out));
+    let run = summary(&out);
+    assert_eq!(run.trajectory_digest, a.trajectory_digest);
+    assert_eq!(latency_count(&run, "compute_controller"), 1500);
+    assert_eq!(run.flight.controller.name.as_deref(), Some("PdController"));
+    assert_clean(&run);
+    let left: Vec<_> = std::fs::read_dir(&tmp)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name())
+        .collect();
+    assert!(left.is_empty(), "unpacked FMUs left behind: {left:?}");
+}
+
+#[test]
+fn a_controller_fmu_in_real_time_has_its_compute_time_measured_and_accounted() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("fmu-rt");
+    let fmu = pythonfmu(&s, "examples/fmu/pd_controller.py", "PdController");
+    let ctl = format!("fmu:{fmu}");
+    let lib = libpython();
+    let out = s.join("rt");
+    // A miss budget: the machine's timing must not decide the test (README, Tests).
+    let o = run_hil(&[
+        "run",
+        "--mode",
+        "realtime",
+        "--duration",
+        "2",
+        "--max-misses",
+        "200",
+        "--controller",
+        &ctl,
+        "--fmu-preload",
+        &lib,
+        "--no-record",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    let run = summary(&out);
+    assert!(o.status.success(), "{}", why_failed(&out));
+    assert_misses_explained(&run);
+    assert_accounted(&run, &[("compute_controller", 200)]);
+    assert!(latency_count(&run, "compute_controller") > 0);
+    assert!(run.latency_ns["compute_controller"].p99 > 0);
+    assert_clean(&run);
+}
+
+#[test]
+fn a_controller_fmu_that_fails_a_call_ends_the_run_naming_the_call_and_its_status() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("fmu-fail");
+    let fmu = pythonfmu(&s, "tests/fmu/failing_controller.py", "FailingController");
+    let ctl = format!("fmu:{fmu}");
+    let lib = libpython();
+    let out = s.join("run");
+    let o = run_hil(&[
+        "run",
+        "--controller",
+        &ctl,
+        "--fmu-preload",
+        &lib,
+        "--no-record",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(!o.status.success());
+    let run = summary(&out);
+    let reason = run.reason.clone().unwrap_or_default();
+    assert!(
+        reason.contains("fmi2DoStep returned fmi2Discard") && reason.contains("frame 1000"),
+        "{}",
+        why_failed(&out)
+    );
+    assert_clean(&run);
+    // hil sim: the run ends there, what was flown kept.
+    let out = s.join("sim");
+    let o = run_hil(&[
+        "sim",
+        "--controller",
+        &ctl,
+        "--fmu-preload",
+        &lib,
+        "--no-record",
+        "--out",
+        &out,
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let v = sim_summary(&out);
+    assert!(v.diverged_reason.unwrap_or_default().contains("fmi2DoStep"));
+    let rows = std::fs::read_to_string(format!("{out}/trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows, 1 + 1000);
+}
+
+#[test]
+fn a_controller_fmu_with_other_names_flies_through_a_mapping_file_and_is_refused_without() {
+    let s = Scratch::new("fmu-map");
+    let fmu = pythonfmu(&s, "tests/fmu/renamed_controller.py", "RenamedController");
+    let ctl = format!("fmu:{fmu}");
+    let lib = libpython();
+    let map = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fmu/renamed.toml");
+    let map = map.to_str().unwrap();
+    let out = sim_in(
+        &s,
+        "mapped",
+        &[
+            "--controller",
+            &ctl,
+            "--fmu-preload",
+            &lib,
+            "--fmu-mapping",
+            map,
+            "--set",
+            "duration_s=2",
+            "--no-record",
+        ],
+    );
+    // It holds the trim it was given through the renamed parameters.
+    let trim = scenario::builtin("case1").unwrap().trim().unwrap().control;
+    let csv = std::fs::read_to_string(format!("{out}/trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    let col = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|c| c == "elevator_cmd_deg")
+        .unwrap();
+    let mut rows = 0;
+    for l in lines {
+        let v: f64 = l.split(',').nth(col).unwrap().parse().unwrap();
+        assert_eq!(v, trim.elevator_deg);
+        rows += 1;
+    }
+    assert_eq!(rows, 2000);
+
+    // Refused before anything starts, exit 2, naming what is wrong.
+    let refused = |args: &[&str], needles: &[&str]| {
+        let o = run_hil(args);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: {err}");
+        }
+        assert!(!err.contains("panicked"), "{err}");
+    };
+    let o = s.join("x");
+    refused(
+        &[
+            "sim",
+            "--controller",
+            &ctl,
+            "--fmu-preload",
+            &lib,
+            "--out",
+            &o,
+        ],
+        &["input AoA is not one the host feeds", "--fmu-mapping"],
+    );
+    let bad_map = s.join("bad.toml");
+    std::fs::write(&bad_map, "[names]\nalpha = \"AoA\"\n").unwrap();
+    refused(
+        &[
+            "run",
+            "--controller",
+            &ctl,
+            "--fmu-preload",
+            &lib,
+            "--fmu-mapping",
+            &bad_map,
+            "--out",
+            &o,
+        ],
+        &["bad.toml", "names.alpha", "alpha_rad"],
+    );
+    // The F-16 FMU of `hil fmu export` is a plant, not a controller.
+    let plant = export(&s, &["--scenario", "case1"]);
+    refused(
+        &["sim", "--controller", &format!("fmu:{plant}"), "--out", &o],
+        &["is not one the host feeds"],
+    );
+    refused(
+        &["sim", "--controller", &format!("fmu:{map}"), "--out", &o],
+        &["not an FMU"],
+    );
+    refused(
+        &["sim", "--controller", "fmu:/no/such.fmu", "--out", &o],
+        &["controller.fmu.path", "/no/such.fmu"],
+    );
+}

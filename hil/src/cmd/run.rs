@@ -24,13 +24,17 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     if let Some(f) = a.speed {
         s.pipeline.speed = f;
     }
-    if let Some(c) = a.controller {
+    if let Some(c) = &a.controller {
         s.pipeline.controller = match c {
-            ControllerArg::Builtin => ControllerSlot::Builtin,
+            ControllerArg::Builtin | ControllerArg::Fmu(_) => ControllerSlot::Builtin,
             ControllerArg::External => ControllerSlot::External,
             ControllerArg::Remote => ControllerSlot::Remote,
         };
+        if let ControllerArg::Fmu(path) = c {
+            crate::prepare::use_fmu(&mut s, path, &a.fmu);
+        }
     }
+    crate::prepare::fmu_args_alone(&a.fmu, s.controller.law)?;
     if let Some(l) = &a.link {
         s.pipeline.link.endpoint = l.clone();
     }
@@ -61,6 +65,7 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     }
     s.validate()
         .map_err(|e| CliError::usage(format!("after the command-line overrides: {e}")))?;
+    crate::prepare::check_fmu(&mut s)?;
     let mode = RunMode::from(s.pipeline.mode);
     let dir = out_dir(a.out.as_deref(), &s, mode.name());
     prepare_out_dir(&dir)?;
@@ -75,7 +80,11 @@ pub fn run(a: &RunArgs) -> Result<ExitCode, CliError> {
     let mut summary = crate::run_summary::run_summary(&s, &r);
     summary.flight.controller.name = match &summary.link {
         Some(l) => l.peer.as_ref().map(|p| format!("remote: {p}")),
-        None => r.controller_name.clone(),
+        // An external controller's node name; a controller FMU's is the metrics' own.
+        None => r
+            .controller_name
+            .clone()
+            .or(summary.flight.controller.name.take()),
     };
     if let Err(e) = write_json(&dir.join("summary.json"), &summary) {
         summary.file_errors.push(format!("{e:#}"));

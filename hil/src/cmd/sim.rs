@@ -116,7 +116,19 @@ fn improvement(base: &Baseline, nn: &SimOutcome) -> Improvement {
 
 /// `hil sim`.
 pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
-    let s = resolve_scenario(&a.scenario, a.nn, &a.weights)?;
+    let mut s = resolve_scenario(&a.scenario, a.nn, &a.weights)?;
+    if let Some(crate::args::ControllerArg::Fmu(path)) = &a.controller {
+        crate::prepare::use_fmu(&mut s, path, &a.fmu);
+        s.validate()
+            .map_err(|e| CliError::usage(format!("after the command-line overrides: {e}")))?;
+    }
+    crate::prepare::fmu_args_alone(&a.fmu, s.controller.law)?;
+    crate::prepare::check_fmu(&mut s)?;
+    if s.controller.law == scenario::Law::Fmu && a.compare_baseline {
+        return Err(CliError::usage(
+            "--compare-baseline compares the built-in law's networks on and off: not for a controller FMU",
+        ));
+    }
     let dir = out_dir(a.out.as_deref(), &s, "sim");
     prepare_out_dir(&dir)?;
     let config = write_config(&s, &dir)?;
