@@ -37,6 +37,12 @@ if ! command -v cyclictest >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
   (apt-get update -qq && apt-get install -y -qq --no-install-recommends rt-tests) >&2 || \
     echo "rt-tests could not be installed: the cyclictest comparison will be skipped" >&2
 fi
+# hil bench realtime's loads (its test runs the cpu one): stress-ng (Debian package).
+if ! command -v stress-ng >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+  echo "installing stress-ng (hil bench realtime's loads) ..." >&2
+  (apt-get update -qq && apt-get install -y -qq --no-install-recommends stress-ng) >&2 || \
+    echo "stress-ng could not be installed: the realtime bench test will fail" >&2
+fi
 # The client is part of this repository: install the checkout's own, every time.
 "$VENV/bin/pip" install --quiet --disable-pip-version-check --no-deps --no-build-isolation ./python
 "$VENV/bin/rerun" analytics disable >/dev/null 2>&1 || true

@@ -329,9 +329,48 @@ pub enum BenchCommand {
     /// Campaign throughput: the same runs with 1 worker and with N, runs per second and
     /// their ratio.
     Sweep(SweepBenchArgs),
+    /// The chain beside the floor under it: cyclictest at the plant's core and priority,
+    /// then the chain in real time, idle and under each load, in one invocation;
+    /// `DIR/bench.json`.
+    Realtime(RealtimeBenchArgs),
     /// (internal) the other side of `hil bench transport`.
     #[command(hide = true)]
     Pong(PongArgs),
+}
+
+/// A load of `hil bench realtime`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RtLoad {
+    /// Nothing else running.
+    None,
+    /// stress-ng CPU workers, one per CPU.
+    Cpu,
+    /// stress-ng memory workers, one per CPU, 25 % of memory.
+    Memory,
+    /// stress-ng disk writers and mixed I/O in the output directory.
+    Io,
+    /// hackbench (rt-tests) in a loop: scheduler and socket load.
+    Hackbench,
+}
+
+/// `hil bench realtime`
+#[derive(Debug, Args)]
+pub struct RealtimeBenchArgs {
+    /// Seconds per row.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Loads, each a phase of its own (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "none,cpu")]
+    pub load: Vec<RtLoad>,
+    /// The chain's scenario (built-in).
+    #[arg(long, default_value = "case1")]
+    pub scenario: String,
+    /// Output directory: bench.json and the chain's run directories.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Base directory of iceoryx2's per-run files.
+    #[arg(long, default_value = ipc::run::DEFAULT_BASE, hide = true)]
+    pub ipc_base: std::path::PathBuf,
 }
 
 /// `hil bench pipeline`

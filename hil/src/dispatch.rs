@@ -16,6 +16,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Bench(a) => match &a.command {
             BenchCommand::Pipeline(p) => cmd::bench::pipeline(p),
             BenchCommand::Transport(t) => cmd::transport::transport(t),
+            BenchCommand::Realtime(r) => cmd::rtbench::realtime(r),
             BenchCommand::Pong(p) => cmd::transport::pong(p),
             BenchCommand::Sweep(s) => cmd::sweep::bench(s),
         },

@@ -157,3 +157,85 @@ fn the_timer_test_runs_beside_cyclictest() {
         t["max_us"].as_f64().unwrap()
     );
 }
+
+/// `hil bench realtime`: cyclictest and the chain back to back, idle and under a CPU load
+/// it starts and stops, in one invocation; `bench.json` has a row of each kind per load,
+/// every row counted, every miss of the chain attributed, and the load is gone after.
+/// The figures are the machine's and are not asserted.
+#[test]
+fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rtbench");
+    let out = s.join("bench");
+    let o = run_hil(&[
+        "bench",
+        "realtime",
+        "--seconds",
+        "1",
+        "--load",
+        "none,cpu",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(
+        o.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(format!("{out}/bench.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    let kinds: Vec<(String, String)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r["load"].as_str().unwrap().into(),
+                r["kind"].as_str().unwrap().into(),
+            )
+        })
+        .collect();
+    let want = [
+        ("none", "cyclictest"),
+        ("none", "chain"),
+        ("cpu", "cyclictest"),
+        ("cpu", "chain"),
+    ];
+    assert_eq!(
+        kinds,
+        want.map(|(a, b)| (a.to_string(), b.to_string())).to_vec()
+    );
+    for r in rows {
+        // cyclictest counts every wake-up; the chain's turnaround every frame that came
+        // round (a miss can lose one: how many is the machine's, the accounting is the
+        // run's own, asserted by the pipeline tests).
+        let n = r["samples"].as_u64().unwrap();
+        if r["kind"] == "cyclictest" {
+            assert_eq!(n, 1000, "{r}");
+        } else {
+            assert!(n > 0 && n <= 1000, "{r}");
+        }
+        let (p50, p99, max) = (
+            r["p50_us"].as_f64().unwrap(),
+            r["p99_us"].as_f64().unwrap(),
+            r["max_us"].as_f64().unwrap(),
+        );
+        assert!(p50 <= p99 && p99 <= max, "{r}");
+        if r["kind"] == "chain" {
+            assert_eq!(r["misses_attributed"], true, "{r}");
+            assert!(r["status"].is_string() && r["run"].is_string(), "{r}");
+            assert!(r["wake_late_p99_us"].as_f64().is_some(), "{r}");
+        }
+    }
+    let left = std::process::Command::new("pgrep")
+        .args(["-x", "stress-ng"])
+        .output()
+        .unwrap();
+    assert!(
+        left.stdout.is_empty(),
+        "stress-ng still running: {}",
+        String::from_utf8_lossy(&left.stdout)
+    );
+}

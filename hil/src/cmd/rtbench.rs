@@ -1,0 +1,420 @@
+//! `hil bench realtime`: the chain beside the floor under it, in one invocation. For each
+//! load (none, or one the bench starts and stops: `stress-ng` CPU, memory or I/O workers,
+//! `hackbench`), back to back: cyclictest at the plant's core, priority and rate (the
+//! machine's timer), then the chain itself (the scenario in real time). Each row: the
+//! percentiles of cyclictest's latency or the chain's turnaround, the chain's own plant
+//! wake-up lateness beside cyclictest's, and the misses per 10^4 frames, every miss of the
+//! chain attributed to a cause. `DIR/bench.json` holds the rows.
+//!
+//! Not yet: the bare iceoryx2 ring of the chain's shape between the two (issue 40), and the
+//! histograms as figures.
+
+use crate::args::{RealtimeBenchArgs, RtLoad};
+use crate::error::CliError;
+use crate::summary::RunSummary;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+
+/// One row of `bench.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// The load during the row.
+    pub load: &'static str,
+    /// `cyclictest` (its wake-up latency) or `chain` (its turnaround).
+    pub kind: &'static str,
+    /// Median [us].
+    pub p50_us: f64,
+    /// 99th percentile [us].
+    pub p99_us: f64,
+    /// 99.9th percentile [us].
+    pub p999_us: f64,
+    /// Largest [us].
+    pub max_us: f64,
+    /// Frames (cyclictest: wake-ups) whose deadline was missed, per 10^4. cyclictest's
+    /// "miss" is a wake-up later than the chain's turnaround budget (the period less
+    /// `pipeline.plant_budget_us`): a frame the chain could not have made.
+    pub misses_per_10k: f64,
+    /// Samples the percentiles are of.
+    pub samples: u64,
+    /// The chain: its plant's timer lateness (`wake_late_plant`), the quantity cyclictest
+    /// measures, p99 [us].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wake_late_p99_us: Option<f64>,
+    /// The chain: every miss has a cause in its summary.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub misses_attributed: Option<bool>,
+    /// The chain: `completed`, or how and why its run ended early.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub status: Option<String>,
+    /// The chain: its run directory.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub run: Option<PathBuf>,
+}
+
+/// `DIR/bench.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Bench {
+    /// Seconds per row.
+    pub seconds: f64,
+    /// The scenario of the chain rows.
+    pub scenario: String,
+    /// The base rate [Hz] of both.
+    pub rate_hz: f64,
+    /// Plant core and SCHED_FIFO priority (cyclictest runs there).
+    pub core: Option<usize>,
+    /// Plant priority.
+    pub priority: Option<u8>,
+    /// The rows, in the order run.
+    pub rows: Vec<Row>,
+    /// The machine.
+    pub machine: crate::doctor::MachineFacts,
+}
+
+impl RtLoad {
+    fn name(self) -> &'static str {
+        match self {
+            RtLoad::None => "none",
+            RtLoad::Cpu => "cpu",
+            RtLoad::Memory => "memory",
+            RtLoad::Io => "io",
+            RtLoad::Hackbench => "hackbench",
+        }
+    }
+
+    /// The load's command (run until killed), `None` for no load.
+    fn command(self, dir: &Path) -> Option<Command> {
+        let stress = |args: &[&str]| {
+            let mut c = Command::new("stress-ng");
+            c.args(args).arg("--quiet");
+            c
+        };
+        match self {
+            RtLoad::None => None,
+            // One worker per CPU, SCHED_OTHER: what a busy host does beside the rig.
+            RtLoad::Cpu => Some(stress(&["--cpu", "0"])),
+            RtLoad::Memory => Some(stress(&["--vm", "0", "--vm-bytes", "25%"])),
+            RtLoad::Io => {
+                let mut c = stress(&["--hdd", "1", "--hdd-bytes", "256M", "--iomix", "1"]);
+                c.arg("--temp-path").arg(dir);
+                Some(c)
+            }
+            RtLoad::Hackbench => {
+                let mut c = Command::new("sh");
+                c.args(["-c", "while :; do hackbench -l 10000 >/dev/null 2>&1; done"]);
+                Some(c)
+            }
+        }
+    }
+}
+
+/// A load running in a process group of its own, killed with it on drop.
+struct Load(Option<Child>);
+
+impl Load {
+    fn start(l: RtLoad, dir: &Path) -> Result<Self, CliError> {
+        let Some(mut c) = l.command(dir) else {
+            return Ok(Self(None));
+        };
+        use std::os::unix::process::CommandExt as _;
+        c.process_group(0)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null());
+        let child = c.spawn().map_err(|e| {
+            CliError::failed(format!(
+                "starting the {} load ({:?}): {e} (stress-ng and hackbench come from Debian's stress-ng and rt-tests; scripts/test.sh installs them)",
+                l.name(),
+                c.get_program()
+            ))
+        })?;
+        // Let it reach its steady state.
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        Ok(Self(Some(child)))
+    }
+}
+
+impl Drop for Load {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            // SAFETY: signalling the process group this bench started.
+            unsafe { libc::kill(-(c.id() as i32), libc::SIGKILL) };
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Percentiles of a histogram of whole microseconds (`counts[us]`, with `overflow`
+/// samples beyond it at `max_us`).
+fn percentiles(counts: &[u64], overflow: u64, max_us: f64) -> (f64, f64, f64, u64) {
+    let n: u64 = counts.iter().sum::<u64>() + overflow;
+    let at = |q: f64| {
+        let rank = ((n as f64) * q).ceil().max(1.0) as u64;
+        let mut seen = 0;
+        for (us, c) in counts.iter().enumerate() {
+            seen += c;
+            if seen >= rank {
+                return us as f64;
+            }
+        }
+        max_us
+    };
+    (at(0.5), at(0.99), at(0.999), n)
+}
+
+/// cyclictest at `core`/`prio`, one thread at `period_us` for `seconds`, its histogram at
+/// 1 us resolution.
+fn cyclictest(
+    load: &'static str,
+    core: Option<usize>,
+    prio: Option<u8>,
+    period_us: u64,
+    seconds: f64,
+    budget_us: f64,
+) -> Result<Row, CliError> {
+    let mut c = Command::new("cyclictest");
+    c.args(["-q", "-m", "-t1", "-h", "20000"])
+        .arg(format!("-i{period_us}"))
+        .arg(format!(
+            "-l{}",
+            (seconds * 1e6 / period_us as f64).round() as u64
+        ));
+    if let Some(p) = prio {
+        c.arg(format!("-p{p}"));
+    }
+    if let Some(k) = core {
+        c.arg(format!("-a{k}"));
+    }
+    let o = c.output().map_err(|e| {
+        CliError::failed(format!(
+            "cyclictest: {e} (Debian's rt-tests; scripts/test.sh installs it)"
+        ))
+    })?;
+    if !o.status.success() {
+        return Err(CliError::failed(format!(
+            "cyclictest failed ({}): {}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr).trim()
+        )));
+    }
+    let text = String::from_utf8_lossy(&o.stdout);
+    let mut counts = vec![0u64; 20000];
+    let (mut overflow, mut max_us) = (0u64, 0.0f64);
+    for line in text.lines() {
+        if let Some(v) = line.strip_prefix("# Max Latencies:") {
+            max_us = v.trim().parse().unwrap_or(0.0);
+        } else if let Some(v) = line.strip_prefix("# Histogram Overflows:") {
+            overflow = v.trim().parse().unwrap_or(0);
+        } else if !line.starts_with('#') {
+            let mut f = line.split_whitespace();
+            if let (Some(us), Some(n)) = (f.next(), f.next())
+                && let (Ok(us), Ok(n)) = (us.parse::<usize>(), n.parse::<u64>())
+                && us < counts.len()
+            {
+                counts[us] = n;
+            }
+        }
+    }
+    let (p50, p99, p999, n) = percentiles(&counts, overflow, max_us);
+    if n == 0 {
+        return Err(CliError::failed(format!(
+            "cyclictest printed no histogram: {}",
+            text.lines().take(5).collect::<Vec<_>>().join(" | ")
+        )));
+    }
+    let late: u64 = counts
+        .iter()
+        .enumerate()
+        .filter(|(us, _)| *us as f64 > budget_us)
+        .map(|(_, c)| c)
+        .sum::<u64>()
+        + overflow;
+    Ok(Row {
+        load,
+        kind: "cyclictest",
+        p50_us: p50,
+        p99_us: p99,
+        p999_us: p999,
+        max_us,
+        misses_per_10k: late as f64 * 1e4 / n as f64,
+        samples: n,
+        wake_late_p99_us: None,
+        misses_attributed: None,
+        status: None,
+        run: None,
+    })
+}
+
+/// The chain: `hil run` of the scenario in real time for `seconds`, a miss budget it
+/// cannot exhaust (the bench counts misses; it does not fail on them).
+fn chain(a: &RealtimeBenchArgs, load: &'static str, dir: &Path) -> Result<Row, CliError> {
+    let out = dir.join(format!("chain-{load}"));
+    let exe = std::env::current_exe().map_err(CliError::failed)?;
+    let o = Command::new(exe)
+        .args([
+            "run",
+            "--scenario",
+            &a.scenario,
+            "--mode",
+            "realtime",
+            "--no-record",
+        ])
+        // The bench measures a stalled chain; it does not stop it.
+        .args([
+            "--set",
+            "pipeline.abort_after_consecutive_misses=1000000000",
+        ])
+        .arg("--duration")
+        .arg(a.seconds.to_string())
+        .args(["--max-misses", "1000000000", "--out"])
+        .arg(&out)
+        .arg("--ipc-base")
+        .arg(&a.ipc_base)
+        .stdout(Stdio::null())
+        .output()
+        .map_err(|e| CliError::failed(format!("starting hil run: {e}")))?;
+    let summary: RunSummary = crate::summary::read(&out.join("summary.json")).map_err(|e| {
+        CliError::failed(format!(
+            "the chain's run under load {load} left no summary ({e}): {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ))
+    })?;
+    // A run that did not complete is a row too (its figures up to where it stopped),
+    // with the reason: under load is where that happens.
+    let status = if summary.status == crate::launcher::Status::Completed {
+        "completed".to_string()
+    } else {
+        format!(
+            "{:?}: {}",
+            summary.status,
+            summary.reason.clone().unwrap_or_default()
+        )
+        .to_lowercase()
+    };
+    let none = latency::Percentiles::default();
+    let t = summary.latency_ns.get("turnaround").unwrap_or(&none);
+    let us = |ns: u64| ns as f64 / 1e3;
+    let causes: u64 = summary.deadline.causes.values().sum();
+    Ok(Row {
+        load,
+        kind: "chain",
+        p50_us: us(t.p50),
+        p99_us: us(t.p99),
+        p999_us: us(t.p999),
+        max_us: us(t.max),
+        misses_per_10k: summary.deadline.misses as f64 * 1e4 / summary.frames.max(1) as f64,
+        samples: t.count,
+        wake_late_p99_us: summary.latency_ns.get("wake_late_plant").map(|w| us(w.p99)),
+        misses_attributed: Some(causes == summary.deadline.misses),
+        status: Some(status),
+        run: Some(out),
+    })
+}
+
+/// `hil bench realtime`.
+pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
+    if !(a.seconds >= 0.5 && a.seconds <= 86_400.0) {
+        return Err(CliError::usage(format!(
+            "--seconds {}: allowed range [0.5, 86400]",
+            a.seconds
+        )));
+    }
+    let s = scenario::builtin(&a.scenario).map_err(|e| CliError::usage(e.to_string()))?;
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/bench-realtime"));
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| CliError::failed(format!("creating {}: {e}", dir.display())))?;
+    let rt = &s.pipeline.realtime;
+    let core = rt.cores.plant;
+    let prio = rt.fifo_priority.plant;
+    let period_us = (1e6 / s.rates.base_rate_hz).round() as u64;
+    let budget_us = period_us as f64 - s.pipeline.plant_budget_us;
+    let mut rows = Vec::new();
+    runtime::say!(
+        "{:<10} {:<11} {:>9} {:>9} {:>9} {:>9} {:>11} {:>14}",
+        "load",
+        "row",
+        "p50 [us]",
+        "p99",
+        "p99.9",
+        "max",
+        "misses/1e4",
+        "wake p99 [us]"
+    );
+    for &l in &a.load {
+        let load = Load::start(l, &dir)?;
+        for kind in ["cyclictest", "chain"] {
+            let r = match kind {
+                "cyclictest" => cyclictest(l.name(), core, prio, period_us, a.seconds, budget_us)?,
+                _ => chain(a, l.name(), &dir)?,
+            };
+            runtime::say!(
+                "{:<10} {:<11} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>11.2} {:>14}",
+                r.load,
+                r.kind,
+                r.p50_us,
+                r.p99_us,
+                r.p999_us,
+                r.max_us,
+                r.misses_per_10k,
+                match (r.kind, r.wake_late_p99_us) {
+                    ("cyclictest", _) => format!("{:.1}", r.p99_us),
+                    (_, Some(w)) => format!("{w:.1}"),
+                    _ => "-".into(),
+                }
+            );
+            if let Some(st) = r.status.as_deref().filter(|s| *s != "completed") {
+                runtime::say!("  the chain under {}: {st}", r.load);
+            }
+            rows.push(r);
+        }
+        drop(load);
+    }
+    for l in &a.load {
+        let of = |k: &str| rows.iter().find(|r| r.load == l.name() && r.kind == k);
+        if let (Some(c), Some(ch)) = (of("cyclictest"), of("chain")) {
+            runtime::say!(
+                "{}: the chain's plant wakes {} its p99 late against cyclictest's {:.1} us ({}x); turnaround p99 {:.1} us; misses attributed: {}",
+                l.name(),
+                ch.wake_late_p99_us
+                    .map_or_else(|| "-".into(), |w| format!("{w:.1} us")),
+                c.p99_us,
+                ch.wake_late_p99_us
+                    .map_or_else(|| "-".into(), |w| format!("{:.2}", w / c.p99_us.max(1.0))),
+                ch.p99_us,
+                ch.misses_attributed.unwrap_or(false)
+            );
+        }
+    }
+    let bench = Bench {
+        seconds: a.seconds,
+        scenario: s.name.clone(),
+        rate_hz: s.rates.base_rate_hz,
+        core,
+        priority: prio,
+        rows,
+        machine: crate::doctor::machine_facts(),
+    };
+    let path = dir.join("bench.json");
+    crate::prepare::write_json(&path, &bench)?;
+    runtime::say!("wrote {}", path.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_a_microsecond_histogram() {
+        let mut counts = vec![0u64; 100];
+        counts[5] = 990;
+        counts[50] = 9;
+        let (p50, p99, p999, n) = percentiles(&counts, 1, 700.0);
+        assert_eq!((p50, p99, n), (5.0, 5.0, 1000));
+        assert_eq!(p999, 50.0);
+        let (_, _, p, _) = percentiles(&counts, 5, 700.0);
+        assert_eq!(p, 700.0, "overflowed samples sit at the max");
+    }
+}
