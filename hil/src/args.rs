@@ -333,6 +333,9 @@ pub enum BenchCommand {
     /// then the chain in real time, idle and under each load, in one invocation;
     /// `DIR/bench.json`.
     Realtime(RealtimeBenchArgs),
+    /// (internal) one node of `hil bench realtime`'s bare ring.
+    #[command(hide = true)]
+    RingNode(RingNodeArgs),
     /// (internal) the other side of `hil bench transport`.
     #[command(hide = true)]
     Pong(PongArgs),
@@ -460,6 +463,86 @@ impl PongArgs {
         ]);
         if let Some(c) = self.core {
             v.extend(["--core".into(), c.to_string().into()]);
+        }
+        v
+    }
+}
+
+/// A node of the bare ring: the chain's stage whose samples and placement it takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RingRole {
+    /// The timing master (publishes PlantState, waits for Surfaces).
+    Plant,
+    /// PlantState in, Measurement out.
+    Sensor,
+    /// Measurement in, Command out.
+    Controller,
+    /// Command in, Surfaces out.
+    Actuator,
+}
+
+/// `hil bench ring-node` (internal): `hil bench realtime` starts four with
+/// [`Self::to_args`].
+#[derive(Debug, Clone, PartialEq, Eq, Args)]
+pub struct RingNodeArgs {
+    /// Which node.
+    #[arg(long, value_enum)]
+    pub role: RingRole,
+    /// The ring's run id (16 hex digits).
+    #[arg(long)]
+    pub run_id: ipc::RunId,
+    /// Frames the master runs.
+    #[arg(long, default_value_t = 0)]
+    pub frames: u64,
+    /// Frame period [ns].
+    #[arg(long, default_value_t = 1_000_000)]
+    pub period_ns: u64,
+    /// CLOCK_MONOTONIC time of frame 0 [ns]; 0: 50 ms after every node connected.
+    #[arg(long, default_value_t = 0)]
+    pub t0_ns: u64,
+    /// Deadline of a frame after its start [ns].
+    #[arg(long, default_value_t = 900_000)]
+    pub budget_ns: u64,
+    /// Core to pin to.
+    #[arg(long)]
+    pub core: Option<usize>,
+    /// SCHED_FIFO priority.
+    #[arg(long)]
+    pub priority: Option<u8>,
+    /// The master's result (JSON).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Base directory of iceoryx2's per-run files.
+    #[arg(long)]
+    pub ipc_base: std::path::PathBuf,
+}
+
+impl RingNodeArgs {
+    /// `bench ring-node` and the arguments that parse back into `self`.
+    pub fn to_args(&self) -> Vec<std::ffi::OsString> {
+        use clap::ValueEnum as _;
+        let mut v: Vec<std::ffi::OsString> = vec!["bench".into(), "ring-node".into()];
+        if let Some(r) = self.role.to_possible_value() {
+            v.extend(["--role".into(), r.get_name().into()]);
+        }
+        for (k, x) in [
+            ("--run-id", self.run_id.to_string()),
+            ("--frames", self.frames.to_string()),
+            ("--period-ns", self.period_ns.to_string()),
+            ("--t0-ns", self.t0_ns.to_string()),
+            ("--budget-ns", self.budget_ns.to_string()),
+        ] {
+            v.extend([k.into(), x.into()]);
+        }
+        v.extend(["--ipc-base".into(), self.ipc_base.clone().into()]);
+        if let Some(c) = self.core {
+            v.extend(["--core".into(), c.to_string().into()]);
+        }
+        if let Some(p) = self.priority {
+            v.extend(["--priority".into(), p.to_string().into()]);
+        }
+        if let Some(o) = &self.out {
+            v.extend(["--out".into(), o.clone().into()]);
         }
         v
     }

@@ -18,6 +18,7 @@ pub fn run(cli: Cli) -> ExitCode {
             BenchCommand::Transport(t) => cmd::transport::transport(t),
             BenchCommand::Realtime(r) => cmd::rtbench::realtime(r),
             BenchCommand::Pong(p) => cmd::transport::pong(p),
+            BenchCommand::RingNode(r) => cmd::ring::node(r),
             BenchCommand::Sweep(s) => cmd::sweep::bench(s),
         },
         Command::Ipc(IpcCommand::Layout(a)) => cmd::wire::layout(&a),

@@ -158,9 +158,10 @@ fn the_timer_test_runs_beside_cyclictest() {
     );
 }
 
-/// `hil bench realtime`: cyclictest and the chain back to back, idle and under a CPU load
-/// it starts and stops, in one invocation; `bench.json` has a row of each kind per load,
-/// every row counted, every miss of the chain attributed, and the load is gone after.
+/// `hil bench realtime`: cyclictest, the bare ring and the chain back to back, idle and
+/// under a CPU load it starts and stops, in one invocation; `bench.json` has a row of each
+/// kind per load, every row counted, every miss of the chain attributed, and the load and
+/// the ring's nodes are gone after.
 /// The figures are the machine's and are not asserted.
 #[test]
 fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
@@ -199,8 +200,10 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
         .collect();
     let want = [
         ("none", "cyclictest"),
+        ("none", "ring"),
         ("none", "chain"),
         ("cpu", "cyclictest"),
+        ("cpu", "ring"),
         ("cpu", "chain"),
     ];
     assert_eq!(
@@ -214,6 +217,10 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
         let n = r["samples"].as_u64().unwrap();
         if r["kind"] == "cyclictest" {
             assert_eq!(n, 1000, "{r}");
+        } else if r["kind"] == "ring" {
+            // Every frame comes round or is a miss.
+            let misses = (r["misses_per_10k"].as_f64().unwrap() * 1000.0 / 1e4).round() as u64;
+            assert_eq!(n + misses, 1000, "{r}");
         } else {
             assert!(n > 0 && n <= 1000, "{r}");
         }
@@ -229,6 +236,15 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
             assert!(r["wake_late_p99_us"].as_f64().is_some(), "{r}");
         }
     }
+    let ring = std::process::Command::new("pgrep")
+        .args(["-f", "bench ring-node"])
+        .output()
+        .unwrap();
+    assert!(
+        ring.stdout.is_empty(),
+        "ring nodes still running: {}",
+        String::from_utf8_lossy(&ring.stdout)
+    );
     let left = std::process::Command::new("pgrep")
         .args(["-x", "stress-ng"])
         .output()

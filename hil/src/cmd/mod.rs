@@ -8,6 +8,7 @@ pub mod margins;
 pub mod model;
 pub mod plot;
 pub mod replay;
+pub mod ring;
 pub mod rtbench;
 pub mod run;
 pub mod sim;

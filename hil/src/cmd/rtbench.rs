@@ -1,13 +1,13 @@
 //! `hil bench realtime`: the chain beside the floor under it, in one invocation. For each
 //! load (none, or one the bench starts and stops: `stress-ng` CPU, memory or I/O workers,
 //! `hackbench`), back to back: cyclictest at the plant's core, priority and rate (the
-//! machine's timer), then the chain itself (the scenario in real time). Each row: the
+//! machine's timer), the bare iceoryx2 ring of the chain's shape (`cmd::ring`: the
+//! transport), then the chain itself (the scenario in real time). Each row: the
 //! percentiles of cyclictest's latency or the chain's turnaround, the chain's own plant
 //! wake-up lateness beside cyclictest's, and the misses per 10^4 frames, every miss of the
 //! chain attributed to a cause. `DIR/bench.json` holds the rows.
 //!
-//! Not yet: the bare iceoryx2 ring of the chain's shape between the two (issue 40), and the
-//! histograms as figures.
+//! Not yet: the histograms as figures (issue 40).
 
 use crate::args::{RealtimeBenchArgs, RtLoad};
 use crate::error::CliError;
@@ -21,7 +21,8 @@ use std::process::{Child, Command, ExitCode, Stdio};
 pub struct Row {
     /// The load during the row.
     pub load: &'static str,
-    /// `cyclictest` (its wake-up latency) or `chain` (its turnaround).
+    /// `cyclictest` (its wake-up latency), `ring` (the bare ring's turnaround) or `chain`
+    /// (its turnaround).
     pub kind: &'static str,
     /// Median [us].
     pub p50_us: f64,
@@ -244,6 +245,96 @@ fn cyclictest(
     })
 }
 
+/// The bare ring (`cmd::ring`): four `hil bench ring-node` processes with the chain's
+/// samples, QoS, wake-ups, cores and priorities, no models, for `seconds`.
+fn ring(
+    a: &RealtimeBenchArgs,
+    s: &scenario::Scenario,
+    load: &'static str,
+    dir: &Path,
+) -> Result<Row, CliError> {
+    use crate::args::{RingNodeArgs, RingRole};
+    let exe = std::env::current_exe().map_err(CliError::failed)?;
+    let run_id = ipc::RunId::new(ipc::clock::monotonic_ns() | 1);
+    let domain =
+        ipc::RunDomain::new(run_id, &a.ipc_base).map_err(|e| CliError::failed(e.to_string()))?;
+    let _lock = domain.lock().map_err(|e| CliError::failed(e.to_string()))?;
+    let rt = &s.pipeline.realtime;
+    let period_ns = (1e9 / s.rates.base_rate_hz).round() as u64;
+    let budget_ns = period_ns - (s.pipeline.plant_budget_us * 1e3).round() as u64;
+    let frames = (a.seconds * s.rates.base_rate_hz).round() as u64;
+    let result = dir.join(format!("ring-{load}.json"));
+    let mut children = Vec::new();
+    let spawn = |role: RingRole, p: scenario::Process| {
+        let args = RingNodeArgs {
+            role,
+            run_id,
+            frames,
+            period_ns,
+            t0_ns: 0,
+            budget_ns,
+            core: rt.cores.get(p),
+            priority: rt.fifo_priority.get(p),
+            out: (role == RingRole::Plant).then(|| result.clone()),
+            ipc_base: a.ipc_base.clone(),
+        };
+        Command::new(&exe)
+            .args(args.to_args())
+            .stdout(Stdio::null())
+            .spawn()
+            .map_err(|e| CliError::failed(format!("starting a ring node: {e}")))
+    };
+    let run = (|| {
+        for (role, p) in [
+            (RingRole::Sensor, scenario::Process::Sensor),
+            (RingRole::Controller, scenario::Process::Controller),
+            (RingRole::Actuator, scenario::Process::Actuator),
+        ] {
+            children.push(spawn(role, p)?);
+        }
+        let mut master = spawn(RingRole::Plant, scenario::Process::Plant)?;
+        let st = master.wait().map_err(CliError::failed)?;
+        if !st.success() {
+            return Err(CliError::failed(format!(
+                "the ring's master ended with {st}"
+            )));
+        }
+        let text = std::fs::read_to_string(&result)
+            .map_err(|e| CliError::failed(format!("{}: {e}", result.display())))?;
+        serde_json::from_str::<crate::cmd::ring::RingResult>(&text)
+            .map_err(|e| CliError::failed(format!("{}: {e}", result.display())))
+    })();
+    // The forwarders end on the master's last sample; any still there after 5 s is stopped.
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    for c in children.iter_mut() {
+        while c.try_wait().ok().flatten().is_none() && std::time::Instant::now() < until {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    domain.remove_all();
+    let r = run?;
+    let us = |ns: u64| ns as f64 / 1e3;
+    Ok(Row {
+        load,
+        kind: "ring",
+        p50_us: us(r.turnaround_ns.p50),
+        p99_us: us(r.turnaround_ns.p99),
+        p999_us: us(r.turnaround_ns.p999),
+        max_us: us(r.turnaround_ns.max),
+        misses_per_10k: r.misses as f64 * 1e4 / r.frames.max(1) as f64,
+        samples: r.turnaround_ns.count,
+        wake_late_p99_us: Some(us(r.wake_late_ns.p99)),
+        misses_attributed: None,
+        status: Some(format!(
+            "{} of {} misses woke late",
+            r.woke_late_misses, r.misses
+        )),
+        run: Some(result),
+    })
+}
+
 /// The chain: `hil run` of the scenario in real time for `seconds`, a miss budget it
 /// cannot exhaust (the bench counts misses; it does not fail on them).
 fn chain(a: &RealtimeBenchArgs, load: &'static str, dir: &Path) -> Result<Row, CliError> {
@@ -344,9 +435,10 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
     );
     for &l in &a.load {
         let load = Load::start(l, &dir)?;
-        for kind in ["cyclictest", "chain"] {
+        for kind in ["cyclictest", "ring", "chain"] {
             let r = match kind {
                 "cyclictest" => cyclictest(l.name(), core, prio, period_us, a.seconds, budget_us)?,
+                "ring" => ring(a, &s, l.name(), &dir)?,
                 _ => chain(a, l.name(), &dir)?,
             };
             runtime::say!(
@@ -364,7 +456,11 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
                     _ => "-".into(),
                 }
             );
-            if let Some(st) = r.status.as_deref().filter(|s| *s != "completed") {
+            if let Some(st) = r
+                .status
+                .as_deref()
+                .filter(|s| r.kind == "chain" && *s != "completed")
+            {
                 runtime::say!("  the chain under {}: {st}", r.load);
             }
             rows.push(r);
@@ -373,6 +469,18 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
     }
     for l in &a.load {
         let of = |k: &str| rows.iter().find(|r| r.load == l.name() && r.kind == k);
+        if let (Some(c), Some(ring), Some(ch)) = (of("cyclictest"), of("ring"), of("chain")) {
+            runtime::say!(
+                "{}: turnaround p99 chain / ring {:.2} ({:.1} / {:.1} us); ring / cyclictest p99 {:.2} ({:.1} / {:.1} us)",
+                l.name(),
+                ch.p99_us / ring.p99_us.max(1e-3),
+                ch.p99_us,
+                ring.p99_us,
+                ring.p99_us / c.p99_us.max(1.0),
+                ring.p99_us,
+                c.p99_us
+            );
+        }
         if let (Some(c), Some(ch)) = (of("cyclictest"), of("chain")) {
             runtime::say!(
                 "{}: the chain's plant wakes {} its p99 late against cyclictest's {:.1} us ({}x); turnaround p99 {:.1} us; misses attributed: {}",
