@@ -160,7 +160,13 @@ def main():
     if partial:
         if n_alpha == 0 or not traj:
             fail(f"a partial recording must hold frames: alpha rows {n_alpha}, csv rows {len(traj)}")
-        traj = traj[: min(n_alpha, len(traj))]
+        # The frames both hold: in real time the recorder and the launcher subscribe on
+        # their own, and under load either can miss a frame the other has (the recorder
+        # counts its own in summary.json's recording.dropped).
+        held = values.get("/tracking/alpha_deg[state]", {})
+        traj = [r for r in traj if int(r["frame"]) in held]
+        if not traj:
+            fail("a partial recording and trajectory.csv hold no frame in common")
     elif n_alpha != len(traj):
         fail(f"alpha has {n_alpha} rows, trajectory.csv {len(traj)} frames")
     checks = 0
@@ -176,7 +182,7 @@ def main():
             ("/rates/state_deg_s[q]", float(row["q_rad_s"]) * RAD_TO_DEG),
             ("/flight/vt_ft_s", float(row["vt_ft_s"])),
         ]
-        if i > 0:
+        if i > 0 and int(traj[i - 1]["frame"]) == k - 1:
             # The recorder's |rate| of the position over the frame before.
             prev = traj[i - 1]
             dt = float(row["t_s"]) - float(prev["t_s"])
