@@ -177,6 +177,30 @@ fn a_third_party_controller_fmu_flies_case1_in_lockstep_with_its_own_digest_run_
         sim_summary(&sim_in(&s, "builtin", &["--no-record"])).trajectory_digest,
         "the FMU flew the built-in law"
     );
+    // The same FMU with its entries deflated, as most exporters write them: the same flight.
+    let deflated = s.join("PdDeflated.fmu");
+    let o = Command::new(python())
+        .args([
+            "-c",
+            "import sys, zipfile\nsrc = zipfile.ZipFile(sys.argv[1])\nwith zipfile.ZipFile(sys.argv[2], 'w', zipfile.ZIP_DEFLATED) as d:\n    [d.writestr(i.filename, src.read(i.filename)) for i in src.infolist()]",
+            &fmu,
+            &deflated,
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = sim_summary(&sim_in(
+        &s,
+        "sim-deflated",
+        &[
+            "--controller",
+            &format!("fmu:{deflated}"),
+            "--fmu-preload",
+            &lib,
+            "--no-record",
+        ],
+    ));
+    assert_eq!(d.trajectory_digest, a.trajectory_digest);
     assert!(a.flight.nn.is_none() && a.flight.ame.is_none());
     assert_eq!(a.flight.controller.name.as_deref(), Some("PdController"));
     // It tracks: alpha within 1.5 deg rms after the damage (the PD's own figure, 1.16).
