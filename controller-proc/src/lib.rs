@@ -18,9 +18,11 @@ pub mod estimator;
 pub use reference::filter;
 pub mod law;
 pub mod network;
+pub mod slot;
 /// The nominal model (its own crate, shared with the flight metrics).
 pub use ::nominal;
 pub mod weights;
 
 pub use law::{ControlOutput, Controller, ControllerError};
 pub use nominal::NominalModel;
+pub use slot::{SlotController, SlotError};

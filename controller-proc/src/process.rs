@@ -3,7 +3,7 @@
 //! [`frame::Schedule`] says the topic carries it (every frame in real time, so each frame's
 //! chain runs through all four stages and every hop is measured every frame).
 
-use crate::{ControlOutput, Controller};
+use crate::{ControlOutput, SlotController, SlotError};
 use f16_model::StateVector;
 use ipc::{Command, Measurement, flags};
 use latency::id;
@@ -11,14 +11,16 @@ use runtime::drive::{Shell, drive};
 use runtime::report::ControllerReport;
 use runtime::{Ctx, Outcome, Process, ProcessError, StageReport};
 
+/// The law, or a controller FMU in its place (`controller.law = "fmu"`): the same loop,
+/// timing and samples; a failed FMI call ends the process naming the call and its status.
 struct ControllerShell {
-    law: Controller,
+    law: SlotController,
     counts: ControllerReport,
     scenario: scenario::Scenario,
 }
 
 impl Shell for ControllerShell {
-    type Model = Controller;
+    type Model = SlotController;
     type In = Measurement;
     type Out = Command;
     const PROCESS: Process = Process::Controller;
@@ -26,7 +28,7 @@ impl Shell for ControllerShell {
     const HOP_IN: u32 = id::HOP_SENSOR_CONTROLLER;
     const COMPUTE: u32 = id::COMPUTE_CONTROLLER;
 
-    fn model(&mut self) -> &mut Controller {
+    fn model(&mut self) -> &mut SlotController {
         &mut self.law
     }
     fn decode(&self, m: &Measurement) -> StateVector {
@@ -61,86 +63,18 @@ impl Shell for ControllerShell {
     }
 }
 
-/// A controller FMU in the law's place (`controller.law = "fmu"`): the same loop, timing
-/// and samples; a failed FMI call ends the process naming the call and its status.
-struct FmuShell {
-    fmu: fmu_host::FmuController,
-    counts: ControllerReport,
-}
-
-impl Shell for FmuShell {
-    type Model = fmu_host::FmuController;
-    type In = Measurement;
-    type Out = Command;
-    const PROCESS: Process = Process::Controller;
-    const INPUT: &'static str = "measurement";
-    const HOP_IN: u32 = id::HOP_SENSOR_CONTROLLER;
-    const COMPUTE: u32 = id::COMPUTE_CONTROLLER;
-
-    fn model(&mut self) -> &mut fmu_host::FmuController {
-        &mut self.fmu
-    }
-    fn decode(&self, m: &Measurement) -> StateVector {
-        m.measured
-    }
-    fn encode(&mut self, o: &ControlOutput) -> Command {
-        self.counts.controller_steps += 1;
-        Command::from(o)
-    }
-    fn in_force(&self, last: &Command) -> Command {
-        last.in_force()
-    }
-    fn final_marker(&self, _received: &Measurement, last: &Command) -> Command {
-        Command {
-            flags: flags::FINAL,
-            ..*last
-        }
-    }
-    fn set_timing(c: &mut Command, hop_ns: Option<u64>, compute_ns: u64, rejected: u32) {
-        ControllerShell::set_timing(c, hop_ns, compute_ns, rejected)
-    }
-    fn report(&self) -> StageReport {
-        StageReport::Controller(self.counts)
-    }
-}
-
-/// Load the scenario's controller FMU (before the loop: unpacking, loading and
-/// initializing it is start-up work).
-fn load_fmu(
-    scenario: &scenario::Scenario,
-    trim: &f16_model::Trim,
-) -> Result<fmu_host::FmuController, ProcessError> {
-    let f = scenario.controller.fmu.as_ref().ok_or_else(|| {
-        ProcessError::Config("controller.law = \"fmu\" without controller.fmu.path".into())
-    })?;
-    let mapping = match &f.mapping {
-        Some(m) => fmu_host::Mapping::load(m).map_err(|e| ProcessError::Config(e.to_string()))?,
-        None => fmu_host::Mapping::default(),
-    };
-    fmu_host::FmuController::load(&f.path, &mapping, scenario, trim)
-        .map_err(|e| ProcessError::Config(e.to_string()))
-}
-
 /// Run until the sensor's FINAL marker, then wait for the launcher's STOP.
 pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let trim = ctx
         .scenario
         .trim()
         .map_err(|e| ProcessError::Model(format!("initial trim: {e}")))?;
-    if ctx.scenario.controller.law == scenario::Law::Fmu {
-        let fmu = load_fmu(&ctx.scenario, &trim)?;
-        let last = Command {
-            command: trim.control.as_array(),
-            ..Command::default()
-        };
-        let shell = FmuShell {
-            fmu,
-            counts: ControllerReport::default(),
-        };
-        return drive(ctx, shell, [0.0; f16_model::N_STATES], last);
-    }
-    let law = Controller::load(&ctx.scenario, &trim)
-        .map_err(|e| ProcessError::Config(format!("loading the weights: {e}")))?;
+    let law = SlotController::load(&ctx.scenario, &trim).map_err(|e| {
+        ProcessError::Config(match e {
+            SlotError::Weights(e) => format!("loading the weights: {e}"),
+            SlotError::Fmu(e) => e.to_string(),
+        })
+    })?;
     let last = Command {
         command: trim.control.as_array(),
         ..Command::default()

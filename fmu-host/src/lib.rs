@@ -104,6 +104,9 @@ impl Mapping {
 /// Why an FMU could not be loaded as the controller.
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
+    /// The scenario names no FMU.
+    #[error("controller.fmu.path: required with controller.law = \"fmu\"")]
+    NotSet,
     /// The file could not be read or unpacked.
     #[error("{}: {message}", path.display())]
     Unpack {
@@ -328,21 +331,18 @@ impl std::fmt::Debug for FmuController {
 }
 
 impl FmuController {
-    /// Load `fmu` (an `.fmu` file) for `scenario`, renamed by `mapping`, and initialize it
-    /// with the trim `trim`: ready for the controller step at frame 0.
-    pub fn load(
-        fmu: &Path,
-        mapping: &Mapping,
-        scenario: &Scenario,
-        trim: &f16_model::Trim,
-    ) -> Result<Self, LoadError> {
-        let preload = scenario
-            .controller
-            .fmu
-            .as_ref()
-            .map_or(&[][..], |f| &f.preload[..]);
+    /// Load the FMU of `scenario`'s `controller.fmu` (its file, mapping file and preloaded
+    /// libraries) and initialize it with the trim `trim`: ready for the controller step at
+    /// frame 0.
+    pub fn load(scenario: &Scenario, trim: &f16_model::Trim) -> Result<Self, LoadError> {
+        let settings = scenario.controller.fmu.as_ref().ok_or(LoadError::NotSet)?;
+        let fmu = settings.path.as_path();
+        let mapping = match &settings.mapping {
+            Some(m) => Mapping::load(m)?,
+            None => Mapping::default(),
+        };
         let mut preloaded = Vec::new();
-        for p in preload {
+        for p in &settings.preload {
             // SAFETY: the user's library, loaded as a dynamic loader would for the FMU.
             let lib = unsafe {
                 libloading::os::unix::Library::open(
@@ -379,7 +379,7 @@ impl FmuController {
             path: fmu.into(),
             source,
         })?;
-        let plan = Plan::of(&md, mapping).map_err(|message| LoadError::Convention {
+        let plan = Plan::of(&md, &mapping).map_err(|message| LoadError::Convention {
             path: fmu.into(),
             message,
         })?;

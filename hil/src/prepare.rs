@@ -145,15 +145,10 @@ pub fn check_fmu(s: &mut Scenario) -> Result<(), CliError> {
             *p = abs("controller.fmu.preload", p)?;
         }
     }
-    let mapping = match &f.mapping {
-        Some(m) => fmu_host::Mapping::load(m).map_err(|e| CliError::usage(e.to_string()))?,
-        None => fmu_host::Mapping::default(),
-    };
-    let path = f.path.clone();
     let trim = s
         .trim()
         .map_err(|e| CliError::usage(format!("initial trim: {e}")))?;
-    fmu_host::FmuController::load(&path, &mapping, s, &trim)
+    fmu_host::FmuController::load(s, &trim)
         .map(drop)
         .map_err(|e| CliError::usage(format!("--controller fmu: {e}")))
 }

@@ -4,8 +4,7 @@
 #![warn(missing_docs)]
 
 use actuator_proc::Actuator;
-use controller_proc::Controller;
-use fmu_host::FmuController;
+use controller_proc::{SlotController, SlotError};
 use frame::{Chain, FrameRecord, Schedule};
 use plant_proc::{Plant, PlantError};
 use report::metrics::{FlightMetrics, FlightSummary};
@@ -48,59 +47,6 @@ pub enum SimError {
     Weights(#[from] controller_proc::weights::WeightsError),
 }
 
-/// What fills the controller slot of `hil sim`: the built-in law, or a co-simulation FMU
-/// hosted in its place (`controller.law = "fmu"`).
-#[derive(Debug)]
-pub enum SlotController {
-    /// One of this project's laws.
-    Law(Box<Controller>),
-    /// A controller FMU.
-    Fmu(Box<FmuController>),
-}
-
-impl SlotController {
-    /// The scenario's controller at its trim: an FMU when its law is `fmu`.
-    pub fn load(scenario: &Scenario, trim: &f16_model::Trim) -> Result<Self, SimError> {
-        if scenario.controller.law != scenario::Law::Fmu {
-            return Ok(Self::Law(Box::new(Controller::load(scenario, trim)?)));
-        }
-        let f = scenario.controller.fmu.as_ref().ok_or_else(|| {
-            SimError::Fmu("controller.law = \"fmu\" without controller.fmu.path".into())
-        })?;
-        let mapping = match &f.mapping {
-            Some(m) => fmu_host::Mapping::load(m).map_err(|e| SimError::Fmu(e.to_string()))?,
-            None => fmu_host::Mapping::default(),
-        };
-        let fmu = FmuController::load(&f.path, &mapping, scenario, trim)
-            .map_err(|e| SimError::Fmu(e.to_string()))?;
-        Ok(Self::Fmu(Box::new(fmu)))
-    }
-
-    /// After the last frame: the law saves its weights (`controller.save_weights`).
-    pub fn save(&self, scenario: &Scenario) -> Result<(), SimError> {
-        match self {
-            Self::Law(c) => Ok(c.save(scenario)?),
-            Self::Fmu(_) => Ok(()),
-        }
-    }
-}
-
-impl frame::Stage for SlotController {
-    type Input = f16_model::StateVector;
-    type Output = frame::ControlOutput;
-    type Error = fmu_host::StepError;
-    fn step(
-        &mut self,
-        frame: u64,
-        y: &f16_model::StateVector,
-    ) -> Result<frame::ControlOutput, fmu_host::StepError> {
-        match self {
-            Self::Law(c) => Ok(c.step(y)),
-            Self::Fmu(f) => f.step(frame, y),
-        }
-    }
-}
-
 /// The scenario's four models in a chain at frame 0.
 pub fn chain(
     scenario: &Scenario,
@@ -109,7 +55,10 @@ pub fn chain(
     Ok(Chain::new(
         Plant::new(scenario).map_err(SimError::Plant)?,
         Sensor::new(scenario),
-        SlotController::load(scenario, &trim)?,
+        SlotController::load(scenario, &trim).map_err(|e| match e {
+            SlotError::Weights(e) => SimError::Weights(e),
+            SlotError::Fmu(e) => SimError::Fmu(e.to_string()),
+        })?,
         Actuator::new(scenario, &trim.control),
         Schedule::of(scenario),
         trim.state,
