@@ -4,15 +4,14 @@
 # and this repository's hil_client) in a venv outside the clone, then runs every test of
 # the workspace in the release profile.
 #
-# In two cargo invocations, so that the first reuses what the quick start's
-# `cargo build --release` built: the default members resolve their dependencies' features
-# alike for both, while the link (link-proc, Zenoh) turns on features of shared crates
-# (serde_json, bitflags, memchr, rustls, ...) that would rebuild iceoryx2, arrow and rerun
-# in a `--workspace` build. The link is built and tested on its own (its binary first: the
-# remote tests start it). Arguments go to both `cargo test`s; the link's is left out when
-# they pick test files (`--test NAME`, `--lib`) or only build (`--no-run`). The process
-# binaries the integration tests start are built first, as the quick start builds them:
-# `cargo test --test NAME` builds only that file's package, and would run stale ones.
+# One build: `cargo build --release` (the quick start's first command) builds every
+# package of the workspace, the cross-host link included, and `cargo test --release`
+# reuses all of it (the workspace-hack crate, kept by `cargo hakari`, gives every shared
+# dependency one set of features whatever subset of the workspace is built: without it
+# the link's Zenoh and the client's examples compiled 187 crates a second time). The
+# process binaries the integration tests start are built first, as the quick start builds
+# them: `cargo test --test NAME` builds only that file's package, and would run stale ones.
+# Arguments go to `cargo test`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV="${HIL_VENV:-$HOME/.cache/hil-venv}"
@@ -48,11 +47,6 @@ fi
 "$VENV/bin/rerun" analytics disable >/dev/null 2>&1 || true
 export HIL_PYTHON="$VENV/bin/python"
 cargo build --release
-cargo build --release -p link-proc --bins
 # The Rust client's examples are flown by the tests (tests/tests/external.rs).
-cargo build --release -p hil-client --examples
+cargo build --release --examples
 cargo test --release "$@"
-case " $* " in
-  *" --test "* | *" --lib "* | *" --no-run "*) ;;
-  *) cargo test --release -p link-proc "$@" ;;
-esac

@@ -10,7 +10,7 @@ pub mod rule;
 mod spec;
 pub mod table;
 
-pub use plan::{Campaign, RunPlan};
+pub use plan::{Campaign, PlanError, RunPlan};
 pub use rule::{Rule, RuleError};
 pub use spec::{CampaignSpec, GridAxis, MAX_RUNS, RandomAxis, SpecError, Target};
 pub use table::{Row, TableError};

@@ -195,7 +195,12 @@ impl Campaign {
     }
 
     /// The run at `index` (< [`Campaign::total_runs`]).
-    pub fn plan(&self, index: u64) -> Result<RunPlan, String> {
+    pub fn plan(&self, index: u64) -> Result<RunPlan, PlanError> {
+        self.plan_inner(index)
+            .map_err(|what| PlanError { index, what })
+    }
+
+    fn plan_inner(&self, index: u64) -> Result<RunPlan, String> {
         let s = &self.spec;
         let draws = s.draws.max(1);
         let seed_i = index % s.seeds;
@@ -271,4 +276,16 @@ fn quote(s: &str) -> String {
     } else {
         format!("'{}'", s.replace('\'', "'\\''"))
     }
+}
+
+/// Why a run of a campaign cannot be planned: an axis value its field cannot take (a
+/// scale of a field that is not a number in the base, a value the override syntax
+/// refuses). `runs.csv` records it as the run's `invalid: ...` status.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{what}")]
+pub struct PlanError {
+    /// The run.
+    pub index: u64,
+    /// What is wrong, naming the field.
+    pub what: String,
 }

@@ -2,6 +2,7 @@
 //! self-contained `index.html` out. Reading runs is here; drawing is the `plot` crate's.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod campaign;
 pub mod load;
 pub mod runs;

@@ -116,7 +116,7 @@ pub enum RecvError {
     #[error("the run in {0} is gone (its sensor left)")]
     RunGone(PathBuf),
     /// The transport failed.
-    #[error("{0}")]
+    #[error(transparent)]
     Ipc(#[from] ipc::IpcError),
 }
 
@@ -151,7 +151,7 @@ pub enum SendError {
     #[error("the run is over (its final marker was forwarded)")]
     Finished,
     /// The transport failed.
-    #[error("{0}")]
+    #[error(transparent)]
     Ipc(#[from] ipc::IpcError),
 }
 

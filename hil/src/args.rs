@@ -219,7 +219,33 @@ pub struct SweepArgs {
     pub resume: bool,
     /// Run shard I of N (the runs whose index is I modulo N), e.g. `--shard 3/16`.
     #[arg(long, value_name = "I/N")]
-    pub shard: Option<String>,
+    pub shard: Option<Shard>,
+}
+
+/// `--shard I/N`: the runs whose index is I modulo N.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// I, in 0..N.
+    pub index: u64,
+    /// N, at least 1.
+    pub count: u64,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || "expected I/N with 0 <= I < N, e.g. 3/16".to_string();
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (u64, u64) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
 }
 
 /// `hil sweep ...`
@@ -244,7 +270,8 @@ pub struct MergeArgs {
 #[derive(Debug, Args)]
 pub struct PlotArgs {
     /// A run directory of `hil sim` or `hil run` (config.toml, summary.json,
-    /// trajectory.csv, latency/).
+    /// trajectory.csv, latency/), a campaign directory (campaign.toml, runs.csv) or a
+    /// `hil bench realtime` directory (bench.json: its histograms).
     #[arg(value_name = "RUN_DIR")]
     pub run_dir: std::path::PathBuf,
     /// Where the figures go (default: RUN_DIR/figures).
@@ -897,11 +924,23 @@ pub struct ModelArgs {
 pub struct DerivsArgs {
     /// 13 comma-separated states: Vt,alpha,beta,phi,theta,psi,p,q,r,north,east,altitude,power
     /// (ft/s, rad, rad/s, ft, percent).
-    #[arg(long, allow_hyphen_values = true, value_name = "V1,...,V13")]
-    pub state: String,
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_delimiter = ',',
+        required = true,
+        value_name = "V1,...,V13"
+    )]
+    pub state: Vec<f64>,
     /// 4 comma-separated controls: throttle (0..1), elevator, aileron, rudder (deg).
-    #[arg(long, allow_hyphen_values = true, value_name = "T,E,A,R")]
-    pub control: String,
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_delimiter = ',',
+        required = true,
+        value_name = "T,E,A,R"
+    )]
+    pub control: Vec<f64>,
     /// Model variant.
     #[command(flatten)]
     pub model: ModelArgs,

@@ -22,6 +22,12 @@ impl CliError {
         CliError::Failed(anyhow::anyhow!("{msg}"))
     }
 
+    /// A failure that is an error with sources (an [`ipc::IpcError`] and iceoryx2's
+    /// own): printed as its chain.
+    pub fn error(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        CliError::Failed(anyhow::Error::new(e))
+    }
+
     /// Its exit code: 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {

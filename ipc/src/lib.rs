@@ -28,69 +28,90 @@ pub fn iceoryx2_version() -> String {
     iceoryx2_bb_elementary::package_version::PackageVersion::get().to_string()
 }
 
-/// A transport failure: which operation, on what, and iceoryx2's own error (its `Debug`
-/// form: iceoryx2's errors are many types, one per operation, and a peer can only act on
-/// the operation and the name).
+/// What iceoryx2 (or the system under it) said: its own typed error, kept as the
+/// [`std::error::Error::source`] of an [`IpcError`] so a caller can downcast it
+/// (`PublisherCreateError`, `NodeCreationFailure`, ...) and an error chain prints it.
+pub type Source = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// A transport failure: which operation, on what, and iceoryx2's own error as the source
+/// (iceoryx2's errors are many types, one per operation; a peer can act on the operation
+/// and the name, a developer on the source). The message names the operation only: print
+/// the chain (`runtime::chain`, anyhow's `{:#}`) to see the source too.
 #[derive(Debug, thiserror::Error)]
 pub enum IpcError {
     /// A node, service or path name iceoryx2 does not accept.
-    #[error("iceoryx2: invalid {what} {name:?}: {detail}")]
+    #[error("iceoryx2: invalid {what} {name:?}")]
     Name {
         /// Which kind of name.
         what: &'static str,
         /// The name.
         name: String,
-        /// iceoryx2's error.
-        detail: String,
+        /// Why not.
+        #[source]
+        source: Source,
     },
     /// The process's node could not be created.
-    #[error("iceoryx2: creating node {name}: {detail}")]
+    #[error("iceoryx2: creating node {name}")]
     Node {
         /// The node name.
         name: String,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: Source,
     },
     /// A service (a topic or its event) could not be opened or created.
-    #[error("iceoryx2: opening service {service}: {detail}")]
+    #[error("iceoryx2: opening service {service}")]
     Service {
         /// The service name.
         service: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: Source,
     },
     /// A port (publisher, subscriber, notifier, listener) could not be created.
-    #[error("iceoryx2: {port} on {service}: {detail}")]
+    #[error("iceoryx2: {port} on {service}")]
     Port {
         /// Which kind of port.
         port: &'static str,
         /// The service name.
         service: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: Source,
     },
     /// Loaning, sending or notifying failed.
-    #[error("iceoryx2: {op} on {service}: {detail}")]
+    #[error("iceoryx2: {op} on {service}")]
     Send {
         /// `loan`, `send` or `notify`.
         op: &'static str,
         /// The service name.
         service: &'static str,
         /// iceoryx2's error.
-        detail: String,
+        #[source]
+        source: Source,
     },
     /// Receiving or waiting failed.
-    #[error("iceoryx2: {op} on {service}: {detail}")]
+    #[error("iceoryx2: {op} on {service}")]
     Receive {
         /// `receive` or `wait`.
         op: &'static str,
         /// The service name.
         service: &'static str,
         /// iceoryx2's (or the system's) error.
-        detail: String,
+        #[source]
+        source: Source,
+    },
+    /// The base directory of the run's iceoryx2 files (`--ipc-base`) is too long for the
+    /// Unix socket paths iceoryx2 makes under it (bad input: the message says the limit).
+    #[error("iceoryx2: the base directory {} is too long for iceoryx2's Unix sockets: at most {max_chars} characters", base.display())]
+    BaseTooLong {
+        /// The base directory.
+        base: std::path::PathBuf,
+        /// Its longest allowed length [characters].
+        max_chars: usize,
     },
     /// A file or directory of the run's domain could not be created, opened or locked.
-    #[error("{what} {}: {source}", path.display())]
+    #[error("{what} {}", path.display())]
     Domain {
         /// `creating`, `opening`, `locking`.
         what: &'static str,
@@ -107,8 +128,8 @@ pub enum IpcError {
     },
 }
 
-pub(crate) fn detail(e: impl std::fmt::Debug) -> String {
-    format!("{e:?}")
+pub(crate) fn source(e: impl std::error::Error + Send + Sync + 'static) -> Source {
+    Box::new(e)
 }
 
 /// Quiet iceoryx2's own console logging (errors only); call first in `main`.

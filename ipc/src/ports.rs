@@ -6,7 +6,7 @@
 use crate::run::RunDomain;
 use crate::samples::{Header, Sample};
 use crate::wake::WakeBoard;
-use crate::{IpcError, clock, detail};
+use crate::{IpcError, clock, source};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -16,27 +16,39 @@ use iceoryx2::prelude::*;
 use std::sync::Arc;
 use std::time::Duration;
 
-fn port_err(port: &'static str, service: &'static str, e: impl std::fmt::Debug) -> IpcError {
+fn port_err(
+    port: &'static str,
+    service: &'static str,
+    e: impl std::error::Error + Send + Sync + 'static,
+) -> IpcError {
     IpcError::Port {
         port,
         service,
-        detail: detail(e),
+        source: source(e),
     }
 }
 
-fn send_err(op: &'static str, service: &'static str, e: impl std::fmt::Debug) -> IpcError {
+fn send_err(
+    op: &'static str,
+    service: &'static str,
+    e: impl std::error::Error + Send + Sync + 'static,
+) -> IpcError {
     IpcError::Send {
         op,
         service,
-        detail: detail(e),
+        source: source(e),
     }
 }
 
-fn recv_err(op: &'static str, service: &'static str, e: impl std::fmt::Debug) -> IpcError {
+fn recv_err(
+    op: &'static str,
+    service: &'static str,
+    e: impl std::error::Error + Send + Sync + 'static,
+) -> IpcError {
     IpcError::Receive {
         op,
         service,
-        detail: detail(e),
+        source: source(e),
     }
 }
 
@@ -228,7 +240,7 @@ impl Endpoint {
         let node_name = NodeName::new(name).map_err(|e| IpcError::Name {
             what: "node name",
             name: name.to_string(),
-            detail: detail(e),
+            source: source(e),
         })?;
         let node = NodeBuilder::new()
             .name(&node_name)
@@ -237,7 +249,7 @@ impl Endpoint {
             .create::<ipc::Service>()
             .map_err(|e| IpcError::Node {
                 name: name.to_string(),
-                detail: detail(e),
+                source: source(e),
             })?;
         let board = match wakeup {
             Wakeup::Futex => Some(Arc::new(WakeBoard::open(&domain.prefix())?)),
@@ -267,7 +279,7 @@ impl Endpoint {
         let name = ServiceName::new(topic.service()).map_err(|e| IpcError::Name {
             what: "service name",
             name: topic.service().to_string(),
-            detail: detail(e),
+            source: source(e),
         })?;
         self.node
             .service_builder(&name)
@@ -282,7 +294,7 @@ impl Endpoint {
             .open_or_create()
             .map_err(|e| IpcError::Service {
                 service: topic.service(),
-                detail: detail(e),
+                source: source(e),
             })
     }
 
@@ -293,7 +305,7 @@ impl Endpoint {
         let name = ServiceName::new(topic.event()).map_err(|e| IpcError::Name {
             what: "event name",
             name: topic.event().to_string(),
-            detail: detail(e),
+            source: source(e),
         })?;
         self.node
             .service_builder(&name)
@@ -304,7 +316,7 @@ impl Endpoint {
             .open_or_create()
             .map_err(|e| IpcError::Service {
                 service: topic.event(),
-                detail: detail(e),
+                source: source(e),
             })
     }
 

@@ -12,7 +12,7 @@
 //! domain on each. The controller host's is named apart (`<base>/r<run id>/`,
 //! `/dev/shm/hilr<run id>_*`), so both sides can also share one machine, as the tests do.
 
-use crate::{IpcError, detail};
+use crate::{IpcError, source};
 use iceoryx2::config::Config;
 use iceoryx2::prelude::*;
 use std::fs::File;
@@ -90,30 +90,26 @@ impl RunDomain {
         config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Name {
             what: "file prefix",
             name: prefix.clone(),
-            detail: detail(e),
+            source: source(e),
         })?;
         let root = base.join(format!("{}{run_id}", site.tag()));
         // The socket file names carry the prefix too: the controller site's tag counts
         // again (found by trying: bases of 34 and 31 characters work, 35 and 32 fail).
         if root.as_os_str().len() + SOCKET_SUFFIX + 2 * site.tag().len() > MAX_SOCKET_PATH {
-            return Err(IpcError::Name {
-                what: "base directory (too long for iceoryx2's Unix sockets)",
-                name: base.display().to_string(),
-                detail: format!(
-                    "at most {} characters",
-                    MAX_SOCKET_PATH - SOCKET_SUFFIX - 17 - 3 * site.tag().len()
-                ),
+            return Err(IpcError::BaseTooLong {
+                base: base.to_path_buf(),
+                max_chars: MAX_SOCKET_PATH - SOCKET_SUFFIX - 17 - 3 * site.tag().len(),
             });
         }
         let root_str = root.to_str().ok_or_else(|| IpcError::Name {
             what: "root path (not UTF-8)",
             name: root.display().to_string(),
-            detail: String::new(),
+            source: "iceoryx2 takes UTF-8 paths only".into(),
         })?;
         let path = Path::new(root_str.as_bytes()).map_err(|e| IpcError::Name {
             what: "root path",
             name: root_str.to_string(),
-            detail: detail(e),
+            source: source(e),
         })?;
         config.global.set_root_path(&path);
         Ok(Self {
@@ -133,10 +129,10 @@ impl RunDomain {
         } else {
             Site::Plant
         };
-        let bad = |detail: String| IpcError::Name {
+        let bad = |why: String| IpcError::Name {
             what: "attach.json's root_path and prefix",
             name: format!("{} and {prefix}", root_path.display()),
-            detail,
+            source: why.into(),
         };
         let base = root_path
             .parent()

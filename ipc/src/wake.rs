@@ -16,7 +16,7 @@
 //! sees a sleeper and wakes it) or before it (then the sample is already in the queue the
 //! waiter checks). All operations are sequentially consistent.
 
-use crate::{IpcError, detail};
+use crate::{IpcError, source};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
@@ -49,12 +49,12 @@ impl WakeBoard {
         let path = format!("/{prefix}wake");
         let fail = |what: &str, e: std::io::Error| IpcError::Service {
             service: "wake page",
-            detail: format!("{what} /dev/shm{path}: {}", detail(e)),
+            source: format!("{what} /dev/shm{path}: {e}").into(),
         };
         let c_path = std::ffi::CString::new(path.clone()).map_err(|e| IpcError::Name {
             what: "wake page",
             name: path.clone(),
-            detail: e.to_string(),
+            source: source(e),
         })?;
         // SAFETY: a valid NUL-terminated name; the descriptor is closed below.
         let fd = unsafe { libc::shm_open(c_path.as_ptr(), libc::O_CREAT | libc::O_RDWR, 0o600) };
@@ -124,7 +124,7 @@ impl WakeBoard {
                 return Err(IpcError::Send {
                     op: "futex wake",
                     service: "wake page",
-                    detail: std::io::Error::last_os_error().to_string(),
+                    source: source(std::io::Error::last_os_error()),
                 });
             }
         }
@@ -163,7 +163,7 @@ impl WakeBoard {
                     return Err(IpcError::Receive {
                         op: "futex wait",
                         service: "wake page",
-                        detail: err.to_string(),
+                        source: source(err),
                     });
                 }
             }

@@ -26,6 +26,25 @@ pub fn histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, MAX_NS, SIGNIFICANT_DIGITS).expect("constant valid bounds")
 }
 
+/// `h` (values in ns) as counts per whole microsecond, `[us, count]` for each microsecond
+/// that has samples, ascending: the 1 us resolution of cyclictest's histograms, so the
+/// chain's and the machine's figures read alike. A bucket goes to the microsecond of its
+/// highest equivalent value (floored): never earlier than its samples. Above about 2 ms
+/// HdrHistogram's buckets (3 significant digits) are wider than a microsecond; their
+/// samples then sit at one microsecond per bucket.
+pub fn microsecond_counts(h: &Histogram<u64>) -> Vec<[u64; 2]> {
+    let mut out: Vec<[u64; 2]> = Vec::new();
+    for v in h.iter_recorded() {
+        let us = v.value_iterated_to() / 1000;
+        let n = v.count_at_value();
+        match out.last_mut() {
+            Some(last) if last[0] == us => last[1] += n,
+            _ => out.push([us, n]),
+        }
+    }
+    out
+}
+
 /// The latency measurements of a run, `(name, what)`; their index is the measurement's id
 /// (see [`id`]), as carried in the processes' stats samples.
 pub const MEASUREMENTS: [(&str, &str); 16] = [
@@ -418,6 +437,18 @@ pub fn read_log(path: &Path) -> Result<Vec<LoggedInterval>, ReadLogError> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn microsecond_counts_fold_nanoseconds_and_keep_every_sample() {
+        let mut h = super::histogram();
+        for v in [1_200u64, 1_900, 2_100, 2_100, 150_000, 3_000_000] {
+            h.record(v).unwrap();
+        }
+        let c = super::microsecond_counts(&h);
+        assert_eq!(&c[..3], &[[1, 2], [2, 2], [150, 1]]);
+        assert_eq!(c.iter().map(|b| b[1]).sum::<u64>(), 6);
+        assert!(c[3][0] >= 3000 && c[3][0] < 3010, "{c:?}");
+    }
+
     use super::*;
 
     fn scratch(name: &str) -> PathBuf {

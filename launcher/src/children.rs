@@ -50,7 +50,7 @@ pub enum FindError {
         "cannot find {binary}{}; {}",
         if dir.as_os_str().is_empty() { String::new() } else { format!(" in {}", dir.display()) },
         if *binary == "link-proc" {
-            "build it with `cargo build --release -p link-proc` (or install it: `cargo install --locked --path link-proc`)"
+            "build it with `cargo build --release` (or `-p link-proc`; or install it: `cargo install --locked --path link-proc`)"
         } else {
             "build the workspace with `cargo build --release`, or install with `cargo install --locked --path hil`"
         }

@@ -12,6 +12,26 @@ use scenario::Scenario;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+/// Why a controller step of an external controller failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    /// The command is out of range or not a number (which channel and why).
+    #[error("the external controller sent a bad command: {0}")]
+    BadCommand(String),
+    /// Its command publisher is gone.
+    #[error("the external controller left (its command publisher is gone)")]
+    Left,
+    /// No command for the frame within the watchdog time [s].
+    #[error("the external controller sent no command within {0:.1} s")]
+    Timeout(f64),
+    /// A signal asked to stop.
+    #[error("stopped by a signal")]
+    Stopped,
+    /// The transport failed.
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
 /// Why no controller could be fed.
 #[derive(Debug, thiserror::Error)]
 pub enum FeedError {
@@ -113,45 +133,36 @@ impl ExternalFeed {
 
     /// One controller step: the measurement `y` of frame `frame` out, the client's command
     /// for it back (a bad one, or none within the watchdog time, is the error).
-    pub fn step(&mut self, frame: u64, y: &[f64; 13]) -> Result<[f64; 4], String> {
+    pub fn step(&mut self, frame: u64, y: &[f64; 13]) -> Result<[f64; 4], StepError> {
         let m = Measurement {
             measured: *y,
             ..Measurement::default()
         };
         let p = self.ports();
-        p.measurements
-            .send(m, frame, frame as f64 * self.dt_s)
-            .map_err(|e| e.to_string())?;
+        p.measurements.send(m, frame, frame as f64 * self.dt_s)?;
         let until = Instant::now() + self.step_timeout;
         loop {
-            while let Some(c) = p.commands.try_recv().map_err(|e| e.to_string())? {
+            while let Some(c) = p.commands.try_recv()? {
                 if c.header.run_id != self.domain.run_id().get() || c.header.frame != frame {
                     continue;
                 }
                 if let Some(what) =
                     crate::watch::check_command(&c.command, &f16_model::CONTROL_LIMITS.range)
                 {
-                    return Err(format!(
-                        "the external controller sent a bad command: {what}"
-                    ));
+                    return Err(StepError::BadCommand(what));
                 }
                 return Ok(c.command);
             }
             if p.commands.connections().0 == 0 {
-                return Err("the external controller left (its command publisher is gone)".into());
+                return Err(StepError::Left);
             }
             if Instant::now() > until {
-                return Err(format!(
-                    "the external controller sent no command within {:.1} s",
-                    self.step_timeout.as_secs_f64()
-                ));
+                return Err(StepError::Timeout(self.step_timeout.as_secs_f64()));
             }
             if runtime::signals::stop_requested() {
-                return Err("stopped by a signal".into());
+                return Err(StepError::Stopped);
             }
-            p.commands
-                .wait(Duration::from_millis(50))
-                .map_err(|e| e.to_string())?;
+            p.commands.wait(Duration::from_millis(50))?;
         }
     }
 

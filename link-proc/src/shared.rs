@@ -150,7 +150,7 @@ pub fn spawn_with_ports<P>(
                     body(p);
                 }
                 Err(e) => {
-                    let _ = ready_tx.send(Err(e.to_string()));
+                    let _ = ready_tx.send(Err(runtime::chain(&e)));
                 }
             }
         })

@@ -54,7 +54,27 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         ctx.scenario.rates.base_rate_hz,
     )?;
     ctx.enter_schedule();
-    let t0 = ctx.wait_start()?;
+    let t0_sent = ctx.wait_start()?;
+    // Frame 0 is due at the launcher's t0 (100 ms after it sent START). A START in hand
+    // later than that (the launcher, a normal-priority process, was not run in time:
+    // 69 ms to 1.1 s late under hackbench here) would make every frame up to now a miss
+    // before the plant could run one, a burst that says nothing of the chain. Frame 0
+    // then starts one period after receipt, and the report and a warning say so.
+    let received = clock::monotonic_ns();
+    let start_late_ns = if mode == Mode::Realtime {
+        received.saturating_sub(t0_sent)
+    } else {
+        0
+    };
+    let t0 = if start_late_ns >= woke_late_ns {
+        ctx.warnings.push(format!(
+            "the launcher's START came {:.1} ms after its t0: frame 0 started on receipt, not at t0 (no frame was missed for it)",
+            start_late_ns as f64 / 1e6
+        ));
+        received + dt_ns
+    } else {
+        t0_sent
+    };
     let watchdog = ctx.watchdog();
     let batched = schedule.batches_wakeups();
 
@@ -168,6 +188,7 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
             misses,
             late_discarded: inbox.counters.late,
             max_wake_late_ns: max_wake_late,
+            start_late_ns,
             diverged_at_s: diverged.as_ref().map(|d| d.0),
             diverged_reason: diverged.map(|d| d.1),
         }),

@@ -111,7 +111,10 @@ impl crate::Drawing for Heatmap {
     fn is_empty(&self) -> bool {
         self.facets.is_empty() || self.x_ticks.is_empty() || self.y_ticks.is_empty()
     }
-    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<(), crate::DrawError> {
         draw(self, root)
     }
 }
@@ -140,8 +143,11 @@ fn short(v: f64) -> String {
     }
 }
 
-fn draw<DB: DrawingBackend>(h: &Heatmap, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+fn draw<DB: DrawingBackend>(
+    h: &Heatmap,
+    root: &DrawingArea<DB, Shift>,
+) -> Result<(), crate::DrawError> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| crate::de(e);
     root.fill(&WHITE).map_err(e)?;
     let (top, rest) = root.split_vertically(TITLE_PX);
     top.titled(&h.title, (FAMILY, 20.0, FontStyle::Bold).into_font())

@@ -209,6 +209,17 @@ pub enum RenderError {
     },
 }
 
+/// What plotters said when drawing failed (its errors are generic over the backend, so
+/// the message is what is kept).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct DrawError(pub String);
+
+/// Any plotters error as a [`DrawError`].
+pub(crate) fn de(e: impl std::fmt::Display) -> DrawError {
+    DrawError(e.to_string())
+}
+
 /// Something this crate draws: a [`Figure`] of panels or a [`Heatmap`].
 pub trait Drawing {
     /// Size of the drawing [px].
@@ -216,7 +227,7 @@ pub trait Drawing {
     /// Nothing to draw (no panel, no cell).
     fn is_empty(&self) -> bool;
     /// Draw onto `root`, whatever the backend.
-    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError>;
 }
 
 impl Drawing for Figure {
@@ -226,7 +237,7 @@ impl Drawing for Figure {
     fn is_empty(&self) -> bool {
         self.panels.is_empty()
     }
-    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
         draw(self, root)
     }
 }
@@ -240,9 +251,9 @@ pub fn render<D: Drawing>(drawing: &D, path: &Path, format: Format) -> Result<()
     }
     register_font();
     let size = drawing.size_px();
-    let err = |message: String| RenderError::Draw {
+    let err = |e: DrawError| RenderError::Draw {
         path: path.to_path_buf(),
-        message,
+        message: e.0,
     };
     match format {
         Format::Png => {
@@ -250,14 +261,14 @@ pub fn render<D: Drawing>(drawing: &D, path: &Path, format: Format) -> Result<()
             {
                 let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
                 drawing.draw_on(&root).map_err(err)?;
-                root.present().map_err(|e| err(e.to_string()))?;
+                root.present().map_err(|e| err(de(e)))?;
             }
-            write_png(path, size, &rgb).map_err(|e| err(e.to_string()))
+            write_png(path, size, &rgb).map_err(|e| err(de(e)))
         }
         Format::Svg => {
             let root = SVGBackend::new(path, size).into_drawing_area();
             drawing.draw_on(&root).map_err(err)?;
-            root.present().map_err(|e| err(e.to_string()))
+            root.present().map_err(|e| err(de(e)))
         }
     }
 }
@@ -302,11 +313,11 @@ fn colour(i: Option<usize>) -> RGBColor {
     }
 }
 
-fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Result<(), DrawError> {
+    root.fill(&WHITE).map_err(de)?;
     let (top, rest) = root.split_vertically(TITLE_PX);
     top.titled(&fig.title, (FAMILY, 22.0, FontStyle::Bold).into_font())
-        .map_err(|e| e.to_string())?;
+        .map_err(de)?;
     let areas = rest.split_evenly((fig.panels.len(), 1));
     // One width for every y label area, so the panels' time axes line up.
     let y_area = if fig.panels.iter().any(|p| !p.categories.is_empty()) {
@@ -406,7 +417,7 @@ fn draw_panel<DB: DrawingBackend>(
     first: bool,
     last: bool,
     y_area: u32,
-) -> Result<(), String> {
+) -> Result<(), DrawError> {
     let mut b = ChartBuilder::on(area);
     b.margin_left(10)
         .margin_right(40)
@@ -417,13 +428,11 @@ fn draw_panel<DB: DrawingBackend>(
     let y = y_range(panel);
     match panel.y_scale {
         Scale::Log if panel.categories.is_empty() => {
-            let chart = b
-                .build_cartesian_2d(x, y.log_scale())
-                .map_err(|e| e.to_string())?;
+            let chart = b.build_cartesian_2d(x, y.log_scale()).map_err(de)?;
             fill(fig, panel, chart, first, last)
         }
         _ => {
-            let chart = b.build_cartesian_2d(x, y).map_err(|e| e.to_string())?;
+            let chart = b.build_cartesian_2d(x, y).map_err(de)?;
             fill(fig, panel, chart, first, last)
         }
     }
@@ -499,18 +508,54 @@ fn percentile_label(v: f64) -> String {
     }
 }
 
+/// A panel's chart, whatever its y axis (linear or log).
+type Chart<'a, DB, Y> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, Y>>;
+
+/// Draw a panel into its chart: the mesh, the series, the limits and marks, the note and
+/// the legend, in that order (later ones on top).
 fn fill<'a, DB, Y>(
     fig: &Figure,
     panel: &Panel,
-    mut chart: ChartContext<'a, DB, Cartesian2d<RangedCoordf64, Y>>,
+    mut chart: Chart<'a, DB, Y>,
     first: bool,
     last: bool,
-) -> Result<(), String>
+) -> Result<(), DrawError>
 where
     DB: DrawingBackend + 'a,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    mesh(fig, panel, &mut chart, last)?;
+    let mut labelled = series(fig, panel, &mut chart)?;
+    labelled |= limits_and_marks(fig, panel, &mut chart, first)?;
+    let x_axis = panel.axis(fig);
+    if labelled {
+        chart
+            .configure_series_labels()
+            // Distributions rise to the right: their legend goes left.
+            .position(match x_axis {
+                XAxis::Percentile => SeriesLabelPosition::UpperLeft,
+                XAxis::Linear(_) => SeriesLabelPosition::UpperRight,
+            })
+            .label_font(text(12.0))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .draw()
+            .map_err(de)?;
+    }
+    Ok(())
+}
+
+/// The grid, the ticks and their labels (the x description under the last panel only).
+fn mesh<'a, DB, Y>(
+    fig: &Figure,
+    panel: &Panel,
+    chart: &mut Chart<'a, DB, Y>,
+    last: bool,
+) -> Result<(), DrawError>
+where
+    DB: DrawingBackend + 'a,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     let log = panel.y_scale == Scale::Log && panel.categories.is_empty();
     let x_axis = panel.axis(fig);
     let x_fmt = |v: &f64| match x_axis {
@@ -554,9 +599,21 @@ where
             XAxis::Percentile => "percentile",
         });
     }
-    mesh.draw().map_err(e)?;
+    mesh.draw().map_err(de)
+}
 
-    let y_range = chart.y_range();
+/// The panel's series (decimated lines, dashes or points); whether any has a label.
+fn series<'a, DB, Y>(
+    fig: &Figure,
+    panel: &Panel,
+    chart: &mut Chart<'a, DB, Y>,
+) -> Result<bool, DrawError>
+where
+    DB: DrawingBackend + 'a,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let log = panel.y_scale == Scale::Log && panel.categories.is_empty();
+    let x_axis = panel.axis(fig);
     let width = fig.width_px as usize;
     let mut labelled = false;
     for s in &panel.series {
@@ -570,13 +627,13 @@ where
         let mut first_segment = true;
         for seg in segments(points, log) {
             let anno = match s.stroke {
-                Stroke::Solid => chart.draw_series(LineSeries::new(seg, style)).map_err(e)?,
+                Stroke::Solid => chart.draw_series(LineSeries::new(seg, style)).map_err(de)?,
                 Stroke::Dashed => chart
                     .draw_series(DashedLineSeries::new(seg, 8, 5, style))
-                    .map_err(e)?,
+                    .map_err(de)?,
                 Stroke::Points => chart
                     .draw_series(seg.into_iter().map(|p| Circle::new(p, 3, c.filled())))
-                    .map_err(e)?,
+                    .map_err(de)?,
             };
             if first_segment && let Some(l) = &s.label {
                 labelled = true;
@@ -589,6 +646,24 @@ where
             first_segment = false;
         }
     }
+    Ok(labelled)
+}
+
+/// The horizontal limits, the figure's vertical marks (labelled on its first panel) and
+/// the panel's note; whether a limit has a label.
+fn limits_and_marks<'a, DB, Y>(
+    fig: &Figure,
+    panel: &Panel,
+    chart: &mut Chart<'a, DB, Y>,
+    first: bool,
+) -> Result<bool, DrawError>
+where
+    DB: DrawingBackend + 'a,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let x_axis = panel.axis(fig);
+    let (x_range, y_range) = (chart.x_range(), chart.y_range());
+    let mut labelled = false;
     let red = RGBColor(200, 30, 30);
     for h in &panel.h_lines {
         let anno = chart
@@ -598,7 +673,7 @@ where
                 4,
                 red.stroke_width(1),
             ))
-            .map_err(e)?;
+            .map_err(de)?;
         if let Some(l) = &h.label {
             labelled = true;
             anno.label(l.clone())
@@ -619,7 +694,7 @@ where
                 4,
                 grey.stroke_width(2),
             ))
-            .map_err(e)?;
+            .map_err(de)?;
         if first {
             chart
                 .draw_series(std::iter::once(Text::new(
@@ -627,7 +702,7 @@ where
                     (x, y_range.end),
                     text(13.0).color(&grey),
                 )))
-                .map_err(e)?;
+                .map_err(de)?;
         }
     }
     if let Some(note) = &panel.note {
@@ -637,23 +712,9 @@ where
                 (x_range.start, y_range.end),
                 text(13.0).color(&grey),
             )))
-            .map_err(e)?;
+            .map_err(de)?;
     }
-    if labelled {
-        chart
-            .configure_series_labels()
-            // Distributions rise to the right: their legend goes left.
-            .position(match x_axis {
-                XAxis::Percentile => SeriesLabelPosition::UpperLeft,
-                XAxis::Linear(_) => SeriesLabelPosition::UpperRight,
-            })
-            .label_font(text(12.0))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .draw()
-            .map_err(e)?;
-    }
-    Ok(())
+    Ok(labelled)
 }
 
 /// A log axis tick: powers of ten in full, the ticks between them left blank.

@@ -67,6 +67,21 @@ pub struct RrdFile {
     error: FirstError,
 }
 
+/// Why an `.rrd` file did not end complete.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CloseError {
+    /// Writing or closing it failed: the first error (`writing run.rrd: No space left on
+    /// device`); what was written before it is readable.
+    #[error("{0}")]
+    Write(String),
+    /// The writer did not close it within the time asked.
+    #[error("the file was not closed within {0:.0} s")]
+    Timeout(f64),
+    /// The writer thread ended without saying how the file ended.
+    #[error("the file writer stopped")]
+    WriterGone,
+}
+
 /// Tells when the file is complete (footer written, file closed), and how it ended.
 pub struct RrdFileClosed {
     done: Receiver<Result<(), String>>,
@@ -75,14 +90,11 @@ pub struct RrdFileClosed {
 impl RrdFileClosed {
     /// Wait up to `timeout` for the file to be closed (the sink is closed when the
     /// recording stream that owns it is dropped). The error is the first one writing it.
-    pub fn wait(&self, timeout: Duration) -> Result<(), String> {
+    pub fn wait(&self, timeout: Duration) -> Result<(), CloseError> {
         match self.done.recv_timeout(timeout) {
-            Ok(r) => r,
-            Err(RecvTimeoutError::Timeout) => Err(format!(
-                "the file was not closed within {:.0} s",
-                timeout.as_secs_f64()
-            )),
-            Err(RecvTimeoutError::Disconnected) => Err("the file writer stopped".into()),
+            Ok(r) => r.map_err(CloseError::Write),
+            Err(RecvTimeoutError::Timeout) => Err(CloseError::Timeout(timeout.as_secs_f64())),
+            Err(RecvTimeoutError::Disconnected) => Err(CloseError::WriterGone),
         }
     }
 }

@@ -94,18 +94,18 @@ pub fn replay(
     let trim = scenario.trim()?;
     let mut controller = controller_proc::Controller::load(scenario, &trim)?;
     replay_through(steps, recorded, tolerances, |_, _, y| {
-        Ok(controller.step(y).command.as_array())
+        Ok::<_, std::convert::Infallible>(controller.step(y).command.as_array())
     })
 }
 
 /// [`replay`] through any controller: `step(frame, t_s, measured)` is one controller step,
 /// its command `[throttle, elevator_deg, aileron_deg, rudder_deg]` or why it failed (an
 /// external controller under test, `hil replay --controller external`).
-pub fn replay_through(
+pub fn replay_through<E: std::fmt::Display>(
     steps: &Trajectory,
     recorded: &Trajectory,
     tolerances: &Tolerances,
-    mut step: impl FnMut(u64, f64, &[f64; N_STATES]) -> Result<[f64; 4], String>,
+    mut step: impl FnMut(u64, f64, &[f64; N_STATES]) -> Result<[f64; 4], E>,
 ) -> Result<Replay, ReplayError> {
     // The trajectory's rows by frame (a real-time run can lack a frame the monitor lost).
     let frames = col(recorded, Column::Frame);
@@ -145,8 +145,10 @@ pub fn replay_through(
         late_steps += u64::from(on_time.get(row) != Some(&1.0));
         let t_s = step_times.get(i).copied().unwrap_or(f64::NAN);
         let t0 = std::time::Instant::now();
-        let command =
-            step(frame, t_s, &y).map_err(|detail| ReplayError::Controller { frame, detail })?;
+        let command = step(frame, t_s, &y).map_err(|e| ReplayError::Controller {
+            frame,
+            detail: e.to_string(),
+        })?;
         compute_s += t0.elapsed().as_secs_f64();
         for ((s, rec), replayed) in signals.iter_mut().zip(&recorded_cmd).zip(command) {
             s.push(Pair {

@@ -6,5 +6,6 @@
 //! Plain library, no IPC.
 #![warn(missing_docs)]
 
+pub mod flight;
 pub mod metrics;
 pub mod oscillation;

@@ -1,6 +1,7 @@
 //! A run directory's files, each with one schema that its writer and every reader share,
 //! so a column or field renamed on one side cannot go unnoticed on the other.
 //!
+//! - [`bench`]: `bench.json` of `hil bench realtime`, its rows and histograms;
 //! - [`summary`]: `summary.json` of `hil sim` and `hil run`, with [`accounting`] (every
 //!   measurement's expected, measured and missing samples);
 //! - [`attach`]: `attach.json`, for an external controller;
@@ -16,6 +17,7 @@
 
 pub mod accounting;
 pub mod attach;
+pub mod bench;
 pub mod controller_log;
 pub mod deadline;
 pub mod id;

@@ -139,6 +139,12 @@ pub struct PlantReport {
     pub late_discarded: u64,
     /// Largest wake-up lateness [ns] (real time).
     pub max_wake_late_ns: u64,
+    /// How late after the launcher's t0 the plant had its START in hand [ns] (real time;
+    /// 0 when it was in time). From half the frame budget on, frame 0 starts one period
+    /// after receipt instead of at t0 (with a warning), so a late START is not a burst of
+    /// misses.
+    #[serde(default)]
+    pub start_late_ns: u64,
     /// When the plant left its envelope, if it did [s].
     pub diverged_at_s: Option<f64>,
     /// What left the envelope.

@@ -6,7 +6,7 @@ use ipc::{Sample, Sub, clock, flags};
 use std::time::{Duration, Instant};
 
 /// Why a wait ended without a sample.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum WaitError {
     /// Nothing valid arrived within the watchdog time.
     #[error("no {what} for {waited_s:.1} s while waiting for frame {frame} (watchdog)")]
@@ -34,8 +34,8 @@ pub enum WaitError {
     #[error("stopped by {}", signals::name(signals::stop_signal()))]
     Stopped,
     /// The transport failed.
-    #[error("{0}")]
-    Ipc(String),
+    #[error(transparent)]
+    Ipc(#[from] ipc::IpcError),
 }
 
 /// Waits a stage sleeps through without spinning after a spin that came up empty.
@@ -190,7 +190,7 @@ impl<T: Sample> Inbox<T> {
                     Duration::from_millis(50)
                 }
             };
-            before_sleep().map_err(|e| WaitError::Ipc(e.to_string()))?;
+            before_sleep()?;
             if !spun {
                 spun = true;
                 if let Some(r) = self.spin(expected)? {
@@ -203,20 +203,14 @@ impl<T: Sample> Inbox<T> {
                 unsafe { libc::sched_yield() };
                 continue;
             }
-            self.sub
-                .wait(slice)
-                .map_err(|e| WaitError::Ipc(e.to_string()))?;
+            self.sub.wait(slice)?;
         }
     }
 
     /// The first valid sample queued now (the invalid ones before it counted and dropped),
     /// or `None` when the queue is empty.
     fn drain(&mut self, expected: u64) -> Result<Option<Received<T>>, WaitError> {
-        while let Some(sample) = self
-            .sub
-            .try_recv()
-            .map_err(|e| WaitError::Ipc(e.to_string()))?
-        {
+        while let Some(sample) = self.sub.try_recv()? {
             let recv_ns = clock::monotonic_ns();
             if let Some(r) = self.check(sample, expected, recv_ns)? {
                 return Ok(Some(r));

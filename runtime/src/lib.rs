@@ -126,6 +126,20 @@ impl From<SiteArg> for ipc::run::Site {
     }
 }
 
+/// An error and its sources on one line, `outer: inner: ...`, as anyhow's `{:#}` prints
+/// them: how a process reports a failure (iceoryx2's own error is the source of an
+/// [`ipc::IpcError`]).
+pub fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut next = e.source();
+    while let Some(s) = next {
+        out.push_str(": ");
+        out.push_str(&s.to_string());
+        next = s.source();
+    }
+    out
+}
+
 /// Why a process stopped early.
 #[derive(Debug, thiserror::Error)]
 pub enum ProcessError {
@@ -133,10 +147,10 @@ pub enum ProcessError {
     #[error("{0}")]
     Config(String),
     /// The transport failed.
-    #[error("{0}")]
+    #[error(transparent)]
     Ipc(#[from] ipc::IpcError),
     /// Waiting for an input failed (watchdog, peer fault, signal).
-    #[error("{0}")]
+    #[error(transparent)]
     Wait(#[from] WaitError),
     /// The model refused to go on.
     #[error("{0}")]
@@ -389,9 +403,10 @@ pub fn main_with<A: clap::Args>(
     };
     let code = match setup(name, &args) {
         Err(e) => {
-            complain!("error: {}: {e}", name.binary());
+            let e_text = chain(&e);
+            complain!("error: {}: {e_text}", name.binary());
             report.status = ReportStatus::Failed;
-            report.error = Some(e.to_string());
+            report.error = Some(e_text);
             e.exit_code()
         }
         Ok(mut ctx) => {
@@ -406,9 +421,10 @@ pub fn main_with<A: clap::Args>(
                     0
                 }
                 Err(e) => {
-                    complain!("error: {}: {e}", name.binary());
+                    let e_text = chain(&e);
+                    complain!("error: {}: {e_text}", name.binary());
                     report.status = ReportStatus::Failed;
-                    report.error = Some(e.to_string());
+                    report.error = Some(e_text);
                     report.frames = ctx.frames_handled;
                     e.exit_code()
                 }

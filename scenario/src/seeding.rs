@@ -84,26 +84,15 @@ impl Rng {
     }
 }
 
-/// Lower-triangular Cholesky factor of a symmetric positive-definite matrix; `None` if it
-/// is not positive definite.
-pub fn cholesky(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
+/// Lower-triangular Cholesky factor of a symmetric positive-definite matrix (given by
+/// rows); `None` if it is not positive definite.
+pub fn cholesky(a: &[Vec<f64>]) -> Option<nalgebra::DMatrix<f64>> {
     let n = a.len();
-    let mut l = vec![vec![0.0; n]; n];
-    for i in 0..n {
-        for j in 0..=i {
-            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
-            if i == j {
-                let d = a[i][i] - s;
-                if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-                    return None;
-                }
-                l[i][j] = d.sqrt();
-            } else {
-                l[i][j] = (a[i][j] - s) / l[j][j];
-            }
-        }
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| a[i].get(j).copied().unwrap_or(f64::NAN));
+    if m.iter().any(|v| !v.is_finite()) {
+        return None;
     }
-    Some(l)
+    nalgebra::linalg::Cholesky::new(m).map(|c| c.l())
 }
 
 #[cfg(test)]
@@ -156,10 +145,12 @@ mod tests {
         let l = cholesky(&a).unwrap();
         for i in 0..2 {
             for j in 0..2 {
-                let s: f64 = (0..2).map(|k| l[i][k] * l[j][k]).sum();
+                let s: f64 = (0..2).map(|k| l[(i, k)] * l[(j, k)]).sum();
                 assert!((s - a[i][j]).abs() < 1e-12);
             }
         }
+        assert_eq!(l[(0, 1)], 0.0, "lower triangular");
         assert!(cholesky(&[vec![1.0, 2.0], vec![2.0, 1.0]]).is_none());
+        assert!(cholesky(&[vec![1.0, f64::NAN], vec![f64::NAN, 1.0]]).is_none());
     }
 }

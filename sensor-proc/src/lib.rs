@@ -74,7 +74,7 @@ impl Sensor {
             for r in 0..corr_n {
                 for c in 0..=r {
                     // Scale the factor into state units of the row's channel.
-                    chol[r][c] = l[r][c] * unit_factor(corr_channels[r]);
+                    chol[r][c] = l[(r, c)] * unit_factor(corr_channels[r]);
                 }
             }
         }

@@ -1,9 +1,8 @@
 //! Helpers for the integration tests: find the built binaries, run `hil`, read what a run
 //! wrote, and look for what a run left in shared memory.
 //!
-//! The binaries are the ones `cargo test --release --workspace` just built: every crate
-//! that owns a binary has an integration test of it, so cargo builds them all before any
-//! test runs.
+//! The binaries are the ones `cargo build --release` built (scripts/test.sh runs it before
+//! `cargo test --release`, so a test never starts a stale one).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -26,7 +25,7 @@ pub fn bin_dir() -> PathBuf {
     ] {
         assert!(
             dir.join(b).is_file(),
-            "{b} not built in {}: run `cargo test --release --workspace`",
+            "{b} not built in {}: run `cargo build --release` (or scripts/test.sh)",
             dir.display()
         );
     }

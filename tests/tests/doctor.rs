@@ -230,12 +230,65 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
             r["max_us"].as_f64().unwrap(),
         );
         assert!(p50 <= p99 && p99 <= max, "{r}");
+        // The histogram at 1 us holds every sample, ascending, and gives the row's p99.
+        let h: Vec<(u64, u64)> = r["histogram_us"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| (b[0].as_u64().unwrap(), b[1].as_u64().unwrap()))
+            .collect();
+        assert_eq!(h.iter().map(|b| b.1).sum::<u64>(), n, "{r}");
+        assert!(h.windows(2).all(|w| w[0].0 < w[1].0), "{r}");
+        let rank = (n as f64 * 0.99).ceil() as u64;
+        let mut seen = 0;
+        let hist_p99 = h
+            .iter()
+            .find(|b| {
+                seen += b.1;
+                seen >= rank
+            })
+            .unwrap()
+            .0 as f64;
+        assert!(
+            (hist_p99 - p99).abs() <= 1.0 + 0.002 * p99,
+            "p99 {hist_p99} vs {r}"
+        );
         if r["kind"] == "chain" {
             assert_eq!(r["misses_attributed"], true, "{r}");
             assert!(r["status"].is_string() && r["run"].is_string(), "{r}");
             assert!(r["wake_late_p99_us"].as_f64().is_some(), "{r}");
         }
     }
+    // The bench drew its histograms; `hil plot DIR` draws them again from bench.json.
+    for f in [
+        "histograms.png",
+        "histograms.svg",
+        "loads.png",
+        "index.html",
+    ] {
+        assert!(
+            std::path::Path::new(&format!("{out}/figures/{f}")).is_file(),
+            "{f} not drawn"
+        );
+    }
+    let again = s.join("again");
+    let o = run_hil(&["plot", &out, "--format", "svg", "--out", &again]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["histograms.svg", "loads.svg", "index.html"] {
+        assert!(
+            std::path::Path::new(&format!("{again}/{f}")).is_file(),
+            "hil plot: {f} not drawn"
+        );
+    }
+    // A bench.json cut short is bad input, named.
+    std::fs::write(format!("{out}/bench.json"), &text[..text.len() / 2]).unwrap();
+    let o = run_hil(&["plot", &out]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("bench.json"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let ring = std::process::Command::new("pgrep")
         .args(["-f", "bench ring-node"])
         .output()

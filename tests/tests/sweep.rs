@@ -424,5 +424,5 @@ fn bad_campaigns_name_the_field() {
         "--shard",
         "3/3",
     ]));
-    assert!(e.contains("--shard 3/3"), "{e}");
+    assert!(e.contains("'3/3' for '--shard"), "{e}");
 }

@@ -29,26 +29,21 @@ fn model(args: &ModelArgs) -> Result<F16, CliError> {
 }
 
 /// Parse exactly `N` finite comma-separated numbers for argument `arg`.
-fn parse_list<const N: usize>(arg: &str, text: &str) -> Result<[f64; N], CliError> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != N {
-        return Err(CliError::Usage(format!(
+/// `values` (clap split them at the commas and parsed each) as exactly `N` finite
+/// numbers, or a one-line error naming `arg` and the element.
+fn parse_list<const N: usize>(arg: &str, values: &[f64]) -> Result<[f64; N], CliError> {
+    let out: [f64; N] = values.try_into().map_err(|_| {
+        CliError::Usage(format!(
             "{arg}: expected {N} comma-separated numbers, got {}",
-            parts.len()
+            values.len()
+        ))
+    })?;
+    if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+        return Err(CliError::Usage(format!(
+            "{arg}: element {} is {}; only finite numbers are allowed",
+            i + 1,
+            out[i]
         )));
-    }
-    let mut out = [0.0; N];
-    for (i, (o, p)) in out.iter_mut().zip(parts).enumerate() {
-        let v: f64 = p.parse().map_err(|_| {
-            CliError::Usage(format!("{arg}: element {} ({p:?}) is not a number", i + 1))
-        })?;
-        if !v.is_finite() {
-            return Err(CliError::Usage(format!(
-                "{arg}: element {} is {v}; only finite numbers are allowed",
-                i + 1
-            )));
-        }
-        *o = v;
     }
     Ok(out)
 }

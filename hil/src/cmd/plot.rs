@@ -221,6 +221,24 @@ pub fn plot(a: &PlotArgs) -> Result<ExitCode, CliError> {
         say_written("maps", files.len(), &out, t0);
         return Ok(ExitCode::SUCCESS);
     }
+    if crate::plotting::bench::is_bench_dir(&a.run_dir) {
+        if !a.compare.is_empty() {
+            return Err(CliError::usage(
+                "--compare: for run directories, not a bench's",
+            ));
+        }
+        draw_bench(&a.run_dir, a.out.as_deref(), a.format)?;
+        return Ok(ExitCode::SUCCESS);
+    }
     draw(&a.run_dir, &a.compare, a.out.as_deref(), a.format)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Draw a `hil bench realtime` directory's histograms into `out` (default `dir/figures`).
+pub fn draw_bench(dir: &Path, out: Option<&Path>, format: PlotFormat) -> Result<(), CliError> {
+    let out = out.map_or_else(|| dir.join("figures"), Path::to_path_buf);
+    let t0 = std::time::Instant::now();
+    let w = crate::plotting::bench::plot_bench(dir, &out, formats(format)).map_err(plot_error)?;
+    say_written("bench figures", w.files.len(), &out, t0);
+    Ok(())
 }

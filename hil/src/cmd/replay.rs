@@ -121,7 +121,7 @@ fn external(
     let mut last = 0;
     let r = open_loop::replay_through(steps, recorded, tol, |frame, _, y| {
         last = frame;
-        feed.step(frame, y)
+        feed.step(frame, y).map_err(|e| runtime::chain(&e))
     });
     feed.finish(last);
     let r = r.map_err(|e| CliError::failed(format!("{}: {e}", a.run_dir.display())))?;

@@ -31,10 +31,17 @@ pub struct RingResult {
     pub turnaround_ns: Percentiles,
     /// The master's wake-up lateness [ns].
     pub wake_late_ns: Percentiles,
+    /// The turnaround's histogram at 1 us (`latency::microsecond_counts`).
+    pub turnaround_us: Vec<[u64; 2]>,
 }
 
 fn fail(e: impl std::fmt::Display) -> CliError {
     CliError::failed(format!("ring: {e}"))
+}
+
+/// A transport failure with iceoryx2's own error (its source) in the message.
+fn ipc_fail(e: ipc::IpcError) -> CliError {
+    fail(runtime::chain(&e))
 }
 
 /// `hil bench ring-node` (internal).
@@ -47,9 +54,10 @@ pub fn node(a: &RingNodeArgs) -> Result<ExitCode, CliError> {
     }) {
         runtime::complain!("ring {:?}: {w}", a.role);
     }
-    let domain = RunDomain::new(a.run_id, &a.ipc_base).map_err(fail)?;
+    let domain = RunDomain::new(a.run_id, &a.ipc_base).map_err(ipc_fail)?;
     let name = format!("ring-{:?}", a.role).to_lowercase();
-    let ep = Endpoint::open(&domain, &name, Delivery::DropOldest, Wakeup::Event).map_err(fail)?;
+    let ep =
+        Endpoint::open(&domain, &name, Delivery::DropOldest, Wakeup::Event).map_err(ipc_fail)?;
     match a.role {
         RingRole::Plant => master(a, &ep),
         RingRole::Sensor => forward::<PlantState, Measurement>(&ep),
@@ -62,13 +70,13 @@ pub fn node(a: &RingNodeArgs) -> Result<ExitCode, CliError> {
 fn forward<In: Sample, Out: Sample>(ep: &Endpoint) -> Result<ExitCode, CliError> {
     let sub = ep
         .subscriber::<In>(In::TOPIC, ipc::qos::CHAIN_BUFFER)
-        .map_err(fail)?;
-    let out = ep.publisher::<Out>(Out::TOPIC).map_err(fail)?;
+        .map_err(ipc_fail)?;
+    let out = ep.publisher::<Out>(Out::TOPIC).map_err(ipc_fail)?;
     let mut idle = std::time::Instant::now();
     loop {
-        while let Some(s) = sub.try_recv().map_err(fail)? {
+        while let Some(s) = sub.try_recv().map_err(ipc_fail)? {
             let f = s.header().frame;
-            out.send(Out::default(), f, 0.0).map_err(fail)?;
+            out.send(Out::default(), f, 0.0).map_err(ipc_fail)?;
             if f == u64::MAX {
                 return Ok(ExitCode::SUCCESS);
             }
@@ -77,17 +85,17 @@ fn forward<In: Sample, Out: Sample>(ep: &Endpoint) -> Result<ExitCode, CliError>
         if idle.elapsed() > Duration::from_secs(10) {
             return Err(fail("nothing arrived for 10 s: the master is gone"));
         }
-        sub.wait(Duration::from_millis(100)).map_err(fail)?;
+        sub.wait(Duration::from_millis(100)).map_err(ipc_fail)?;
     }
 }
 
 fn master(a: &RingNodeArgs, ep: &Endpoint) -> Result<ExitCode, CliError> {
     let out = ep
         .publisher::<PlantState>(PlantState::TOPIC)
-        .map_err(fail)?;
+        .map_err(ipc_fail)?;
     let sub = ep
         .subscriber::<Surfaces>(Surfaces::TOPIC, ipc::qos::CHAIN_BUFFER)
-        .map_err(fail)?;
+        .map_err(ipc_fail)?;
     // Start when the ring is closed: every node connected (a sample sent before would be
     // lost), frame 0 a little after.
     let until = std::time::Instant::now() + Duration::from_secs(10);
@@ -111,10 +119,10 @@ fn master(a: &RingNodeArgs, ep: &Endpoint) -> Result<ExitCode, CliError> {
         runtime::sched::sleep_until(scheduled, 0);
         let late = clock::monotonic_ns().saturating_sub(scheduled);
         let _ = wake.record(late.max(1));
-        let published = out.send(PlantState::default(), k, 0.0).map_err(fail)?;
+        let published = out.send(PlantState::default(), k, 0.0).map_err(ipc_fail)?;
         let deadline = scheduled + a.budget_ns;
         loop {
-            match sub.try_recv().map_err(fail)? {
+            match sub.try_recv().map_err(ipc_fail)? {
                 Some(s) if s.header.frame == k => {
                     let _ =
                         turnaround.record(clock::monotonic_ns().saturating_sub(published).max(1));
@@ -129,19 +137,20 @@ fn master(a: &RingNodeArgs, ep: &Endpoint) -> Result<ExitCode, CliError> {
                         break;
                     }
                     sub.wait(Duration::from_nanos(deadline - now))
-                        .map_err(fail)?;
+                        .map_err(ipc_fail)?;
                 }
             }
         }
     }
     out.send(PlantState::default(), u64::MAX, 0.0)
-        .map_err(fail)?;
+        .map_err(ipc_fail)?;
     let r = RingResult {
         frames: a.frames,
         misses,
         woke_late_misses: woke_late,
         turnaround_ns: Percentiles::of(&turnaround),
         wake_late_ns: Percentiles::of(&wake),
+        turnaround_us: latency::microsecond_counts(&turnaround),
     };
     let text = serde_json::to_string(&r).map_err(fail)?;
     if let Some(p) = &a.out {

@@ -7,70 +7,16 @@
 //! wake-up lateness beside cyclictest's, and the misses per 10^4 frames, every miss of the
 //! chain attributed to a cause. `DIR/bench.json` holds the rows.
 //!
-//! Not yet: the histograms as figures (issue 40).
+//! The rows' latency histograms (1 us) are in `bench.json` too; `hil plot DIR` draws them
+//! (`figures::bench`), as the bench does when it ends.
 
 use crate::args::{RealtimeBenchArgs, RtLoad};
 use crate::error::CliError;
 use crate::summary::RunSummary;
-use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
 
-/// One row of `bench.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct Row {
-    /// The load during the row.
-    pub load: &'static str,
-    /// `cyclictest` (its wake-up latency), `ring` (the bare ring's turnaround) or `chain`
-    /// (its turnaround).
-    pub kind: &'static str,
-    /// Median [us].
-    pub p50_us: f64,
-    /// 99th percentile [us].
-    pub p99_us: f64,
-    /// 99.9th percentile [us].
-    pub p999_us: f64,
-    /// Largest [us].
-    pub max_us: f64,
-    /// Frames (cyclictest: wake-ups) whose deadline was missed, per 10^4. cyclictest's
-    /// "miss" is a wake-up later than the chain's turnaround budget (the period less
-    /// `pipeline.plant_budget_us`): a frame the chain could not have made.
-    pub misses_per_10k: f64,
-    /// Samples the percentiles are of.
-    pub samples: u64,
-    /// The chain: its plant's timer lateness (`wake_late_plant`), the quantity cyclictest
-    /// measures, p99 [us].
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub wake_late_p99_us: Option<f64>,
-    /// The chain: every miss has a cause in its summary.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub misses_attributed: Option<bool>,
-    /// The chain: `completed`, or how and why its run ended early.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub status: Option<String>,
-    /// The chain: its run directory.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub run: Option<PathBuf>,
-}
-
-/// `DIR/bench.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct Bench {
-    /// Seconds per row.
-    pub seconds: f64,
-    /// The scenario of the chain rows.
-    pub scenario: String,
-    /// The base rate [Hz] of both.
-    pub rate_hz: f64,
-    /// Plant core and SCHED_FIFO priority (cyclictest runs there).
-    pub core: Option<usize>,
-    /// Plant priority.
-    pub priority: Option<u8>,
-    /// The rows, in the order run.
-    pub rows: Vec<Row>,
-    /// The machine.
-    pub machine: crate::doctor::MachineFacts,
-}
+pub use rundir::bench::{Bench, Row, RowKind};
 
 impl RtLoad {
     fn name(self) -> &'static str {
@@ -165,7 +111,7 @@ fn percentiles(counts: &[u64], overflow: u64, max_us: f64) -> (f64, f64, f64, u6
 /// cyclictest at `core`/`prio`, one thread at `period_us` for `seconds`, its histogram at
 /// 1 us resolution.
 fn cyclictest(
-    load: &'static str,
+    load: &str,
     core: Option<usize>,
     prio: Option<u8>,
     period_us: u64,
@@ -229,9 +175,19 @@ fn cyclictest(
         .map(|(_, c)| c)
         .sum::<u64>()
         + overflow;
+    let mut histogram_us: Vec<[u64; 2]> = counts
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c > 0)
+        .map(|(us, c)| [us as u64, *c])
+        .collect();
+    if overflow > 0 {
+        // Beyond the histogram's range: at the maximum, as the percentiles put them.
+        histogram_us.push([max_us as u64, overflow]);
+    }
     Ok(Row {
-        load,
-        kind: "cyclictest",
+        load: load.into(),
+        kind: RowKind::Cyclictest,
         p50_us: p50,
         p99_us: p99,
         p999_us: p999,
@@ -242,6 +198,7 @@ fn cyclictest(
         misses_attributed: None,
         status: None,
         run: None,
+        histogram_us,
     })
 }
 
@@ -250,15 +207,14 @@ fn cyclictest(
 fn ring(
     a: &RealtimeBenchArgs,
     s: &scenario::Scenario,
-    load: &'static str,
+    load: &str,
     dir: &Path,
 ) -> Result<Row, CliError> {
     use crate::args::{RingNodeArgs, RingRole};
     let exe = std::env::current_exe().map_err(CliError::failed)?;
     let run_id = ipc::RunId::new(ipc::clock::monotonic_ns() | 1);
-    let domain =
-        ipc::RunDomain::new(run_id, &a.ipc_base).map_err(|e| CliError::failed(e.to_string()))?;
-    let _lock = domain.lock().map_err(|e| CliError::failed(e.to_string()))?;
+    let domain = ipc::RunDomain::new(run_id, &a.ipc_base).map_err(CliError::error)?;
+    let _lock = domain.lock().map_err(CliError::error)?;
     let rt = &s.pipeline.realtime;
     let period_ns = (1e9 / s.rates.base_rate_hz).round() as u64;
     let budget_ns = period_ns - (s.pipeline.plant_budget_us * 1e3).round() as u64;
@@ -317,8 +273,8 @@ fn ring(
     let r = run?;
     let us = |ns: u64| ns as f64 / 1e3;
     Ok(Row {
-        load,
-        kind: "ring",
+        load: load.into(),
+        kind: RowKind::Ring,
         p50_us: us(r.turnaround_ns.p50),
         p99_us: us(r.turnaround_ns.p99),
         p999_us: us(r.turnaround_ns.p999),
@@ -332,12 +288,13 @@ fn ring(
             r.woke_late_misses, r.misses
         )),
         run: Some(result),
+        histogram_us: r.turnaround_us,
     })
 }
 
 /// The chain: `hil run` of the scenario in real time for `seconds`, a miss budget it
 /// cannot exhaust (the bench counts misses; it does not fail on them).
-fn chain(a: &RealtimeBenchArgs, load: &'static str, dir: &Path) -> Result<Row, CliError> {
+fn chain(a: &RealtimeBenchArgs, load: &str, dir: &Path) -> Result<Row, CliError> {
     let out = dir.join(format!("chain-{load}"));
     let exe = std::env::current_exe().map_err(CliError::failed)?;
     let o = Command::new(exe)
@@ -385,9 +342,17 @@ fn chain(a: &RealtimeBenchArgs, load: &'static str, dir: &Path) -> Result<Row, C
     let t = summary.latency_ns.get("turnaround").unwrap_or(&none);
     let us = |ns: u64| ns as f64 / 1e3;
     let causes: u64 = summary.deadline.causes.values().sum();
+    // The whole run's turnaround from its interval log, the run's own record of it.
+    let log = out.join("latency").join("turnaround.hlog");
+    let mut whole = latency::histogram();
+    for i in latency::read_log(&log).map_err(CliError::failed)? {
+        whole
+            .add(&i.histogram)
+            .map_err(|e| CliError::failed(format!("{}: {e:?}", log.display())))?;
+    }
     Ok(Row {
-        load,
-        kind: "chain",
+        load: load.into(),
+        kind: RowKind::Chain,
         p50_us: us(t.p50),
         p99_us: us(t.p99),
         p999_us: us(t.p999),
@@ -398,6 +363,7 @@ fn chain(a: &RealtimeBenchArgs, load: &'static str, dir: &Path) -> Result<Row, C
         misses_attributed: Some(causes == summary.deadline.misses),
         status: Some(status),
         run: Some(out),
+        histogram_us: latency::microsecond_counts(&whole),
     })
 }
 
@@ -435,23 +401,25 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
     );
     for &l in &a.load {
         let load = Load::start(l, &dir)?;
-        for kind in ["cyclictest", "ring", "chain"] {
+        for kind in RowKind::ALL {
             let r = match kind {
-                "cyclictest" => cyclictest(l.name(), core, prio, period_us, a.seconds, budget_us)?,
-                "ring" => ring(a, &s, l.name(), &dir)?,
-                _ => chain(a, l.name(), &dir)?,
+                RowKind::Cyclictest => {
+                    cyclictest(l.name(), core, prio, period_us, a.seconds, budget_us)?
+                }
+                RowKind::Ring => ring(a, &s, l.name(), &dir)?,
+                RowKind::Chain => chain(a, l.name(), &dir)?,
             };
             runtime::say!(
                 "{:<10} {:<11} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>11.2} {:>14}",
                 r.load,
-                r.kind,
+                r.kind.name(),
                 r.p50_us,
                 r.p99_us,
                 r.p999_us,
                 r.max_us,
                 r.misses_per_10k,
                 match (r.kind, r.wake_late_p99_us) {
-                    ("cyclictest", _) => format!("{:.1}", r.p99_us),
+                    (RowKind::Cyclictest, _) => format!("{:.1}", r.p99_us),
                     (_, Some(w)) => format!("{w:.1}"),
                     _ => "-".into(),
                 }
@@ -459,7 +427,7 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
             if let Some(st) = r
                 .status
                 .as_deref()
-                .filter(|s| r.kind == "chain" && *s != "completed")
+                .filter(|s| r.kind == RowKind::Chain && *s != "completed")
             {
                 runtime::say!("  the chain under {}: {st}", r.load);
             }
@@ -468,8 +436,12 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
         drop(load);
     }
     for l in &a.load {
-        let of = |k: &str| rows.iter().find(|r| r.load == l.name() && r.kind == k);
-        if let (Some(c), Some(ring), Some(ch)) = (of("cyclictest"), of("ring"), of("chain")) {
+        let of = |k: RowKind| rows.iter().find(|r| r.load == l.name() && r.kind == k);
+        if let (Some(c), Some(ring), Some(ch)) = (
+            of(RowKind::Cyclictest),
+            of(RowKind::Ring),
+            of(RowKind::Chain),
+        ) {
             runtime::say!(
                 "{}: turnaround p99 chain / ring {:.2} ({:.1} / {:.1} us); ring / cyclictest p99 {:.2} ({:.1} / {:.1} us)",
                 l.name(),
@@ -481,7 +453,7 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
                 c.p99_us
             );
         }
-        if let (Some(c), Some(ch)) = (of("cyclictest"), of("chain")) {
+        if let (Some(c), Some(ch)) = (of(RowKind::Cyclictest), of(RowKind::Chain)) {
             runtime::say!(
                 "{}: the chain's plant wakes {} its p99 late against cyclictest's {:.1} us ({}x); turnaround p99 {:.1} us; misses attributed: {}",
                 l.name(),
@@ -504,9 +476,10 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
         rows,
         machine: crate::doctor::machine_facts(),
     };
-    let path = dir.join("bench.json");
+    let path = dir.join(Bench::FILE);
     crate::prepare::write_json(&path, &bench)?;
     runtime::say!("wrote {}", path.display());
+    crate::cmd::plot::draw_bench(&dir, None, crate::args::PlotFormat::Both)?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -7,23 +7,6 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-fn parse_shard(s: &str) -> Result<(u64, u64), CliError> {
-    let bad = || {
-        CliError::usage(format!(
-            "--shard {s}: expected I/N with 0 <= I < N, e.g. 3/16"
-        ))
-    };
-    let (i, n) = s.split_once('/').ok_or_else(bad)?;
-    let (i, n): (u64, u64) = (
-        i.trim().parse().map_err(|_| bad())?,
-        n.trim().parse().map_err(|_| bad())?,
-    );
-    if n == 0 || i >= n {
-        return Err(bad());
-    }
-    Ok((i, n))
-}
-
 fn campaign_error(e: CampaignError) -> CliError {
     match e {
         CampaignError::Conflict(m) => CliError::usage(m),
@@ -129,7 +112,7 @@ pub fn sweep(a: &SweepArgs) -> Result<ExitCode, CliError> {
     if let Some(index) = a.only {
         return only(&c, index);
     }
-    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    let shard = a.shard.map(|s| (s.index, s.count));
     let jobs = match a.jobs {
         Some(0) => return Err(CliError::usage("--jobs 0: allowed 1 or more")),
         Some(j) => j,
@@ -173,8 +156,7 @@ pub fn sweep(a: &SweepArgs) -> Result<ExitCode, CliError> {
             file.display(),
             dir.display(),
             a.shard
-                .as_deref()
-                .map(|s| format!(" --shard {s}"))
+                .map(|s| format!(" --shard {}/{}", s.index, s.count))
                 .unwrap_or_default()
         );
         return Ok(ExitCode::from(1));
@@ -189,7 +171,9 @@ fn only(c: &Campaign, index: u64) -> Result<ExitCode, CliError> {
             c.total_runs() - 1
         )));
     }
-    let plan = c.plan(index).map_err(CliError::usage)?;
+    let plan = c
+        .plan(index)
+        .map_err(|e| CliError::usage(format!("--only {index}: {e}")))?;
     let rule = campaign::Rule::parse(&c.spec.pass).map_err(|e| CliError::usage(e.to_string()))?;
     let row = campaign::run_one(c, &rule, index);
     let header = campaign::table::header(&c.columns(), &c.spec.metrics);

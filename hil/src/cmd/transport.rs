@@ -43,20 +43,20 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
             }
         }
         t => {
-            let domain = RunDomain::new(a.run_id, &a.ipc_base).map_err(|e| fail(e.to_string()))?;
+            let domain = RunDomain::new(a.run_id, &a.ipc_base).map_err(CliError::error)?;
             let wake = t.wakeup();
             let ep = Endpoint::open(&domain, "bench-pong", Delivery::DropOldest, wake)
-                .map_err(|e| fail(e.to_string()))?;
+                .map_err(CliError::error)?;
             let sub = ep
                 .subscriber::<PlantState>(Topic::BenchPing, 16)
-                .map_err(|e| fail(e.to_string()))?;
+                .map_err(CliError::error)?;
             let publisher = ep
                 .publisher::<PlantState>(Topic::BenchPong)
-                .map_err(|e| fail(e.to_string()))?;
+                .map_err(CliError::error)?;
             let idle = std::time::Instant::now();
             let mut last = idle;
             loop {
-                match sub.try_recv().map_err(|e| fail(e.to_string()))? {
+                match sub.try_recv().map_err(CliError::error)? {
                     Some(mut s) => {
                         let recv = clock::monotonic_ns();
                         s.hop_in_prev_ns = recv.saturating_sub(s.header.publish_ns);
@@ -65,7 +65,7 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
                         }
                         publisher
                             .send(s, s.header.frame, 0.0)
-                            .map_err(|e| fail(e.to_string()))?;
+                            .map_err(CliError::error)?;
                         last = std::time::Instant::now();
                     }
                     None => {
@@ -74,7 +74,7 @@ pub fn pong(a: &PongArgs) -> Result<ExitCode, CliError> {
                         }
                         if t != Transport::Poll {
                             sub.wait(Duration::from_millis(50))
-                                .map_err(|e| fail(e.to_string()))?;
+                                .map_err(CliError::error)?;
                         } else {
                             std::hint::spin_loop();
                         }
@@ -98,7 +98,7 @@ fn run_row(a: &TransportBenchArgs, t: Transport, pinned: bool) -> Result<Row, Cl
     } else {
         (None, None)
     };
-    let exe = std::env::current_exe().map_err(|e| fail(e.to_string()))?;
+    let exe = std::env::current_exe().map_err(CliError::error)?;
     let run_id = ipc::RunId::new(clock::monotonic_ns() | 1);
     let sock = std::env::temp_dir().join(format!("hil-bench-{}-{run_id}.sock", std::process::id()));
     let listener = if t == Transport::Socket {

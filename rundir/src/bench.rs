@@ -1,0 +1,121 @@
+//! `bench.json` of `hil bench realtime`: for each load, the machine's timer (cyclictest),
+//! the bare iceoryx2 ring and the chain, measured back to back, with their latency
+//! histograms at 1 us. Written by the bench, read by `hil plot DIR` to draw them again.
+
+use crate::run::MachineFacts;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What a row measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RowKind {
+    /// cyclictest's wake-up latency at the plant's core, priority and rate: the machine.
+    Cyclictest,
+    /// The bare ring's turnaround (four processes, the chain's samples, no models): the
+    /// transport.
+    Ring,
+    /// The chain's turnaround (the scenario in real time).
+    Chain,
+}
+
+impl RowKind {
+    /// Every kind, in the order a load's rows are measured.
+    pub const ALL: [RowKind; 3] = [RowKind::Cyclictest, RowKind::Ring, RowKind::Chain];
+
+    /// `cyclictest`, `ring`, `chain`: as in `bench.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RowKind::Cyclictest => "cyclictest",
+            RowKind::Ring => "ring",
+            RowKind::Chain => "chain",
+        }
+    }
+}
+
+/// One row of `bench.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// The load during the row (`none`, `cpu`, `memory`, `io`, `hackbench`).
+    pub load: String,
+    /// What was measured.
+    pub kind: RowKind,
+    /// Median [us].
+    pub p50_us: f64,
+    /// 99th percentile [us].
+    pub p99_us: f64,
+    /// 99.9th percentile [us].
+    pub p999_us: f64,
+    /// Largest [us].
+    pub max_us: f64,
+    /// Frames (cyclictest: wake-ups) whose deadline was missed, per 10^4. cyclictest's
+    /// "miss" is a wake-up later than the chain's turnaround budget (the period less
+    /// `pipeline.plant_budget_us`): a frame the chain could not have made.
+    pub misses_per_10k: f64,
+    /// Samples the percentiles are of.
+    pub samples: u64,
+    /// The ring and the chain: their master's (the plant's) timer lateness, the quantity
+    /// cyclictest measures, p99 [us].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wake_late_p99_us: Option<f64>,
+    /// The chain: every miss has a cause in its summary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub misses_attributed: Option<bool>,
+    /// The chain: `completed`, or how and why its run ended early; the ring: how many of
+    /// its misses woke late.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub status: Option<String>,
+    /// The chain: its run directory; the ring: its master's result file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<PathBuf>,
+    /// The latency histogram at 1 us: `[us, count]` for every microsecond with samples,
+    /// ascending (cyclictest's own; the ring's and the chain's from their HdrHistograms,
+    /// see `latency::microsecond_counts`). Its counts add up to `samples`.
+    #[serde(default)]
+    pub histogram_us: Vec<[u64; 2]>,
+}
+
+/// `DIR/bench.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Bench {
+    /// Seconds per row.
+    pub seconds: f64,
+    /// The scenario of the chain rows.
+    pub scenario: String,
+    /// The base rate [Hz] of every row.
+    pub rate_hz: f64,
+    /// Plant core (cyclictest runs there).
+    pub core: Option<usize>,
+    /// Plant SCHED_FIFO priority (cyclictest's too).
+    pub priority: Option<u8>,
+    /// The rows, in the order run.
+    pub rows: Vec<Row>,
+    /// The machine.
+    pub machine: MachineFacts,
+}
+
+impl Bench {
+    /// The file name in a bench directory.
+    pub const FILE: &'static str = "bench.json";
+
+    /// Read `dir/bench.json`.
+    pub fn read(dir: &Path) -> Result<Self, crate::summary::ReadError> {
+        crate::summary::read(&dir.join(Self::FILE))
+    }
+
+    /// The loads, in the order run.
+    pub fn loads(&self) -> Vec<&str> {
+        let mut out: Vec<&str> = Vec::new();
+        for r in &self.rows {
+            if !out.contains(&r.load.as_str()) {
+                out.push(&r.load);
+            }
+        }
+        out
+    }
+
+    /// The row of `load` and `kind`, if measured.
+    pub fn row(&self, load: &str, kind: RowKind) -> Option<&Row> {
+        self.rows.iter().find(|r| r.load == load && r.kind == kind)
+    }
+}
