@@ -22,7 +22,7 @@ SURFACES = ("elevator", "aileron", "rudder")
 
 def builtins(hil):
     p = subprocess.run([hil, "sim", "--scenario", "?"], capture_output=True, text=True)
-    m = re.search(r"known: (.*)", p.stderr)
+    m = re.search(r"possible values: ([^\]]*)\]", p.stderr) or re.search(r"known: (.*)", p.stderr)
     return [n.strip() for n in m.group(1).split(",")] if m else []
 
 

@@ -14,13 +14,14 @@ pub fn is_bench_dir(dir: &Path) -> bool {
     dir.join(Bench::FILE).is_file() && !dir.join("summary.json").exists()
 }
 
-/// The latency the figures reach: three times the largest p99.9 (at least 200 us), not
-/// beyond the largest sample. Samples past it are counted in the panels' notes, so a
-/// 35 ms stall does not squeeze every histogram into the first pixels.
+/// The latency the figures reach: four times the largest p99 (at least 200 us), not
+/// beyond the largest sample. Samples past it are counted in the panels' notes, so one
+/// 35 ms stall of the machine under I/O load does not squeeze every histogram into the
+/// first pixels.
 fn x_limit_us(b: &Bench) -> f64 {
-    let p999 = b.rows.iter().map(|r| r.p999_us).fold(0.0, f64::max);
+    let p99 = b.rows.iter().map(|r| r.p99_us).fold(0.0, f64::max);
     let max = b.rows.iter().map(|r| r.max_us).fold(0.0, f64::max);
-    (3.0 * p999).max(200.0).min(max.max(1.0)).ceil()
+    (4.0 * p99).max(200.0).min(max.max(1.0)).ceil()
 }
 
 fn kind_title(k: RowKind) -> &'static str {

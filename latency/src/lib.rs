@@ -202,7 +202,7 @@ impl Latency {
     }
 
     /// Write the last intervals and close the logs; returns the files written.
-    pub fn finish_logs(&mut self) -> Result<Vec<PathBuf>, String> {
+    pub fn finish_logs(&mut self) -> Result<Vec<PathBuf>, LogWriteError> {
         self.logs
             .as_mut()
             .map_or(Ok(Vec::new()), IntervalLogs::finish)
@@ -224,6 +224,17 @@ impl Latency {
     }
 }
 
+/// The first interval log that could not be written (a full disk, a removed directory):
+/// the intervals after it are missing from every log, the histograms and summary are not.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}: {what}", path.display())]
+pub struct LogWriteError {
+    /// The log file.
+    pub path: PathBuf,
+    /// What failed.
+    pub what: String,
+}
+
 /// The `DIR/latency/<measurement>.hlog` files: the standard HdrHistogram interval log (V2
 /// deflate, base64), one interval per simulated second, untagged, so HdrHistogram's own
 /// tools (the Java `HistogramLogProcessor`, Python `hdrh`) read them.
@@ -234,7 +245,7 @@ struct IntervalLogs {
     current: Vec<u64>,
     dt_s: f64,
     serializer: V2DeflateSerializer,
-    error: Option<String>,
+    error: Option<LogWriteError>,
 }
 
 impl IntervalLogs {
@@ -294,18 +305,26 @@ impl IntervalLogs {
                 .map_err(|e| e.to_string())
         })();
         if let Err(e) = result {
-            self.error = Some(format!("{}: {e}", self.paths[i].display()));
+            self.error = Some(LogWriteError {
+                path: self.paths[i].clone(),
+                what: e,
+            });
         }
         self.interval[i].reset();
     }
 
-    fn finish(&mut self) -> Result<Vec<PathBuf>, String> {
+    fn finish(&mut self) -> Result<Vec<PathBuf>, LogWriteError> {
         for i in 0..MEASUREMENTS.len() {
             self.write(i);
         }
-        for w in self.files.iter_mut().flatten() {
-            if let Err(e) = std::io::Write::flush(w) {
-                self.error.get_or_insert(e.to_string());
+        for (w, path) in self.files.iter_mut().zip(&self.paths) {
+            if let Some(w) = w
+                && let Err(e) = std::io::Write::flush(w)
+            {
+                self.error.get_or_insert(LogWriteError {
+                    path: path.clone(),
+                    what: e.to_string(),
+                });
             }
         }
         match self.error.take() {

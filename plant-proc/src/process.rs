@@ -29,6 +29,9 @@ struct PrevFrame {
 pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let mode = ctx.mode();
     let mut plant = Plant::new(&ctx.scenario).map_err(|e| ProcessError::Model(e.to_string()))?;
+    // Scheduling before the ports, as every stage does (`runtime::drive`): connected means
+    // ready to run.
+    ctx.enter_schedule();
     let mut inbox = ctx.input::<Surfaces>(Topic::Surfaces, "actuator positions")?;
     let out = ctx.endpoint.publisher::<PlantState>(Topic::State)?;
     let s = &ctx.scenario;
@@ -53,7 +56,6 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         ],
         ctx.scenario.rates.base_rate_hz,
     )?;
-    ctx.enter_schedule();
     let t0_sent = ctx.wait_start()?;
     // Frame 0 is due at the launcher's t0 (100 ms after it sent START). A START in hand
     // later than that (the launcher, a normal-priority process, was not run in time:

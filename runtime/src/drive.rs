@@ -61,6 +61,11 @@ pub fn drive<S: Shell>(
 ) -> Result<Outcome, ProcessError> {
     let schedule = Schedule::of(&ctx.scenario);
     let role = S::PROCESS;
+    // Scheduling first (SCHED_FIFO, core, mlockall), then the ports: the launcher starts
+    // the run once every port is connected, so a connected stage is one that can run. The
+    // other way round, under hackbench's hundreds of processes a stage still in mlockall
+    // at normal priority missed the first 700 frames (no_positions).
+    ctx.enter_schedule();
     let mut inbox = ctx
         .input::<S::In>(S::In::TOPIC, S::INPUT)?
         .skips_of(schedule, role);
@@ -72,7 +77,6 @@ pub fn drive<S: Shell>(
         ctx.scenario.rates.base_rate_hz,
     )?;
     let dt = ctx.scenario.base_period_s();
-    ctx.enter_schedule();
     ctx.wait_start()?;
     let watchdog = ctx.watchdog();
     let batched = schedule.batches_wakeups();

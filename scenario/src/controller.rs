@@ -434,11 +434,15 @@ fn default_lead_gain() -> f64 {
 fn default_angle_filter() -> f64 {
     0.0
 }
+// Bank angle at 2 rad/s and yaw rate at 6: measured (README, "Laws for real
+// actuators"), beta max on case1_f16_act 2.22 -> 1.27 deg, alpha 0.088 -> 0.079, every
+// margin up; at 3 / 10 the roll-out with a half-effective aileron drove the lateral loops
+// into their limits.
 fn default_slow_bandwidth() -> [f64; 3] {
-    [3.0; 3]
+    [3.0, 3.0, 2.0]
 }
 fn default_fast_bandwidth() -> [f64; 3] {
-    [10.0; 3]
+    [10.0, 10.0, 6.0]
 }
 fn default_rate_filter_bandwidth() -> f64 {
     80.0
