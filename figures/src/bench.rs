@@ -4,7 +4,7 @@
 //! over it, idle beside loaded; and one panel per load with the three kinds over it, the
 //! chain beside the floor under it.
 
-use crate::{PlotError, Written, write_figure, write_index};
+use crate::{PlotError, Written, create_out, write_figure, write_index};
 use plot::{Figure, Format, IndexPage, IndexTable, Panel, Scale, Series, Stroke, XAxis};
 use rundir::bench::{Bench, Row, RowKind};
 use std::path::Path;
@@ -207,10 +207,7 @@ pub fn plot_bench(dir: &Path, out: &Path, formats: &[Format]) -> Result<Written,
         path: dir.join(Bench::FILE),
         what: e.to_string(),
     })?;
-    std::fs::create_dir_all(out).map_err(|source| PlotError::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    create_out(out)?;
     let mut written = Written::default();
     let mut figures = Vec::new();
     for (name, caption, fig) in [

@@ -275,10 +275,7 @@ pub fn plot_campaign(
         facets: pass_facets,
         ..map.clone()
     };
-    std::fs::create_dir_all(out).map_err(|source| PlotError::Write {
-        path: out.into(),
-        source,
-    })?;
+    crate::create_out(out)?;
     let mut files = Vec::new();
     let mut page_figs = Vec::new();
     for (name, h) in [("map", &map), ("pass", &pass)] {

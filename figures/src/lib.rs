@@ -55,10 +55,7 @@ pub fn plot_runs(
     for c in compare {
         runs.push(RunData::load(c)?);
     }
-    std::fs::create_dir_all(out).map_err(|source| PlotError::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    create_out(out)?;
     let mut written = Written::default();
     let mut page_figures = Vec::new();
     let mut figures: Vec<(&str, &str, Option<Figure>)> = vec![
@@ -130,10 +127,7 @@ pub fn plot_seed(
     out: &Path,
     formats: &[Format],
 ) -> Result<Written, PlotError> {
-    std::fs::create_dir_all(out).map_err(|source| PlotError::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    create_out(out)?;
     let mut written = Written::default();
     let mut page_figures = Vec::new();
     for f in figs {
@@ -173,6 +167,14 @@ pub fn plot_seed(
         figures: page_figures,
     };
     write_index(&page, out, written)
+}
+
+/// Create the output directory `out` (and its parents).
+pub(crate) fn create_out(out: &Path) -> Result<(), PlotError> {
+    std::fs::create_dir_all(out).map_err(|source| PlotError::Write {
+        path: out.to_path_buf(),
+        source,
+    })
 }
 
 /// Write `page` as `out/index.html`, the last of the files written.
