@@ -57,6 +57,27 @@ pub fn time<T>(samples: usize, mut f: impl FnMut() -> T) -> Timing {
     }
 }
 
+/// Time single calls of `f`, each after an untimed `before()`: for costs that depend on
+/// what ran before (a sleep, other work through the caches), which [`time`]'s back-to-back
+/// iterations hide.
+pub fn time_each<T>(samples: usize, mut before: impl FnMut(), mut f: impl FnMut() -> T) -> Timing {
+    let mut per: Vec<f64> = (0..samples.max(1))
+        .map(|_| {
+            before();
+            let t = Instant::now();
+            black_box(f());
+            t.elapsed().as_nanos() as f64
+        })
+        .collect();
+    Timing {
+        median_ns: quantile(&mut per, 0.5),
+        p10_ns: quantile(&mut per, 0.1),
+        p90_ns: quantile(&mut per, 0.9),
+        samples: per.len(),
+        iters: 1,
+    }
+}
+
 /// The `q` quantile of `v` (nearest rank; sorts `v`); NaN when empty.
 pub fn quantile(v: &mut [f64], q: f64) -> f64 {
     if v.is_empty() {

@@ -1,9 +1,13 @@
 //! One controller step at 25, 100, 400 and 1000 hidden units per network, on a measured
 //! state taken from case1's trim with rates (networks on and updating every step), against
-//! the same law with the networks off, measured in the same run.
+//! the same law with the networks off, measured in the same run. Then the 100-unit step
+//! as the real-time chain calls it: once per frame after the thread slept, spun or had its
+//! caches overwritten, against the same step back to back.
 
 use controller_proc::Controller;
 use std::hint::black_box;
+use std::io::Write as _;
+use std::time::{Duration, Instant};
 
 fn controller(neurons: usize, nn: scenario::NnMode) -> (Controller, [f64; 13]) {
     let mut s = scenario::builtin("case1").expect("case1");
@@ -20,6 +24,13 @@ fn controller(neurons: usize, nn: scenario::NnMode) -> (Controller, [f64; 13]) {
     (c, y)
 }
 
+fn spin(d: Duration) {
+    let t = Instant::now();
+    while t.elapsed() < d {
+        std::hint::spin_loop();
+    }
+}
+
 fn main() {
     let (mut off, y) = controller(100, scenario::NnMode::Off);
     let base = benchkit::time(200, || off.step(black_box(&y)));
@@ -30,4 +41,47 @@ fn main() {
         let t = benchkit::time(200, || c.step(black_box(&y)));
         benchkit::row(&format!("nn on, {n} neurons"), &t, &base);
     }
+
+    let (mut c, y) = controller(100, scenario::NnMode::On);
+    after_idle(&mut c, &y, "the kernel's idle states");
+    // What the real-time processes do with `cpu_idle = "poll"` (runtime::sched, which this
+    // model crate does not link): a 0 us request, held while the file is open.
+    let held = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .and_then(|mut f| f.write_all(&0i32.to_ne_bytes()).map(|()| f));
+    match held {
+        Ok(_f) => after_idle(&mut c, &y, "cores polling (cpu_dma_latency 0)"),
+        Err(e) => println!("\n(no rows with the cores kept polling: /dev/cpu_dma_latency: {e})"),
+    }
+}
+
+/// The step once per call after a sleep, a spin or a cache flush, against back to back.
+fn after_idle(c: &mut Controller, y: &[f64; 13], idle: &str) {
+    let warm = benchkit::time_each(2000, || {}, || c.step(black_box(y)));
+    println!();
+    benchkit::header(
+        &format!("100-neuron step, one call after; {idle}"),
+        "back to back",
+    );
+    benchkit::row("nothing (back to back)", &warm, &warm);
+    let ms = Duration::from_millis(1);
+    let t = benchkit::time_each(2000, || std::thread::sleep(ms), || c.step(black_box(y)));
+    benchkit::row("a 1 ms sleep", &t, &warm);
+    let t = benchkit::time_each(300, || std::thread::sleep(10 * ms), || c.step(black_box(y)));
+    benchkit::row("a 10 ms sleep", &t, &warm);
+    let t = benchkit::time_each(2000, || spin(ms), || c.step(black_box(y)));
+    benchkit::row("1 ms spinning", &t, &warm);
+    let mut junk = vec![0u8; 8 << 20];
+    let t = benchkit::time_each(
+        500,
+        || {
+            for (i, b) in junk.iter_mut().enumerate().step_by(64) {
+                *b = b.wrapping_add(i as u8);
+            }
+            black_box(&junk);
+        },
+        || c.step(black_box(y)),
+    );
+    benchkit::row("8 MiB written (caches cold)", &t, &warm);
 }

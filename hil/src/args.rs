@@ -395,6 +395,11 @@ pub struct RealtimeBenchArgs {
     /// The chain's scenario (built-in).
     #[arg(long, default_value = "case1")]
     pub scenario: String,
+    /// Change the scenario for every row (repeatable, as `hil run --set`): the chain runs
+    /// with it, the ring and cyclictest take its cores, priorities and idle states, e.g.
+    /// `--set pipeline.realtime.cpu_idle='"os"'`.
+    #[arg(long = "set", value_name = "PATH=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// Output directory: bench.json and the chain's run directories.
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,
@@ -536,6 +541,9 @@ pub struct RingNodeArgs {
     /// SCHED_FIFO priority.
     #[arg(long)]
     pub priority: Option<u8>,
+    /// Hold every core out of idle states (`pipeline.realtime.cpu_idle = "poll"`).
+    #[arg(long)]
+    pub poll_idle: bool,
     /// The master's result (JSON).
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
@@ -567,6 +575,9 @@ impl RingNodeArgs {
         }
         if let Some(p) = self.priority {
             v.extend(["--priority".into(), p.to_string().into()]);
+        }
+        if self.poll_idle {
+            v.push("--poll-idle".into());
         }
         if let Some(o) = &self.out {
             v.extend(["--out".into(), o.clone().into()]);

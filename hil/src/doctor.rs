@@ -141,6 +141,16 @@ pub fn machine_facts() -> MachineFacts {
         rt_runtime_us: read("/proc/sys/kernel/sched_rt_runtime_us")
             .parse()
             .unwrap_or(950_000),
+        cpuidle_driver: match read("/sys/devices/system/cpu/cpuidle/current_driver") {
+            d if d.is_empty() => "none".into(),
+            d => d,
+        },
+        // Opening for writing is the right the hold needs; nothing is requested until a
+        // value is written, and closing withdraws it.
+        cpu_dma_latency_allowed: std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/cpu_dma_latency")
+            .is_ok(),
     }
 }
 
@@ -185,12 +195,7 @@ pub struct TimerResult {
 /// lateness. Allocation-free inside the loop.
 pub fn timer_test(s: &scenario::Scenario, seconds: f64, rate_hz: f64) -> TimerResult {
     let rt = s.pipeline.realtime.clone();
-    let settings = runtime::sched::Settings {
-        core: rt.cores.plant,
-        fifo_priority: rt.fifo_priority.plant,
-        lock_memory: rt.lock_memory,
-        timer_slack_ns: rt.timer_slack_ns,
-    };
+    let settings = runtime::sched::Settings::realtime(&rt, scenario::Process::Plant);
     let period_ns = (1e9 / rate_hz).round() as u64;
     let budget_ns = {
         let mut at_rate = s.clone();
@@ -387,6 +392,29 @@ pub fn checks(f: &MachineFacts, s: &scenario::Scenario, ipc_base: &Path) -> Vec<
             Ok,
             "FIFO tasks using more than this are stopped for the rest of the second; the chain uses far less unless spin_us is large",
         )
+    });
+    out.push(match (rt.cpu_idle, f.cpu_dma_latency_allowed) {
+        (scenario::CpuIdle::Os, _) => check(
+            "cpu.idle",
+            format!("cpu_idle = \"os\" (cpuidle driver {})", f.cpuidle_driver),
+            Warn,
+            "cores may halt between frames: a step after an idle stretch runs from cold caches (pipeline.realtime.cpu_idle = \"poll\")",
+        ),
+        (scenario::CpuIdle::Poll, true) => check(
+            "cpu.idle",
+            format!(
+                "the chain holds /dev/cpu_dma_latency at 0 us (cpuidle driver {})",
+                f.cpuidle_driver
+            ),
+            Ok,
+            "",
+        ),
+        (scenario::CpuIdle::Poll, false) => check(
+            "cpu.idle",
+            format!("/dev/cpu_dma_latency refused (cpuidle driver {})", f.cpuidle_driver),
+            Warn,
+            "cores may halt between frames: run as root to let the chain keep them polling",
+        ),
     });
     // SAFETY: PR_GET_TIMERSLACK takes no pointer.
     let slack = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK, 0, 0, 0, 0) };

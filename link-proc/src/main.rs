@@ -76,13 +76,7 @@ fn realtime(ctx: &mut Ctx) {
         return;
     }
     let rt = &ctx.scenario.pipeline.realtime;
-    let core = rt.cores.get(Process::Link);
-    let w = runtime::sched::apply(&runtime::sched::Settings {
-        core,
-        fifo_priority: rt.fifo_priority.get(Process::Link),
-        lock_memory: rt.lock_memory,
-        timer_slack_ns: rt.timer_slack_ns,
-    });
+    let w = runtime::sched::apply(&runtime::sched::Settings::realtime(rt, Process::Link));
     for line in &w {
         runtime::complain!("warning: link-proc: {line}");
     }

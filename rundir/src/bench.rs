@@ -82,12 +82,19 @@ pub struct Bench {
     pub seconds: f64,
     /// The scenario of the chain rows.
     pub scenario: String,
+    /// Its `--set` overrides, in order (every row's).
+    #[serde(default)]
+    pub set: Vec<String>,
     /// The base rate [Hz] of every row.
     pub rate_hz: f64,
     /// Plant core (cyclictest runs there).
     pub core: Option<usize>,
     /// Plant SCHED_FIFO priority (cyclictest's too).
     pub priority: Option<u8>,
+    /// Every row's idle states (`pipeline.realtime.cpu_idle`; cyclictest `--laptop` with
+    /// `"os"`).
+    #[serde(default)]
+    pub cpu_idle: scenario::CpuIdle,
     /// The rows, in the order run.
     pub rows: Vec<Row>,
     /// The machine.

@@ -45,6 +45,10 @@ pub struct Placement {
     pub cores: Vec<usize>,
     /// Its scheduling policy: `other`, `batch`, `idle`, `fifo` or `rr`.
     pub policy: String,
+    /// The idle exit latency it held on `/dev/cpu_dma_latency` [us] (`pipeline.realtime.
+    /// cpu_idle = "poll"`: 0, every core kept out of idle states); `None`: no request.
+    #[serde(default)]
+    pub cpu_dma_latency_us: Option<u32>,
 }
 
 /// A process's report.

@@ -103,4 +103,11 @@ pub struct MachineFacts {
     pub mlock_allowed: bool,
     /// `/proc/sys/kernel/sched_rt_runtime_us` (-1: RT throttling off).
     pub rt_runtime_us: i64,
+    /// The cpuidle driver (`/sys/devices/system/cpu/cpuidle/current_driver`: `haltpoll`
+    /// on KVM guests, `intel_idle`, `acpi_idle`; `none`).
+    #[serde(default)]
+    pub cpuidle_driver: String,
+    /// Whether this user may hold `/dev/cpu_dma_latency` (`cpu_idle = "poll"`; tried).
+    #[serde(default)]
+    pub cpu_dma_latency_allowed: bool,
 }

@@ -334,12 +334,7 @@ impl Ctx {
             return;
         }
         let rt = &self.scenario.pipeline.realtime;
-        let w = sched::apply(&sched::Settings {
-            core: rt.cores.get(self.name),
-            fifo_priority: rt.fifo_priority.get(self.name),
-            lock_memory: rt.lock_memory,
-            timer_slack_ns: rt.timer_slack_ns,
-        });
+        let w = sched::apply(&sched::Settings::realtime(rt, self.name));
         for line in &w {
             complain!("warning: {}: {line}", self.name.binary());
         }

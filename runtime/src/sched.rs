@@ -1,5 +1,9 @@
-//! Real-time set-up of a process: CPU pinning, SCHED_FIFO, mlockall, timer slack. Each
-//! step that the user lacks the right for becomes a one-line warning, not a failure.
+//! Real-time set-up of a process: CPU pinning, SCHED_FIFO, mlockall, timer slack, idle
+//! states. Each step that the user lacks the right for becomes a one-line warning, not a
+//! failure.
+
+use std::io::Write;
+use std::sync::OnceLock;
 
 /// What to apply.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -12,6 +16,53 @@ pub struct Settings {
     pub lock_memory: bool,
     /// prctl(PR_SET_TIMERSLACK).
     pub timer_slack_ns: u64,
+    /// Keep every core out of idle states while this process lives ([`hold_cores_awake`]).
+    pub poll_idle: bool,
+}
+
+impl Settings {
+    /// A scenario's real-time settings for `process`.
+    pub fn realtime(rt: &scenario::RealtimeSettings, process: scenario::Process) -> Self {
+        Self {
+            core: rt.cores.get(process),
+            fifo_priority: rt.fifo_priority.get(process),
+            lock_memory: rt.lock_memory,
+            timer_slack_ns: rt.timer_slack_ns,
+            poll_idle: rt.cpu_idle == scenario::CpuIdle::Poll,
+        }
+    }
+}
+
+/// The open `/dev/cpu_dma_latency`: the kernel keeps the request while it is open, and
+/// closes it when the process exits, however it exits.
+static CPU_DMA_LATENCY: OnceLock<std::fs::File> = OnceLock::new();
+
+/// Ask the kernel for an idle exit latency of 0 us on every core (PM QoS), held until the
+/// process exits: the cores poll instead of halting, as under cyclictest, which does the
+/// same unless told `--laptop`. On a KVM guest a halted vCPU loses its caches and clock to
+/// the host: a controller step after 10 ms idle cost 6x its warm time here. The request
+/// is machine-wide; several holders are one request.
+pub fn hold_cores_awake() -> Result<(), String> {
+    if CPU_DMA_LATENCY.get().is_some() {
+        return Ok(());
+    }
+    let path = "/dev/cpu_dma_latency";
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| {
+            format!("could not open {path} ({e}); cores may enter idle states (needs root)")
+        })?;
+    f.write_all(&0i32.to_ne_bytes()).map_err(|e| {
+        format!("could not write 0 us to {path} ({e}); cores may enter idle states")
+    })?;
+    let _ = CPU_DMA_LATENCY.set(f);
+    Ok(())
+}
+
+/// Whether this process holds the 0 us idle-latency request of [`hold_cores_awake`].
+pub fn holds_cores_awake() -> bool {
+    CPU_DMA_LATENCY.get().is_some()
 }
 
 fn errno() -> String {
@@ -21,6 +72,11 @@ fn errno() -> String {
 /// Apply the settings to the calling thread (and what it spawns later); returns warnings.
 pub fn apply(s: &Settings) -> Vec<String> {
     let mut warnings = Vec::new();
+    if s.poll_idle
+        && let Err(w) = hold_cores_awake()
+    {
+        warnings.push(w);
+    }
     if let Some(core) = s.core {
         let available = core_affinity::get_core_ids().unwrap_or_default();
         match available.iter().find(|c| c.id == core) {
@@ -203,6 +259,7 @@ pub fn placement_of_self() -> Placement {
         Placement {
             cores: allowed_cores(),
             policy: policy.into(),
+            cpu_dma_latency_us: holds_cores_awake().then_some(0),
         }
     }
 }

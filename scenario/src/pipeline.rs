@@ -162,6 +162,21 @@ impl Default for LockstepSettings {
     }
 }
 
+/// What the cores do when a real-time process has nothing to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CpuIdle {
+    /// Every real-time process holds a PM QoS request of 0 us on `/dev/cpu_dma_latency`
+    /// while it runs, as cyclictest does by default: no core enters an idle state, an idle
+    /// core polls. On a KVM guest a halted vCPU comes back slow: a controller step after
+    /// 10 ms idle cost 6x its back-to-back time, 1.0x with the request held
+    /// (`cargo bench -p controller-proc`). Needs root (the device is 0600).
+    #[default]
+    Poll,
+    /// The kernel's idle governor decides (saves power; a laptop's battery).
+    Os,
+}
+
 /// Scheduling of the real-time mode (lockstep is [`LockstepSettings`]: never FIFO, since
 /// it keeps a core busy and FIFO tasks that saturate a core get throttled).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -182,6 +197,9 @@ pub struct RealtimeSettings {
     /// The plant sleeps until this long before its frame start, then spins [us]; 0 = sleep only.
     #[serde(default)]
     pub spin_us: f64,
+    /// Idle states while the run lasts.
+    #[serde(default)]
+    pub cpu_idle: CpuIdle,
 }
 
 /// `true`, as a serde default.
@@ -221,6 +239,7 @@ impl Default for RealtimeSettings {
             lock_memory: true,
             timer_slack_ns: default_slack(),
             spin_us: 0.0,
+            cpu_idle: CpuIdle::Poll,
         }
     }
 }

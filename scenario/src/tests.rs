@@ -56,6 +56,13 @@ fn defaults_are_the_controller_md_values_or_the_measured_ones() {
     assert_eq!(s.controller.filter.alpha.wn_rad_s, 3.0);
     assert_eq!(s.controller.filter.phi.wa_rad_s, 8.0);
     assert_eq!(s.frames(), 2000);
+    // Real time keeps the cores polling unless told to leave idle states to the kernel.
+    assert_eq!(s.pipeline.realtime.cpu_idle, CpuIdle::Poll);
+    let os = p(&format!(
+        "{MINIMAL}\n[pipeline.realtime]\ncpu_idle = \"os\"\n"
+    ))
+    .unwrap();
+    assert_eq!(os.pipeline.realtime.cpu_idle, CpuIdle::Os);
 }
 
 #[test]
@@ -162,6 +169,11 @@ fn bad_values_name_the_field_and_the_range() {
             "[manoeuvre]",
             "[manoeuvre]\n[pipeline]\nwait = \"spin\"\nspin_wait_us = 5000.0",
             "pipeline.spin_wait_us",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[pipeline.realtime]\ncpu_idle = \"halt\"",
+            "expected `poll` or `os`",
         ),
         (
             "[manoeuvre]",

@@ -37,6 +37,7 @@ fn the_report_has_every_check_and_counts_every_wake_up() {
         "rights.sched_fifo",
         "rights.mlockall",
         "kernel.rt_throttling",
+        "cpu.idle",
         "timer_slack",
         "shm.free",
         "shm.stale_runs",
@@ -161,7 +162,8 @@ fn the_timer_test_runs_beside_cyclictest() {
 /// `hil bench realtime`: cyclictest, the bare ring and the chain back to back, idle and
 /// under a CPU load it starts and stops, in one invocation; `bench.json` has a row of each
 /// kind per load, every row counted, every miss of the chain attributed, and the load and
-/// the ring's nodes are gone after.
+/// the ring's nodes are gone after. `--set` reaches every row (here: idle states left to
+/// the kernel, so the chain holds no idle-latency request and bench.json says so).
 /// The figures are the machine's and are not asserted.
 #[test]
 fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
@@ -175,6 +177,8 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
         "1",
         "--load",
         "none,cpu",
+        "--set",
+        "pipeline.realtime.cpu_idle=\"os\"",
         "--out",
         &out,
         "--ipc-base",
@@ -188,6 +192,8 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
     );
     let text = std::fs::read_to_string(format!("{out}/bench.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["cpu_idle"], "os");
+    assert_eq!(v["set"][0], "pipeline.realtime.cpu_idle=\"os\"");
     let rows = v["rows"].as_array().unwrap();
     let kinds: Vec<(String, String)> = rows
         .iter()
@@ -257,6 +263,15 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
             assert_eq!(r["misses_attributed"], true, "{r}");
             assert!(r["status"].is_string() && r["run"].is_string(), "{r}");
             assert!(r["wake_late_p99_us"].as_f64().is_some(), "{r}");
+            let run = r["run"].as_str().unwrap();
+            let plant: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(format!("{run}/proc/plant.json")).unwrap(),
+            )
+            .unwrap();
+            assert!(
+                plant["placement"]["cpu_dma_latency_us"].is_null(),
+                "{plant}"
+            );
         }
     }
     // The bench drew its histograms; `hil plot DIR` draws them again from bench.json.

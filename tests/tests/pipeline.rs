@@ -71,6 +71,8 @@ fn lockstep_reproduces_the_reference_simulation_bit_for_bit() {
             assert_eq!(report(&v, p).inbox.wrong_run, 0);
             assert_eq!(report(&v, p).inbox.non_finite, 0);
             let placement = &report(&v, p).placement;
+            // Idle states are real time's business: lockstep keeps its core busy.
+            assert_eq!(placement.cpu_dma_latency_us, None, "{scenario} {set} {p}");
             match v.chain_core {
                 Some(c) => {
                     assert_eq!(placement.cores, vec![c], "{scenario} {set} {p}");
@@ -181,6 +183,27 @@ fn a_three_second_realtime_run_completes_with_a_verdict() {
     // adds up likewise (a frame a stage skipped under load is counted as skipped).
     assert_eq!(latency_count(&v, "turnaround") + misses, 3000);
     assert_rt_accounted(&v, 3000);
+    // cpu_idle = "poll" (the default): every stage holds the cores out of idle states, or
+    // its warnings say why it could not (the device is root's).
+    let allowed = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .is_ok();
+    for p in Process::CHAIN {
+        let r = report(&v, p);
+        if allowed {
+            assert_eq!(r.placement.cpu_dma_latency_us, Some(0), "{p}");
+        } else {
+            assert_eq!(r.placement.cpu_dma_latency_us, None, "{p}");
+            assert!(
+                r.warnings
+                    .iter()
+                    .any(|w| w.contains("/dev/cpu_dma_latency")),
+                "{p}: {:?}",
+                r.warnings
+            );
+        }
+    }
     assert_clean(&v);
 }
 

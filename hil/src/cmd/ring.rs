@@ -51,6 +51,7 @@ pub fn node(a: &RingNodeArgs) -> Result<ExitCode, CliError> {
         fifo_priority: a.priority,
         lock_memory: true,
         timer_slack_ns: 1,
+        poll_idle: a.poll_idle,
     }) {
         runtime::complain!("ring {:?}: {w}", a.role);
     }

@@ -109,16 +109,20 @@ fn percentiles(counts: &[u64], overflow: u64, max_us: f64) -> (f64, f64, f64, u6
 }
 
 /// cyclictest at `core`/`prio`, one thread at `period_us` for `seconds`, its histogram at
-/// 1 us resolution.
+/// 1 us resolution; on the chain's terms for idle states too (cyclictest holds
+/// `/dev/cpu_dma_latency` at 0 unless `--laptop`, the chain with `cpu_idle = "poll"`).
 fn cyclictest(
     load: &str,
-    core: Option<usize>,
-    prio: Option<u8>,
+    rt: &scenario::RealtimeSettings,
     period_us: u64,
     seconds: f64,
     budget_us: f64,
 ) -> Result<Row, CliError> {
+    let (core, prio) = (rt.cores.plant, rt.fifo_priority.plant);
     let mut c = Command::new("cyclictest");
+    if rt.cpu_idle == scenario::CpuIdle::Os {
+        c.arg("--laptop");
+    }
     c.args(["-q", "-m", "-t1", "-h", "20000"])
         .arg(format!("-i{period_us}"))
         .arg(format!(
@@ -231,6 +235,7 @@ fn ring(
             budget_ns,
             core: rt.cores.get(p),
             priority: rt.fifo_priority.get(p),
+            poll_idle: rt.cpu_idle == scenario::CpuIdle::Poll,
             out: (role == RingRole::Plant).then(|| result.clone()),
             ipc_base: a.ipc_base.clone(),
         };
@@ -307,6 +312,7 @@ fn chain(a: &RealtimeBenchArgs, load: &str, dir: &Path) -> Result<Row, CliError>
             "--no-record",
         ])
         // The bench measures a stalled chain; it does not stop it.
+        .args(a.set.iter().flat_map(|o| ["--set", o.as_str()]))
         .args([
             "--set",
             "pipeline.abort_after_consecutive_misses=1000000000",
@@ -375,16 +381,20 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
             a.seconds
         )));
     }
-    let s = scenario::builtin(&a.scenario).map_err(|e| CliError::usage(e.to_string()))?;
+    let overrides = a
+        .set
+        .iter()
+        .map(|o| scenario::Override::parse(o))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| CliError::usage(e.to_string()))?;
+    let s = scenario::resolve(&scenario::Source::Builtin(a.scenario.clone()), &overrides)
+        .map_err(|e| CliError::usage(e.to_string()))?;
     let dir = a
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/bench-realtime"));
     std::fs::create_dir_all(&dir)
         .map_err(|e| CliError::failed(format!("creating {}: {e}", dir.display())))?;
-    let rt = &s.pipeline.realtime;
-    let core = rt.cores.plant;
-    let prio = rt.fifo_priority.plant;
     let period_us = (1e6 / s.rates.base_rate_hz).round() as u64;
     let budget_us = period_us as f64 - s.pipeline.plant_budget_us;
     let mut rows = Vec::new();
@@ -403,9 +413,13 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
         let load = Load::start(l, &dir)?;
         for kind in RowKind::ALL {
             let r = match kind {
-                RowKind::Cyclictest => {
-                    cyclictest(l.name(), core, prio, period_us, a.seconds, budget_us)?
-                }
+                RowKind::Cyclictest => cyclictest(
+                    l.name(),
+                    &s.pipeline.realtime,
+                    period_us,
+                    a.seconds,
+                    budget_us,
+                )?,
                 RowKind::Ring => ring(a, &s, l.name(), &dir)?,
                 RowKind::Chain => chain(a, l.name(), &dir)?,
             };
@@ -470,9 +484,11 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
     let bench = Bench {
         seconds: a.seconds,
         scenario: s.name.clone(),
+        set: a.set.clone(),
         rate_hz: s.rates.base_rate_hz,
-        core,
-        priority: prio,
+        core: s.pipeline.realtime.cores.plant,
+        priority: s.pipeline.realtime.fifo_priority.plant,
+        cpu_idle: s.pipeline.realtime.cpu_idle,
         rows,
         machine: crate::doctor::machine_facts(),
     };
