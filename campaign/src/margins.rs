@@ -1,13 +1,20 @@
 //! Stability margins by simulation, one loop at a time: how far a gain on a surface's
 //! command (at the actuator input, `actuator.<surface>.input_gain`) can rise or fall, and
 //! how much transport delay that surface alone can take (`extra_delay_s`), before the run
-//! departs. Each margin is a bisection over in-process runs (`sim::simulate`) of the whole
-//! nonlinear closed loop; "all" perturbs the three surfaces together.
+//! departs. Each margin is a scan upward from the unperturbed loop, then a bisection
+//! between the last perturbation that held and the first that departed, over in-process
+//! runs (`sim::simulate`) of the whole nonlinear closed loop; "all" perturbs the three
+//! surfaces together.
+//!
+//! Departure is not monotonic in the perturbation: case1_f16_act (no angle filter) with
+//! every loop delayed limit-cycles from 45 ms and flies, badly but without a limit cycle,
+//! at 100 ms, so a bisection over the whole range reported 148 ms. The scan finds the first departure
+//! from below at its step (2 dB, 10 ms); a departure window narrower than a step can still
+//! be missed.
 //!
 //! Unlike a linear analysis this needs no linearisation, and it includes the limits, the
-//! adaptation and the manoeuvre; but it finds the first departure the bisection meets,
-//! assumes departure is monotonic in the perturbation, and says nothing about loops it
-//! does not break (a margin of one loop is with the other two closed and unperturbed).
+//! adaptation and the manoeuvre; it says nothing about loops it does not break (a margin
+//! of one loop is with the other two closed and unperturbed).
 
 use scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -21,6 +28,9 @@ pub const GAIN_RANGE_DB: f64 = 20.0;
 pub const GAIN_RESOLUTION_DB: f64 = 0.25;
 /// Extra delay searched, up to [s].
 pub const DELAY_RANGE_S: f64 = 0.2;
+/// Points of the upward scan before the bisection: 2 dB and 10 ms apart.
+const GAIN_SCAN_POINTS: usize = 10;
+const DELAY_SCAN_POINTS: usize = 20;
 
 /// What counts as departing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -179,6 +189,28 @@ fn bisect(
     Ok((ok, reason))
 }
 
+/// The first departure from below: `test` at `end / n`, `2 end / n`, ... `end` (each through
+/// `snap`), then a bisection between the last point that held and the first that
+/// departed. `None`: nothing up to `end` departs.
+fn first_departure(
+    end: f64,
+    n: usize,
+    mut test: impl FnMut(f64) -> Result<Option<String>, SimError>,
+    snap: impl Fn(f64) -> f64,
+    mid: impl Fn(f64, f64) -> f64,
+    close: impl Fn(f64, f64) -> bool,
+) -> Result<Option<(f64, String)>, SimError> {
+    let mut ok = 0.0;
+    for i in 1..=n {
+        let x = snap(end * i as f64 / n as f64);
+        if let Some(reason) = test(x)? {
+            return bisect(ok, x, reason, test, mid, close).map(Some);
+        }
+        ok = x;
+    }
+    Ok(None)
+}
+
 /// The margins of one loop of `base` (which must not depart itself).
 pub fn loop_margins(base: &Scenario, lp: Loop, c: Criterion) -> Result<LoopMargins, SimError> {
     let mut runs = 0u64;
@@ -197,20 +229,19 @@ pub fn loop_margins(base: &Scenario, lp: Loop, c: Criterion) -> Result<LoopMargi
     let gain = |g_db: f64| 10f64.powf(g_db / 20.0);
     for (name, end) in [("gain_up", GAIN_RANGE_DB), ("gain_down", -GAIN_RANGE_DB)] {
         let at = |g_db: f64| perturbed(base, lp, gain(g_db), 0.0);
-        let margin = match test(at(end))? {
+        let margin = match first_departure(
+            end,
+            GAIN_SCAN_POINTS,
+            |g| test(at(g)),
+            |g| g,
+            |a, b| (a + b) / 2.0,
+            |a, b| (a - b).abs() <= GAIN_RESOLUTION_DB,
+        )? {
             None => {
                 m.beyond.push(name.into());
                 end
             }
-            Some(reason) => {
-                let (ok, why) = bisect(
-                    0.0,
-                    end,
-                    reason,
-                    |g| test(at(g)),
-                    |a, b| (a + b) / 2.0,
-                    |a, b| (a - b).abs() <= GAIN_RESOLUTION_DB,
-                )?;
+            Some((ok, why)) => {
                 m.departures.insert(name.into(), why);
                 ok
             }
@@ -225,20 +256,19 @@ pub fn loop_margins(base: &Scenario, lp: Loop, c: Criterion) -> Result<LoopMargi
     let dt = base.base_period_s();
     let frames_max = (DELAY_RANGE_S / dt).round();
     let at = |frames: f64| perturbed(base, lp, 1.0, frames * dt);
-    m.delay_margin_ms = match test(at(frames_max))? {
+    m.delay_margin_ms = match first_departure(
+        frames_max,
+        DELAY_SCAN_POINTS,
+        |f| test(at(f)),
+        f64::round,
+        |a, b| ((a + b) / 2.0).floor(),
+        |a, b| b - a <= 1.0,
+    )? {
         None => {
             m.beyond.push("delay".into());
             frames_max * dt * 1e3
         }
-        Some(reason) => {
-            let (ok, why) = bisect(
-                0.0,
-                frames_max,
-                reason,
-                |f| test(at(f)),
-                |a, b| ((a + b) / 2.0).floor(),
-                |a, b| b - a <= 1.0,
-            )?;
+        Some((ok, why)) => {
             m.departures.insert("delay".into(), why);
             ok * dt * 1e3
         }
@@ -331,6 +361,27 @@ mod tests {
             "{m_off:?} vs {m:?}"
         );
         assert!(m_off.gain_margin_up_db > m.gain_margin_up_db);
+    }
+
+    /// The margin is the first departure from below, not the one a bisection over the whole
+    /// range meets: with every loop of case1_f16_act delayed (without the angle filter), a
+    /// limit cycle sets in near 45 ms while 100 ms flies without one (badly).
+    #[test]
+    fn a_margin_is_the_first_departure_from_below() {
+        let mut s = scenario::builtin("case1_f16_act").unwrap();
+        s.controller.actuator_aware.angle_filter_rad_s = 0.0;
+        let c = Criterion::DivergenceOrLimitCycle;
+        let m = loop_margins(&s, Loop::All, c).unwrap();
+        let run = |s: &Scenario| c.departure(&sim::simulate(s, |_| Ok(())).unwrap());
+        assert!(m.delay_margin_ms < 100.0, "{m:?}");
+        assert_eq!(
+            run(&perturbed(&s, Loop::All, 1.0, 0.1)),
+            None,
+            "100 ms holds"
+        );
+        let at = m.delay_margin_ms / 1e3;
+        assert_eq!(run(&perturbed(&s, Loop::All, 1.0, at)), None, "{m:?}");
+        assert!(run(&perturbed(&s, Loop::All, 1.0, at + s.base_period_s())).is_some());
     }
 
     /// A run that departs unperturbed has no margins, and says why.

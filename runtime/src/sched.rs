@@ -37,25 +37,33 @@ impl Settings {
 /// closes it when the process exits, however it exits.
 static CPU_DMA_LATENCY: OnceLock<std::fs::File> = OnceLock::new();
 
+/// Why the cores could not be kept out of idle states.
+#[derive(Debug, thiserror::Error)]
+pub enum HoldError {
+    /// The device would not open for writing (it is root's, mode 0600).
+    #[error("could not open {DMA_LATENCY} ({0}); cores may enter idle states (needs root)")]
+    Open(std::io::Error),
+    /// The request would not write.
+    #[error("could not write 0 us to {DMA_LATENCY} ({0}); cores may enter idle states")]
+    Write(std::io::Error),
+}
+
+const DMA_LATENCY: &str = "/dev/cpu_dma_latency";
+
 /// Ask the kernel for an idle exit latency of 0 us on every core (PM QoS), held until the
 /// process exits: the cores poll instead of halting, as under cyclictest, which does the
 /// same unless told `--laptop`. On a KVM guest a halted vCPU loses its caches and clock to
 /// the host: a controller step after 10 ms idle cost 6x its warm time here. The request
 /// is machine-wide; several holders are one request.
-pub fn hold_cores_awake() -> Result<(), String> {
+pub fn hold_cores_awake() -> Result<(), HoldError> {
     if CPU_DMA_LATENCY.get().is_some() {
         return Ok(());
     }
-    let path = "/dev/cpu_dma_latency";
     let mut f = std::fs::OpenOptions::new()
         .write(true)
-        .open(path)
-        .map_err(|e| {
-            format!("could not open {path} ({e}); cores may enter idle states (needs root)")
-        })?;
-    f.write_all(&0i32.to_ne_bytes()).map_err(|e| {
-        format!("could not write 0 us to {path} ({e}); cores may enter idle states")
-    })?;
+        .open(DMA_LATENCY)
+        .map_err(HoldError::Open)?;
+    f.write_all(&0i32.to_ne_bytes()).map_err(HoldError::Write)?;
     let _ = CPU_DMA_LATENCY.set(f);
     Ok(())
 }
@@ -73,9 +81,9 @@ fn errno() -> String {
 pub fn apply(s: &Settings) -> Vec<String> {
     let mut warnings = Vec::new();
     if s.poll_idle
-        && let Err(w) = hold_cores_awake()
+        && let Err(e) = hold_cores_awake()
     {
-        warnings.push(w);
+        warnings.push(e.to_string());
     }
     if let Some(core) = s.core {
         let available = core_affinity::get_core_ids().unwrap_or_default();

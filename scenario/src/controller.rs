@@ -431,8 +431,12 @@ fn default_lead() -> f64 {
 fn default_lead_gain() -> f64 {
     2.0
 }
+// 60 rad/s: measured (README, "Laws for real actuators"): sensor_noise_f16_act alpha
+// 0.118 -> 0.092 deg, every loop's delay margin >= 33 ms (was 25 with all loops); the
+// noise-free cases gain too (case1_f16_act 0.079 -> 0.078, case1_act40 0.065 -> 0.061);
+// its lag costs with a 50 ms delay (delay_50ms_f16_act_comp 0.198 -> 0.236).
 fn default_angle_filter() -> f64 {
-    0.0
+    60.0
 }
 // Bank angle at 2 rad/s and yaw rate at 6: measured (README, "Laws for real
 // actuators"), beta max on case1_f16_act 2.22 -> 1.27 deg, alpha 0.088 -> 0.079, every
