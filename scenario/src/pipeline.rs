@@ -169,8 +169,8 @@ pub enum CpuIdle {
     /// Every real-time process holds a PM QoS request of 0 us on `/dev/cpu_dma_latency`
     /// while it runs, as cyclictest does by default: no core enters an idle state, an idle
     /// core polls. On a KVM guest a halted vCPU comes back slow: a controller step after
-    /// 10 ms idle cost 6x its back-to-back time, 1.0x with the request held
-    /// (`cargo bench -p controller-proc`). Needs root (the device is 0600).
+    /// 10 ms idle cost 1.35-6.35x its back-to-back time, mostly 1.03-1.35x with the request
+    /// held (`cargo bench -p controller-proc`). Needs root (the device is 0600).
     #[default]
     Poll,
     /// The kernel's idle governor decides (saves power; a laptop's battery).
