@@ -23,8 +23,8 @@ use scenario::{ActuatorAware, IndiFilter, Law, Scenario};
 /// A rate- and magnitude-limited first-order filter per axis.
 #[derive(Debug, Clone, Copy)]
 struct LimitedFilter {
-    /// Fraction of the gap closed per step, `1 - exp(-w T)`.
-    gain: f64,
+    /// Fraction of the gap closed per step per axis, `1 - exp(-w T)`.
+    gain: Vector3<f64>,
     limit: Vector3<f64>,
     /// Largest change per step.
     step_limit: Vector3<f64>,
@@ -35,7 +35,7 @@ impl LimitedFilter {
     fn advance(&mut self, input: &Vector3<f64>) -> Vector3<f64> {
         for i in 0..3 {
             let target = input[i].clamp(-self.limit[i], self.limit[i]);
-            let step = (self.gain * (target - self.output[i]))
+            let step = (self.gain[i] * (target - self.output[i]))
                 .clamp(-self.step_limit[i], self.step_limit[i]);
             self.output[i] += step;
         }
@@ -178,7 +178,7 @@ impl Aware {
             k1: Vector3::from(a.slow_bandwidth_rad_s.map(|w| (-w * t).exp())),
             k2: Vector3::from(a.fast_bandwidth_rad_s.map(|w| (-w * t).exp())),
             rates: LimitedFilter {
-                gain: 1.0 - (-f.bandwidth_rad_s * t).exp(),
+                gain: Vector3::from(f.bandwidth_rad_s.map(|w| 1.0 - (-w * t).exp())),
                 limit: Vector3::from(f.limit_rad_s),
                 step_limit: Vector3::from(f.accel_limit_rad_s2) * t,
                 output: x2,

@@ -369,9 +369,13 @@ pub struct IndiFilter {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RateCommandFilter {
-    /// Bandwidth [rad/s], (0, 1000].
-    #[serde(default = "default_rate_filter_bandwidth")]
-    pub bandwidth_rad_s: f64,
+    /// Bandwidth per axis, p, q, r [rad/s], each (0, 1000]; one number gives all three
+    /// (as before 2026-12-24, so older run directories still read).
+    #[serde(
+        default = "default_rate_filter_bandwidth",
+        deserialize_with = "one_or_per_axis"
+    )]
+    pub bandwidth_rad_s: [f64; 3],
     /// Magnitude limit of p, q, r [rad/s], each (0, 100].
     #[serde(default = "default_rate_limit")]
     pub limit_rad_s: [f64; 3],
@@ -448,8 +452,24 @@ fn default_slow_bandwidth() -> [f64; 3] {
 fn default_fast_bandwidth() -> [f64; 3] {
     [10.0, 10.0, 6.0]
 }
-fn default_rate_filter_bandwidth() -> f64 {
-    80.0
+// The yaw rate's at 15 rad/s: measured (README, "Laws for real actuators"): the beta
+// noise reaches the rudder through the virtual yaw rate; sensor_noise_f16_act rudder 87 ->
+// 57 deg/s with alpha 0.092 -> 0.093 deg, beta max lower everywhere.
+fn default_rate_filter_bandwidth() -> [f64; 3] {
+    [80.0, 80.0, 15.0]
+}
+/// A number for all three axes, or one per axis.
+fn one_or_per_axis<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrThree {
+        One(f64),
+        Three([f64; 3]),
+    }
+    Ok(match OneOrThree::deserialize(d)? {
+        OneOrThree::One(w) => [w; 3],
+        OneOrThree::Three(w) => w,
+    })
 }
 fn default_rate_limit() -> [f64; 3] {
     [3.0, 1.0, 1.0]

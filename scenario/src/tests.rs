@@ -63,6 +63,14 @@ fn defaults_are_the_controller_md_values_or_the_measured_ones() {
     ))
     .unwrap();
     assert_eq!(os.pipeline.realtime.cpu_idle, CpuIdle::Os);
+    // The virtual rates' filter: per axis (yaw slower), or one number for all three.
+    let rf = |s: &Scenario| s.controller.actuator_aware.rate_filter.bandwidth_rad_s;
+    assert_eq!(rf(&s), [80.0, 80.0, 15.0]);
+    let one = p(&format!(
+        "{MINIMAL}\n[controller.actuator_aware.rate_filter]\nbandwidth_rad_s = 40.0\n"
+    ))
+    .unwrap();
+    assert_eq!(rf(&one), [40.0; 3]);
 }
 
 #[test]
@@ -169,6 +177,11 @@ fn bad_values_name_the_field_and_the_range() {
             "[manoeuvre]",
             "[manoeuvre]\n[pipeline]\nwait = \"spin\"\nspin_wait_us = 5000.0",
             "pipeline.spin_wait_us",
+        ),
+        (
+            "[manoeuvre]",
+            "[manoeuvre]\n[controller.actuator_aware.rate_filter]\nbandwidth_rad_s = [80.0, 80.0, 0.0]",
+            "controller.actuator_aware.rate_filter.bandwidth_rad_s[2]",
         ),
         (
             "[manoeuvre]",

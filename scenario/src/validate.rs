@@ -270,12 +270,12 @@ impl Scenario {
             }
         }
         let f = &a.rate_filter;
-        num(
-            &format!("{p}.rate_filter.bandwidth_rad_s"),
-            f.bandwidth_rad_s,
-            left_open(0.0, 1000.0),
-        )?;
         for i in 0..3 {
+            num(
+                &format!("{p}.rate_filter.bandwidth_rad_s[{i}]"),
+                f.bandwidth_rad_s[i],
+                left_open(0.0, 1000.0),
+            )?;
             num(
                 &format!("{p}.rate_filter.limit_rad_s[{i}]"),
                 f.limit_rad_s[i],
