@@ -39,7 +39,7 @@ pub fn time<T>(samples: usize, mut f: impl FnMut() -> T) -> Timing {
         }
         iters *= 2;
     }
-    let mut per: Vec<f64> = (0..samples.max(1))
+    let per: Vec<f64> = (0..samples.max(1))
         .map(|_| {
             let t = Instant::now();
             for _ in 0..iters {
@@ -48,12 +48,19 @@ pub fn time<T>(samples: usize, mut f: impl FnMut() -> T) -> Timing {
             t.elapsed().as_nanos() as f64 / iters as f64
         })
         .collect();
-    Timing {
-        median_ns: quantile(&mut per, 0.5),
-        p10_ns: quantile(&mut per, 0.1),
-        p90_ns: quantile(&mut per, 0.9),
-        samples: per.len(),
-        iters,
+    Timing::of(per, iters)
+}
+
+impl Timing {
+    /// The summary of per-iteration times `per` [ns], each over `iters` iterations.
+    fn of(mut per: Vec<f64>, iters: u64) -> Self {
+        Self {
+            median_ns: quantile(&mut per, 0.5),
+            p10_ns: quantile(&mut per, 0.1),
+            p90_ns: quantile(&mut per, 0.9),
+            samples: per.len(),
+            iters,
+        }
     }
 }
 
@@ -61,7 +68,7 @@ pub fn time<T>(samples: usize, mut f: impl FnMut() -> T) -> Timing {
 /// what ran before (a sleep, other work through the caches), which [`time`]'s back-to-back
 /// iterations hide.
 pub fn time_each<T>(samples: usize, mut before: impl FnMut(), mut f: impl FnMut() -> T) -> Timing {
-    let mut per: Vec<f64> = (0..samples.max(1))
+    let per: Vec<f64> = (0..samples.max(1))
         .map(|_| {
             before();
             let t = Instant::now();
@@ -69,13 +76,7 @@ pub fn time_each<T>(samples: usize, mut before: impl FnMut(), mut f: impl FnMut(
             t.elapsed().as_nanos() as f64
         })
         .collect();
-    Timing {
-        median_ns: quantile(&mut per, 0.5),
-        p10_ns: quantile(&mut per, 0.1),
-        p90_ns: quantile(&mut per, 0.9),
-        samples: per.len(),
-        iters: 1,
-    }
+    Timing::of(per, 1)
 }
 
 /// The `q` quantile of `v` (nearest rank; sorts `v`); NaN when empty.

@@ -8,9 +8,9 @@
 //!
 //! Departure is not monotonic in the perturbation: case1_f16_act (no angle filter) with
 //! every loop delayed limit-cycles from 45 ms and flies, badly but without a limit cycle,
-//! at 100 ms, so a bisection over the whole range reported 148 ms. The scan finds the first departure
-//! from below at its step (2 dB, 10 ms); a departure window narrower than a step can still
-//! be missed.
+//! at 100 ms, so a bisection over the whole range reported 148 ms. The scan finds the
+//! first departure from below at its step (2 dB, 10 ms); a departure window narrower than
+//! a step can still be missed.
 //!
 //! Unlike a linear analysis this needs no linearisation, and it includes the limits, the
 //! adaptation and the manoeuvre; it says nothing about loops it does not break (a margin

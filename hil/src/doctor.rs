@@ -149,7 +149,7 @@ pub fn machine_facts() -> MachineFacts {
         // value is written, and closing withdraws it.
         cpu_dma_latency_allowed: std::fs::OpenOptions::new()
             .write(true)
-            .open("/dev/cpu_dma_latency")
+            .open(runtime::sched::DMA_LATENCY)
             .is_ok(),
     }
 }
@@ -398,7 +398,7 @@ pub fn checks(f: &MachineFacts, s: &scenario::Scenario, ipc_base: &Path) -> Vec<
             "cpu.idle",
             format!("cpu_idle = \"os\" (cpuidle driver {})", f.cpuidle_driver),
             Warn,
-            "cores may halt between frames: a step after an idle stretch runs from cold caches (pipeline.realtime.cpu_idle = \"poll\")",
+            "cores may halt between frames, and a halted vCPU comes back slow: the controller's step after one ran up to 6x slower here (pipeline.realtime.cpu_idle = \"poll\")",
         ),
         (scenario::CpuIdle::Poll, true) => check(
             "cpu.idle",

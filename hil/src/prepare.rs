@@ -8,6 +8,14 @@ use scenario::{NnMode, Scenario};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// The `--set PATH=VALUE` options, parsed; a malformed one is a usage error naming it.
+pub fn overrides(set: &[String]) -> Result<Vec<scenario::Override>, CliError> {
+    set.iter()
+        .map(|o| scenario::Override::parse(o))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| CliError::usage(e.to_string()))
+}
+
 /// Resolve `--scenario` / `--config` (default: the built-in `case1`), `--nn` and the
 /// weights files. A weights file to load is checked here, against this scenario's
 /// networks, so a wrong one is bad input before anything runs.
@@ -26,12 +34,7 @@ pub fn resolve_scenario(
         (Some(name), None) => scenario::Source::Builtin(name.clone()),
         (None, None) => scenario::Source::Builtin("case1".into()),
     };
-    let overrides = a
-        .set
-        .iter()
-        .map(|o| scenario::Override::parse(o))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| CliError::usage(e.to_string()))?;
+    let overrides = overrides(&a.set)?;
     let mut s =
         scenario::resolve(&source, &overrides).map_err(|e| CliError::usage(e.to_string()))?;
     if let Some(nn) = nn {

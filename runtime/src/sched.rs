@@ -48,13 +48,14 @@ pub enum HoldError {
     Write(std::io::Error),
 }
 
-const DMA_LATENCY: &str = "/dev/cpu_dma_latency";
+/// The PM QoS device of the CPUs' idle exit latency.
+pub const DMA_LATENCY: &str = "/dev/cpu_dma_latency";
 
 /// Ask the kernel for an idle exit latency of 0 us on every core (PM QoS), held until the
 /// process exits: the cores poll instead of halting, as under cyclictest, which does the
-/// same unless told `--laptop`. On a KVM guest a halted vCPU loses its caches and clock to
-/// the host: a controller step after 10 ms idle cost up to 6x its warm time here. The request
-/// is machine-wide; several holders are one request.
+/// same unless told `--laptop`. On a KVM guest a halted vCPU comes back slow: a controller
+/// step after 10 ms idle cost up to 6x its warm time here. The request is machine-wide;
+/// several holders are one request.
 pub fn hold_cores_awake() -> Result<(), HoldError> {
     if CPU_DMA_LATENCY.get().is_some() {
         return Ok(());

@@ -435,8 +435,8 @@ fn default_lead() -> f64 {
 fn default_lead_gain() -> f64 {
     2.0
 }
-// 60 rad/s: measured (README, "Laws for real actuators"): sensor_noise_f16_act alpha
-// 0.118 -> 0.092 deg, every loop's delay margin >= 33 ms (was 25 with all loops); the
+// 60 rad/s: measured (README, "Laws for real actuators"; before the yaw rate's filter):
+// sensor_noise_f16_act alpha 0.118 -> 0.092 deg, all-loop delay margin 25 -> 33 ms; the
 // noise-free cases gain too (case1_f16_act 0.079 -> 0.078, case1_act40 0.065 -> 0.061);
 // its lag costs with a 50 ms delay (delay_50ms_f16_act_comp 0.198 -> 0.236).
 fn default_angle_filter() -> f64 {

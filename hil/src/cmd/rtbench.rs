@@ -381,12 +381,7 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
             a.seconds
         )));
     }
-    let overrides = a
-        .set
-        .iter()
-        .map(|o| scenario::Override::parse(o))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| CliError::usage(e.to_string()))?;
+    let overrides = crate::prepare::overrides(&a.set)?;
     let s = scenario::resolve(&scenario::Source::Builtin(a.scenario.clone()), &overrides)
         .map_err(|e| CliError::usage(e.to_string()))?;
     let dir = a
