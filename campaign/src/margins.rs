@@ -364,12 +364,14 @@ mod tests {
     }
 
     /// The margin is the first departure from below, not the one a bisection over the whole
-    /// range meets: with every loop of case1_f16_act delayed (without the angle filter), a
-    /// limit cycle sets in near 45 ms while 100 ms flies without one (badly).
+    /// range meets: with every loop of case1_f16_act delayed (INDI without the angle filter
+    /// and the effectiveness estimate, as it flew when this was found), a limit cycle sets
+    /// in near 45 ms while 100 ms flies without one (badly).
     #[test]
     fn a_margin_is_the_first_departure_from_below() {
         let mut s = scenario::builtin("case1_f16_act").unwrap();
         s.controller.actuator_aware.angle_filter_rad_s = 0.0;
+        s.controller.actuator_aware.indi_estimator.kind = scenario::EstimatorKind::None;
         let c = Criterion::DivergenceOrLimitCycle;
         let m = loop_margins(&s, Loop::All, c).unwrap();
         let run = |s: &Scenario| c.departure(&sim::simulate(s, |_| Ok(())).unwrap());

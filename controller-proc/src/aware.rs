@@ -14,11 +14,15 @@
 //!   could not do (the role compensated errors play in Farrell et al.'s law, whose
 //!   adaptation is driven by tracking errors; here it is driven by prediction errors).
 //! - Each network's contribution passes through a low-pass of stated bandwidth.
+//! - INDI estimates each surface's effectiveness online from its own filters' increments
+//!   and divides by the estimate over `loop_gain` (< 1, for delay margin): damage no longer
+//!   halves the fast loop's bandwidth.
 
+use crate::estimator::Effectiveness;
 use crate::law::{ActuatorModel, Controller, Memory, cond, input1, input2};
 use f16_model::{StateVector, idx};
 use nalgebra::{Matrix3, Vector2, Vector3};
-use scenario::{ActuatorAware, IndiFilter, Law, Scenario};
+use scenario::{ActuatorAware, Adaptation, EstimatorKind, IndiFilter, Law, Scenario};
 
 /// A rate- and magnitude-limited first-order filter per axis.
 #[derive(Debug, Clone, Copy)]
@@ -100,10 +104,40 @@ impl LeadLag {
 
 /// INDI's synchronised filters: the same low-pass on the measured rates and on the
 /// surface positions, so the filtered acceleration and position describe the same instant.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Indi {
     rates: SecondOrder,
     surfaces: SecondOrder,
+    /// The effectiveness estimate (`indi_estimator`).
+    estimator: Option<IndiEstimator>,
+}
+
+/// INDI's effectiveness estimate and what its increments are taken from.
+#[derive(Debug, Clone)]
+struct IndiEstimator {
+    fit: Effectiveness,
+    /// `indi_estimator.loop_gain`.
+    loop_gain: f64,
+    /// Last step's filtered acceleration and surface positions.
+    last: Option<(Vector3<f64>, Vector3<f64>)>,
+}
+
+impl IndiEstimator {
+    /// Learn from this step's increments of the synchronised filters' outputs; the
+    /// effectiveness per surface after it.
+    fn advance(
+        &mut self,
+        accel0: &Vector3<f64>,
+        delta0: &Vector3<f64>,
+        g2: &Matrix3<f64>,
+        t: f64,
+    ) -> Vector3<f64> {
+        if let Some((accel_prev, delta_prev)) = self.last.replace((*accel0, *delta0)) {
+            self.fit
+                .observe(&((accel0 - accel_prev) * t), g2, &(delta0 - delta_prev));
+        }
+        self.fit.eta()
+    }
 }
 
 /// The state of an actuator-aware law.
@@ -124,6 +158,10 @@ pub(crate) struct Aware {
     in_flight: Vec<Vector3<f64>>,
     /// The lead-lag per surface (`None`: no lead).
     lead: [Option<LeadLag>; 3],
+    adaptation: Adaptation,
+    /// Farrell's compensating signals of the slow and the fast loop (`adaptation =
+    /// "compensated"`): the tracking errors the rate filter and the actuators alone leave.
+    xi: [Vector3<f64>; 2],
 }
 
 impl Aware {
@@ -175,6 +213,8 @@ impl Aware {
                 lead(&act.rudder, u0[2]),
             ],
             law: c.law,
+            adaptation: a.adaptation,
+            xi: [Vector3::zeros(); 2],
             k1: Vector3::from(a.slow_bandwidth_rad_s.map(|w| (-w * t).exp())),
             k2: Vector3::from(a.fast_bandwidth_rad_s.map(|w| (-w * t).exp())),
             rates: LimitedFilter {
@@ -192,6 +232,11 @@ impl Aware {
             indi: (c.law == Law::Indi).then(|| Indi {
                 rates: SecondOrder::new(&a.indi_filter, t, &x2),
                 surfaces: SecondOrder::new(&a.indi_filter, t, u0),
+                estimator: (a.indi_estimator.kind == EstimatorKind::Rls).then(|| IndiEstimator {
+                    fit: Effectiveness::for_indi(&a.indi_estimator),
+                    loop_gain: a.indi_estimator.loop_gain,
+                    last: None,
+                }),
             }),
         })
     }
@@ -240,7 +285,18 @@ impl Controller {
             let (delta0, _) = f.surfaces.advance(&delta_now);
             (accel, delta0)
         });
-        let crate::nominal::Affine { f1, g1, f2, g2 } = self.nominal.affine(y, t);
+        let crate::nominal::Affine { f1, g1, f2, mut g2 } = self.nominal.affine(y, t);
+        // INDI's effectiveness: learn from this step's increments, then scale G2's columns
+        // (the command is an increment through G2's inverse; the predictions use it too).
+        if let (Some(f), Some((accel0, delta0))) = (aw.indi.as_mut(), indi)
+            && let Some(e) = &mut f.estimator
+        {
+            let eta = e.advance(&accel0, &delta0, &g2, t);
+            out.effectiveness = eta.into();
+            for j in 0..3 {
+                g2.column_mut(j).scale_mut(eta[j] / e.loop_gain);
+            }
+        }
         out.condition = [cond(&g1), cond(&g2)];
         let finite = y.iter().all(|v| v.is_finite());
         let inverses = (finite && out.condition.iter().all(|c| *c <= self.condition_limit))
@@ -253,14 +309,25 @@ impl Controller {
             return self.hold(out);
         };
 
+        // F1 = x1 + T f1: the filtered angles replace the measured ones in both.
+        let (lx1, lf1) = match &mut aw.angles {
+            Some(f) => {
+                let (x1f, _) = f.advance(&x1);
+                (x1f, f1 - x1 + x1f)
+            }
+            None => (x1, f1),
+        };
         if self.learn
             && let Some(m) = &self.memory
         {
-            let eps1 = x1 - m.pred1;
+            let (eps1, eps2) = match aw.adaptation {
+                Adaptation::Prediction => (x1 - m.pred1, x2 - m.pred2),
+                // e(k+1) - xi(k+1); the fast loop's target now is the filter's output.
+                Adaptation::Compensated => (lx1 - xd0 - aw.xi[0], x2 - aw.rates.output - aw.xi[1]),
+            };
             self.nn1.update(&eps1);
             out.eps1 = eps1.into();
             if aw.law == Law::CommandFiltered {
-                let eps2 = x2 - m.pred2;
                 self.nn2.update(&eps2);
                 out.eps2 = eps2.into();
             }
@@ -273,14 +340,6 @@ impl Controller {
         let lo1 = if self.nn { self.nn1.smooth(o1) } else { o1 };
 
         // Slow loop: the raw virtual rates, then their limited filter.
-        // F1 = x1 + T f1: the filtered angles replace the measured ones in both.
-        let (lx1, lf1) = match &mut aw.angles {
-            Some(f) => {
-                let (x1f, _) = f.advance(&x1);
-                (x1f, f1 - x1 + x1f)
-            }
-            None => (x1, f1),
-        };
         let e1 = lx1 - xd0;
         let x2d = g1_inv * (xd1 - lf1 - lo1 + aw.k1.component_mul(&e1));
         let x2c = aw.rates.output;
@@ -310,6 +369,7 @@ impl Controller {
             self.aware = Some(aw);
             return self.hold(out);
         }
+        let unled = desired;
         let desired = Vector3::from_fn(|i, _| match &mut aw.lead[i] {
             Some(l) => l.advance(desired[i]),
             None => desired[i],
@@ -325,6 +385,10 @@ impl Controller {
         }
         // Where the copy says the surfaces will be over this step: what the aircraft gets.
         let applied = aw.send(&u);
+        if aw.adaptation == Adaptation::Compensated {
+            aw.xi[0] = aw.k1.component_mul(&aw.xi[0]) + g1 * (x2c - x2d);
+            aw.xi[1] = aw.k2.component_mul(&aw.xi[1]) + g2 * (applied - unled);
+        }
         let nominal1 = f1 + g1 * x2;
         let nominal2 = f2 + g2 * applied;
         let m = Memory {

@@ -34,6 +34,24 @@ impl Effectiveness {
         }
     }
 
+    /// INDI's estimator (`controller.actuator_aware.indi_estimator`): the same fit on the
+    /// increments.
+    pub fn for_indi(s: &scenario::IndiEstimator) -> Self {
+        Self::new(&FastEstimator {
+            kind: s.kind,
+            forgetting: s.forgetting,
+            initial_covariance: s.initial_covariance,
+            max_covariance_trace: s.max_covariance_trace,
+            effectiveness_range: s.effectiveness_range,
+            use_in_law: false,
+        })
+    }
+
+    /// One observation: `y = G2 (eta .* u) + b` with `y` and `u` measured.
+    pub fn observe(&mut self, y: &Vector3<f64>, g2: &Matrix3<f64>, u: &Vector3<f64>) {
+        self.update(y, g2, u);
+    }
+
     /// The rates `x2` measured at step k: learn from the step before, if it was remembered.
     pub fn learn(&mut self, x2: &Vector3<f64>) {
         if let Some((f2p, g2p, up)) = self.last.take() {

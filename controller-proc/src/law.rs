@@ -7,7 +7,7 @@ use crate::nominal::{Affine, NominalModel};
 use f16_model::{CONTROL_LIMITS, Control, RAD_TO_DEG, StateVector, idx};
 use nalgebra::{Matrix3, Vector3};
 use scenario::seeding::{Rng, Stream};
-use scenario::{Channel, EstimatorKind, InputRange, NnMode, Scenario};
+use scenario::{Channel, InputRange, Law, NnMode, Scenario};
 
 pub use frame::ControlOutput;
 
@@ -189,8 +189,7 @@ impl Controller {
             actuator: (scenario.compensation_steps() > 0
                 && scenario.controller.delay_compensation.include_actuator)
                 .then(|| ActuatorModel::new(scenario, &trim.control)),
-            estimator: (scenario.compensation_steps() > 0
-                && c.delay_compensation.fast_estimator.kind == EstimatorKind::Rls)
+            estimator: (c.law == Law::ShinKim && scenario.estimates_effectiveness())
                 .then(|| Effectiveness::new(&c.delay_compensation.fast_estimator)),
             estimator_in_law: c.delay_compensation.fast_estimator.use_in_law,
             nn: c.nn != NnMode::Off,

@@ -18,9 +18,12 @@ pub struct ControlOutput {
     pub nn1_output: [f64; 3],
     /// Network outputs `W2^T h2`, the fast-subsystem correction [rad/s].
     pub nn2_output: [f64; 3],
-    /// Prediction errors eps1(k) [rad] used in this step's update (0 when none).
+    /// The errors eps1(k) [rad] this step's update of network 1 used (0 when none): the
+    /// prediction errors, or the compensated tracking errors with `adaptation =
+    /// "compensated"`.
     pub eps1: [f64; 3],
-    /// Prediction errors eps2(k) [rad/s] used in this step's update (0 when none).
+    /// The errors eps2(k) [rad/s] this step's update of network 2 used (0 when none), as
+    /// `eps1`.
     pub eps2: [f64; 3],
     /// Frobenius norms `[W1, V1, W2, V2]` after this step's updates.
     pub nn_norms: [f64; 4],

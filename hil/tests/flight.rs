@@ -190,7 +190,7 @@ fn every_scenario_flies_to_the_end_with_commands_within_limits() {
 }
 
 /// The actuator-aware default on the F-16's actuators (README, "Laws for real actuators"):
-/// it tracks alpha after the damage (0.088 deg rms measured; the seed's law departs), with
+/// it tracks alpha after the damage (0.068 deg rms measured; the seed's law departs), with
 /// no limit cycle, commands at under half of each surface's rate limit and surfaces at a
 /// rate limit under 5 % of the time; networks off track worse.
 #[test]
@@ -219,6 +219,98 @@ fn the_default_law_flies_case1_on_the_f16_actuators() {
         let limited = u.rate_limited_fraction.expect("a rate limit");
         assert!(limited < 0.05, "{n}: at its rate limit {limited}");
     }
+}
+
+/// INDI's effectiveness estimate (README, "Laws for real actuators"): on case1_act40 it finds
+/// what the damage and the model's control error leave of the elevator and the aileron
+/// (0.5 / 1.2 = 0.42 of the model's; 0.38 and 0.41 measured), and what it buys is tracking:
+/// alpha 0.040 deg against 0.066 with the model's G2 as it is.
+#[test]
+fn indi_finds_the_damaged_surfaces_and_tracks_better_for_it() {
+    let s = scenario::builtin("case1_act40").unwrap();
+    assert_eq!(s.controller.law, scenario::Law::Indi);
+    let (on, _) = run(&s);
+    let e = on
+        .flight
+        .controller
+        .fast_estimator
+        .expect("INDI's estimate");
+    let truth = 0.5 / 1.2;
+    for (n, eta) in [
+        ("elevator", e.elevator_effectiveness_final),
+        ("aileron", e.aileron_effectiveness_final),
+    ] {
+        assert!(
+            (eta / truth - 1.0).abs() < 0.15,
+            "{n}: {eta} against {truth}"
+        );
+    }
+    let mut fixed = s.clone();
+    fixed.controller.actuator_aware.indi_estimator.kind = scenario::EstimatorKind::None;
+    let (off, _) = run(&fixed);
+    assert!(off.flight.controller.fast_estimator.is_none());
+    let [alpha, _, _] = post(&on.flight);
+    let [alpha_fixed, _, _] = post(&off.flight);
+    assert!(
+        alpha < 0.75 * alpha_fixed,
+        "estimated {alpha} against the model's G2 {alpha_fixed}"
+    );
+}
+
+/// Farrell's compensated errors (`adaptation = "compensated"`) are what they say: in the
+/// command-filtered law the fast loop's `e2bar(k+1) - K2 e2bar(k)` is exactly the part of
+/// the measured rate change that the model (with the copy's surface positions) and network 2
+/// did not predict, so the actuators' lag and rate limits are in `xi2` and not in what the
+/// networks learn, and `xi2` is not zero (the lag alone makes it so).
+#[test]
+fn the_compensated_errors_leave_the_actuators_out() {
+    let mut s = scenario::builtin("case1_f16_act").unwrap();
+    s.controller.law = scenario::Law::CommandFiltered;
+    s.controller.actuator_aware.adaptation = scenario::Adaptation::Compensated;
+    // The pitch-up, with the networks learning slowly: this adaptation departs at the
+    // default gains (README, "Laws for real actuators"), and the identity holds either way.
+    s.duration_s = 2.9;
+    for n in [&mut s.controller.nn1, &mut s.controller.nn2] {
+        n.gain_w = 0.002;
+        n.gain_v = 0.002;
+    }
+    let t = s.rates.controller_period_s;
+    let k2 = s
+        .controller
+        .actuator_aware
+        .fast_bandwidth_rad_s
+        .map(|w| (-w * t).exp());
+    let mut steps = Vec::new();
+    simulate(&s, |r| {
+        if let (Some(c), Some(y)) = (&r.controller, &r.measured) {
+            let x2 = [
+                y[f16_model::idx::P_RAD_S],
+                y[f16_model::idx::Q_RAD_S],
+                y[f16_model::idx::R_RAD_S],
+            ];
+            steps.push((x2, *c));
+        }
+        Ok(())
+    })
+    .expect("simulate");
+    assert!(steps.len() > 200);
+    let mut xi_max = 0.0f64;
+    for w in steps.windows(2).skip(1) {
+        let ((_, c0), (x2, c1)) = (&w[0], &w[1]);
+        assert!(!c0.held && !c1.held);
+        for i in 0..3 {
+            let innovation = c1.eps2[i] - k2[i] * c0.eps2[i];
+            let unpredicted = x2[i] - c0.nominal2[i] - c0.nn2_output[i];
+            assert!(
+                (innovation - unpredicted).abs() < 1e-9 * (1.0 + unpredicted.abs()),
+                "axis {i}: {innovation} against {unpredicted}"
+            );
+            assert!(x2[i].abs() < 2.0, "axis {i}: {} rad/s", x2[i]);
+            let e2 = x2[i] - c1.virtual_rates_rad_s[i];
+            xi_max = xi_max.max((e2 - c1.eps2[i]).abs());
+        }
+    }
+    assert!(xi_max > 1e-4, "xi2 at most {xi_max} rad/s");
 }
 
 /// The seed's law stays the default where nothing says otherwise, and the actuator-aware

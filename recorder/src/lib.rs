@@ -144,7 +144,7 @@ pub const ENTITIES: &[(&str, &str)] = &[
     ),
     (
         "controller/fast_estimator/effectiveness [elevator, aileron, rudder]",
-        "the delay compensation's estimate of each surface's effectiveness (controller frames; 0 without it)",
+        "the estimate of each surface's effectiveness, the seed's delay compensation's or INDI's (controller frames; 0 without one)",
     ),
     (
         "config",

@@ -208,9 +208,7 @@ impl FlightMetrics {
             held: 0,
             condition_max: [0.0; 2],
             theta_max_deg: f64::NEG_INFINITY,
-            estimating: scenario.compensation_steps() > 0
-                && scenario.controller.delay_compensation.fast_estimator.kind
-                    == scenario::EstimatorKind::Rls,
+            estimating: scenario.estimates_effectiveness(),
             effectiveness: [1.0; 3],
             slot: scenario.pipeline.controller,
             fmu: (scenario.controller.law == scenario::Law::Fmu).then(|| {

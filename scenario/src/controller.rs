@@ -427,6 +427,95 @@ pub struct ActuatorAware {
     /// INDI's rate filter (`law = "indi"`).
     #[serde(default = "default_indi_filter")]
     pub indi_filter: IndiFilter,
+    /// INDI's control effectiveness, estimated online (`law = "indi"`).
+    #[serde(default)]
+    pub indi_estimator: IndiEstimator,
+    /// What the networks learn from.
+    #[serde(default)]
+    pub adaptation: Adaptation,
+}
+
+/// The error the networks' weight updates are driven by in the actuator-aware laws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Adaptation {
+    /// The one-step prediction error of the transition, with the surface positions of the
+    /// controller's actuator copy (the seed's update, on what the surfaces did).
+    #[default]
+    Prediction,
+    /// Farrell et al.'s compensated tracking errors `e - xi` (IEEE TAC 2009): `xi` is the
+    /// tracking error the command filters and the actuators alone would leave,
+    /// `xi1(k+1) = K1 xi1 + G1 (x2c - x2d)` and `xi2(k+1) = K2 xi2 + G2 (u_applied -
+    /// u_desired)`, so the updates see what the model got wrong and not what the limits
+    /// withheld.
+    Compensated,
+}
+
+/// INDI's control effectiveness, estimated online, as Smeur, Chu & de Croon (JGCD 2016) do
+/// with their adaptive INDI: per surface an effectiveness `eta` and per axis a bias `b` in
+/// `T (accel0(k) - accel0(k-1)) = G2(k) (eta .* (delta0(k) - delta0(k-1))) + b`, the
+/// increments of the synchronised filters' acceleration and surface positions, fitted by
+/// recursive least squares with forgetting. INDI's increment then divides by `G2 diag(eta)`:
+/// a damaged surface's increments are scaled up rather than left to the outer loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IndiEstimator {
+    /// `"rls"` (default) or `"none"` (the model's G2 as it is).
+    #[serde(default = "default_indi_estimator_kind")]
+    pub kind: EstimatorKind,
+    /// Forgetting factor, (0.9, 1].
+    #[serde(default = "default_forgetting")]
+    pub forgetting: f64,
+    /// Initial covariance (times the identity) of the 6 parameters, (0, 1e6].
+    #[serde(default = "default_indi_p0")]
+    pub initial_covariance: f64,
+    /// Bound on the covariance's trace, [initial_covariance * 6, 1e9] (against wind-up).
+    #[serde(default = "default_indi_pmax")]
+    pub max_covariance_trace: f64,
+    /// Effectiveness values the estimate is clamped to before use, `[lo, hi]` within (0, 10].
+    #[serde(default = "default_indi_eta_range")]
+    pub effectiveness_range: [f64; 2],
+    /// The fraction of the matched increment INDI commands, (0, 1]: the law divides by
+    /// `G2 diag(eta) / loop_gain`, an effectiveness over-estimated on purpose. Matched
+    /// (1), the incremental loop restores the designed bandwidth on a damaged surface and
+    /// loses delay margin with it (case1_act40 21 ms on the elevator); 0.6 keeps 30 ms
+    /// (README, "Laws for real actuators").
+    #[serde(default = "default_indi_loop_gain")]
+    pub loop_gain: f64,
+}
+
+fn default_indi_loop_gain() -> f64 {
+    0.6
+}
+
+// Measured (README, "Laws for real actuators", 2026-12-24): with the estimator case1_act40
+// alpha 0.066 -> 0.040 deg, ideal case1 0.034 -> 0.021, delay margins >= 30 ms kept.
+fn default_indi_estimator_kind() -> EstimatorKind {
+    EstimatorKind::Rls
+}
+// The increments are small (a surface moves ~1e-3 rad per step): a loose prior lets the
+// fit follow the damage within a fraction of a second (1e4: case1_act40 0.057 deg).
+fn default_indi_p0() -> f64 {
+    1e5
+}
+fn default_indi_pmax() -> f64 {
+    1e6
+}
+fn default_indi_eta_range() -> [f64; 2] {
+    [0.2, 2.0]
+}
+
+impl Default for IndiEstimator {
+    fn default() -> Self {
+        Self {
+            kind: default_indi_estimator_kind(),
+            forgetting: default_forgetting(),
+            initial_covariance: default_indi_p0(),
+            max_covariance_trace: default_indi_pmax(),
+            effectiveness_range: default_indi_eta_range(),
+            loop_gain: default_indi_loop_gain(),
+        }
+    }
 }
 
 fn default_lead() -> f64 {
@@ -512,6 +601,8 @@ impl Default for ActuatorAware {
             nn_bandwidth_rad_s: default_nn_bandwidth(),
             angle_filter_rad_s: default_angle_filter(),
             indi_filter: default_indi_filter(),
+            indi_estimator: IndiEstimator::default(),
+            adaptation: Adaptation::default(),
         }
     }
 }

@@ -144,6 +144,20 @@ impl Scenario {
         }
     }
 
+    /// Whether the built-in law estimates its surfaces' effectiveness online: the seed's
+    /// delay-compensated law with its fast estimator, or INDI with its own.
+    pub fn estimates_effectiveness(&self) -> bool {
+        let c = &self.controller;
+        match c.law {
+            Law::ShinKim => {
+                self.compensation_steps() > 0
+                    && c.delay_compensation.fast_estimator.kind == EstimatorKind::Rls
+            }
+            Law::Indi => c.actuator_aware.indi_estimator.kind == EstimatorKind::Rls,
+            _ => false,
+        }
+    }
+
     /// Transport delay in whole base frames.
     pub fn delay_frames(&self) -> u64 {
         (self.actuator.delay_s * self.rates.base_rate_hz).round() as u64

@@ -314,6 +314,19 @@ impl Scenario {
             a.indi_filter.zeta,
             left_open(0.0, 5.0),
         )?;
+        let e = &a.indi_estimator;
+        estimator(
+            &format!("{p}.indi_estimator"),
+            e.forgetting,
+            e.initial_covariance,
+            e.max_covariance_trace,
+            e.effectiveness_range,
+        )?;
+        num(
+            &format!("{p}.indi_estimator.loop_gain"),
+            e.loop_gain,
+            left_open(0.0, 1.0),
+        )?;
         Ok(())
     }
 
@@ -386,32 +399,12 @@ impl Scenario {
             0,
         )?;
         let fe = &c.delay_compensation.fast_estimator;
-        let p = "controller.delay_compensation.fast_estimator";
-        num(
-            &format!("{p}.forgetting"),
+        estimator(
+            "controller.delay_compensation.fast_estimator",
             fe.forgetting,
-            left_open(0.9, 1.0),
-        )?;
-        num(
-            &format!("{p}.initial_covariance"),
             fe.initial_covariance,
-            left_open(0.0, 1e6),
-        )?;
-        num(
-            &format!("{p}.max_covariance_trace"),
             fe.max_covariance_trace,
-            closed(6.0 * fe.initial_covariance, 1e9),
-        )?;
-        let [lo, hi] = fe.effectiveness_range;
-        num(
-            &format!("{p}.effectiveness_range[0]"),
-            lo,
-            left_open(0.0, 10.0),
-        )?;
-        num(
-            &format!("{p}.effectiveness_range[1]"),
-            hi,
-            left_open(lo, 10.0),
+            fe.effectiveness_range,
         )?;
         num(
             "controller.input_range.angle_rad",
@@ -669,6 +662,28 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// An effectiveness estimator's settings under `p` (the delay compensation's and INDI's).
+fn estimator(p: &str, forgetting: f64, p0: f64, pmax: f64, range: [f64; 2]) -> R {
+    num(&format!("{p}.forgetting"), forgetting, left_open(0.9, 1.0))?;
+    num(&format!("{p}.initial_covariance"), p0, left_open(0.0, 1e6))?;
+    num(
+        &format!("{p}.max_covariance_trace"),
+        pmax,
+        closed(6.0 * p0, 1e9),
+    )?;
+    let [lo, hi] = range;
+    num(
+        &format!("{p}.effectiveness_range[0]"),
+        lo,
+        left_open(0.0, 10.0),
+    )?;
+    num(
+        &format!("{p}.effectiveness_range[1]"),
+        hi,
+        left_open(lo, 10.0),
+    )
 }
 
 fn network(p: &str, n: &NetworkSettings, inputs: usize) -> R {
