@@ -42,13 +42,73 @@ pub enum Criterion {
     /// instrument's (1 Hz up to the controller's Nyquist frequency), or banging between its
     /// position limits ([`SATURATED_DEPARTURE`] of the time or more, at any frequency).
     DivergenceOrLimitCycle,
+    /// Either of those, or the loop stops tracking: alpha's, beta's or phi's rms error
+    /// before or after the damage over [`TRACKING_DEPARTURE`] times the unperturbed run's
+    /// and over [`TRACKING_FLOOR_DEG`]. A loop that flies without a limit cycle but 70
+    /// times worse (case1_f16_act with every loop 100 ms late, alpha 5.7 deg) has departed.
+    Tracking,
 }
 
 /// A surface at a position limit this fraction of the run or more has departed.
 pub const SATURATED_DEPARTURE: f64 = 0.5;
+/// [`Criterion::Tracking`]: an rms error this many times the unperturbed run's...
+pub const TRACKING_DEPARTURE: f64 = 5.0;
+/// ... and at least this large [deg] (a loop that tracks to 0.02 deg may track to 0.1).
+pub const TRACKING_FLOOR_DEG: f64 = 1.0;
+
+/// rms errors `[alpha, beta, phi]` x `[before, after]` the damage [deg].
+type TrackingRms = [[Option<f64>; 2]; 3];
+
+fn tracking_rms(o: &SimOutcome) -> TrackingRms {
+    let t = &o.flight.tracking;
+    [t.alpha, t.beta, t.phi].map(|c| [c.rms_pre_deg, c.rms_post_deg])
+}
+
+/// A criterion with what it compares against: the unperturbed run.
+#[derive(Debug, Clone, Copy)]
+pub struct Judge {
+    criterion: Criterion,
+    reference: TrackingRms,
+}
+
+impl Judge {
+    /// `criterion` against `unperturbed`, the scenario's own run.
+    pub fn new(criterion: Criterion, unperturbed: &SimOutcome) -> Self {
+        Self {
+            criterion,
+            reference: tracking_rms(unperturbed),
+        }
+    }
+
+    /// Why `o` departed, if it did.
+    pub fn departure(&self, o: &SimOutcome) -> Option<String> {
+        if let Some(why) = self.criterion.departure(o) {
+            return Some(why);
+        }
+        if self.criterion != Criterion::Tracking {
+            return None;
+        }
+        let names = ["alpha", "beta", "phi"];
+        let phases = ["before", "after"];
+        let now = tracking_rms(o);
+        for (i, name) in names.iter().enumerate() {
+            for (j, phase) in phases.iter().enumerate() {
+                if let (Some(r), Some(x)) = (self.reference[i][j], now[i][j])
+                    && x > (TRACKING_DEPARTURE * r).max(TRACKING_FLOOR_DEG)
+                {
+                    return Some(format!(
+                        "tracking lost: {name} {x:.2} deg rms {phase} the damage (unperturbed {r:.3})"
+                    ));
+                }
+            }
+        }
+        None
+    }
+}
 
 impl Criterion {
-    /// Why `o` departed under this criterion, if it did.
+    /// Why `o` departed by divergence or a limit cycle (`Tracking` needs the unperturbed
+    /// run: [`Judge`]), if it did.
     pub fn departure(self, o: &SimOutcome) -> Option<String> {
         if let Some((t, why)) = &o.diverged {
             return Some(format!("diverged at {t:.2} s ({why})"));
@@ -211,12 +271,12 @@ fn first_departure(
     Ok(None)
 }
 
-/// The margins of one loop of `base` (which must not depart itself).
-pub fn loop_margins(base: &Scenario, lp: Loop, c: Criterion) -> Result<LoopMargins, SimError> {
+/// The margins of one loop of `base` (which must not depart itself), judged by `judge`.
+pub fn loop_margins(base: &Scenario, lp: Loop, judge: &Judge) -> Result<LoopMargins, SimError> {
     let mut runs = 0u64;
     let mut test = |s: Scenario| -> Result<Option<String>, SimError> {
         runs += 1;
-        Ok(c.departure(&sim::simulate(&s, |_| Ok(()))?))
+        Ok(judge.departure(&sim::simulate(&s, |_| Ok(()))?))
     };
     let mut m = LoopMargins {
         gain_margin_up_db: 0.0,
@@ -279,7 +339,9 @@ pub fn loop_margins(base: &Scenario, lp: Loop, c: Criterion) -> Result<LoopMargi
 
 /// The margins of every loop of `base`, the loops searched on `jobs` threads.
 pub fn margins(base: &Scenario, c: Criterion, jobs: usize) -> Result<Margins, SimError> {
-    if let Some(why) = c.departure(&sim::simulate(base, |_| Ok(()))?) {
+    let unperturbed = sim::simulate(base, |_| Ok(()))?;
+    let judge = Judge::new(c, &unperturbed);
+    if let Some(why) = judge.departure(&unperturbed) {
         return Ok(Margins {
             criterion: c,
             nominal_departs: Some(why),
@@ -297,7 +359,7 @@ pub fn margins(base: &Scenario, c: Criterion, jobs: usize) -> Result<Margins, Si
                         let Some(&lp) = Loop::ALL.get(i) else {
                             return out;
                         };
-                        out.push((lp, loop_margins(base, lp, c)));
+                        out.push((lp, loop_margins(base, lp, &judge)));
                     }
                 })
             })
@@ -322,15 +384,19 @@ pub fn margins(base: &Scenario, c: Criterion, jobs: usize) -> Result<Margins, Si
 mod tests {
     use super::*;
 
+    fn judge(s: &Scenario, c: Criterion) -> Judge {
+        Judge::new(c, &sim::simulate(s, |_| Ok(())).unwrap())
+    }
+
     /// A margin brackets the departure: at the margin the run does not depart, one step
     /// past it (a base frame of delay, the gain resolution) it does, for what it reports.
     #[test]
     fn a_margin_is_the_last_perturbation_that_does_not_depart() {
         let s = scenario::builtin("case1").unwrap();
-        let c = Criterion::DivergenceOrLimitCycle;
-        let m = loop_margins(&s, Loop::Rudder, c).unwrap();
+        let j = judge(&s, Criterion::DivergenceOrLimitCycle);
+        let m = loop_margins(&s, Loop::Rudder, &j).unwrap();
         assert!(m.beyond.iter().all(|b| b != "delay"), "{m:?}");
-        let run = |s: &Scenario| c.departure(&sim::simulate(s, |_| Ok(())).unwrap());
+        let run = |s: &Scenario| j.departure(&sim::simulate(s, |_| Ok(())).unwrap());
         let dt = s.base_period_s();
         let at = m.delay_margin_ms / 1e3;
         assert_eq!(run(&perturbed(&s, Loop::Rudder, 1.0, at)), None, "{m:?}");
@@ -355,7 +421,8 @@ mod tests {
         // With the networks off the same loop takes more of both.
         let mut off = s.clone();
         off.controller.nn = scenario::NnMode::Off;
-        let m_off = loop_margins(&off, Loop::Rudder, c).unwrap();
+        let j_off = judge(&off, Criterion::DivergenceOrLimitCycle);
+        let m_off = loop_margins(&off, Loop::Rudder, &j_off).unwrap();
         assert!(
             m_off.delay_margin_ms > m.delay_margin_ms,
             "{m_off:?} vs {m:?}"
@@ -366,20 +433,30 @@ mod tests {
     /// The margin is the first departure from below, not the one a bisection over the whole
     /// range meets: with every loop of case1_f16_act delayed (INDI without the angle filter
     /// and the effectiveness estimate, as it flew when this was found), a limit cycle sets
-    /// in near 45 ms while 100 ms flies without one (badly).
+    /// in near 45 ms while 100 ms flies without one (badly: the tracking criterion calls
+    /// that a departure).
     #[test]
     fn a_margin_is_the_first_departure_from_below() {
         let mut s = scenario::builtin("case1_f16_act").unwrap();
         s.controller.actuator_aware.angle_filter_rad_s = 0.0;
         s.controller.actuator_aware.indi_estimator.kind = scenario::EstimatorKind::None;
-        let c = Criterion::DivergenceOrLimitCycle;
-        let m = loop_margins(&s, Loop::All, c).unwrap();
-        let run = |s: &Scenario| c.departure(&sim::simulate(s, |_| Ok(())).unwrap());
+        let unperturbed = sim::simulate(&s, |_| Ok(())).unwrap();
+        let j = Judge::new(Criterion::DivergenceOrLimitCycle, &unperturbed);
+        let m = loop_margins(&s, Loop::All, &j).unwrap();
+        let run = |s: &Scenario| j.departure(&sim::simulate(s, |_| Ok(())).unwrap());
         assert!(m.delay_margin_ms < 100.0, "{m:?}");
+        let late = sim::simulate(&perturbed(&s, Loop::All, 1.0, 0.1), |_| Ok(())).unwrap();
+        assert_eq!(j.departure(&late), None, "100 ms holds");
+        let tracking = Judge::new(Criterion::Tracking, &unperturbed).departure(&late);
+        assert!(
+            tracking
+                .as_deref()
+                .is_some_and(|w| w.starts_with("tracking lost: alpha")),
+            "{tracking:?}"
+        );
         assert_eq!(
-            run(&perturbed(&s, Loop::All, 1.0, 0.1)),
-            None,
-            "100 ms holds"
+            Judge::new(Criterion::Tracking, &unperturbed).departure(&unperturbed),
+            None
         );
         let at = m.delay_margin_ms / 1e3;
         assert_eq!(run(&perturbed(&s, Loop::All, 1.0, at)), None, "{m:?}");

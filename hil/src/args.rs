@@ -153,8 +153,10 @@ pub struct MarginsArgs {
     /// Override the scenario's `controller.nn`.
     #[arg(long, value_enum)]
     pub nn: Option<NnArg>,
-    /// What counts as departing: divergence alone, or divergence or a limit cycle.
-    #[arg(long, value_enum, default_value_t = CriterionArg::LimitCycle)]
+    /// What counts as departing: divergence alone; or divergence or a limit cycle; or
+    /// either, or tracking lost (an angle's rms error over 5x the unperturbed run's and 1
+    /// deg).
+    #[arg(long, value_enum, default_value_t = CriterionArg::Tracking)]
     pub criterion: CriterionArg,
     /// One JSON object: `loops.<elevator|aileron|rudder|all>.{gain_margin_up_db,
     /// gain_margin_down_db, delay_margin_ms, beyond, departures, runs}`.
@@ -172,6 +174,9 @@ pub enum CriterionArg {
     Divergence,
     /// The plant leaves its envelope, or a surface is in a limit cycle.
     LimitCycle,
+    /// Either, or tracking lost: alpha's, beta's or phi's rms error over 5x the unperturbed
+    /// run's and over 1 deg.
+    Tracking,
 }
 
 /// `hil doctor`

@@ -13,6 +13,7 @@ pub fn margins(a: &MarginsArgs) -> Result<ExitCode, CliError> {
     let criterion = match a.criterion {
         CriterionArg::Divergence => Criterion::Divergence,
         CriterionArg::LimitCycle => Criterion::DivergenceOrLimitCycle,
+        CriterionArg::Tracking => Criterion::Tracking,
     };
     let jobs = a.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
@@ -38,6 +39,7 @@ fn print(s: &scenario::Scenario, m: &Margins, seconds: f64) {
     let criterion = match m.criterion {
         Criterion::Divergence => "divergence",
         Criterion::DivergenceOrLimitCycle => "divergence or a limit cycle",
+        Criterion::Tracking => "divergence, a limit cycle or tracking lost",
     };
     runtime::say!(
         "hil margins {} (nn {}): a loop at a time, departure = {criterion}",
