@@ -28,6 +28,14 @@ impl CliError {
         CliError::Failed(anyhow::Error::new(e))
     }
 
+    /// The same failure under `what` was being done (`what: ` before its chain).
+    pub fn context(self, what: &'static str) -> Self {
+        match self {
+            CliError::Usage(m) => CliError::Usage(format!("{what}: {m}")),
+            CliError::Failed(e) => CliError::Failed(e.context(what)),
+        }
+    }
+
     /// Its exit code: 2 for bad input, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {

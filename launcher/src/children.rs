@@ -24,16 +24,16 @@ pub fn exit_of(s: ExitStatus, stopped: bool) -> ChildExit {
 /// Why a child could not be started.
 #[derive(Debug, thiserror::Error)]
 pub enum SpawnError {
-    /// Its log file could not be created.
-    #[error("creating {}: {source}", path.display())]
+    /// Its log file could not be created (the system's error is the source).
+    #[error("creating {}", path.display())]
     Log {
         /// The log file (or its directory).
         path: PathBuf,
         /// The system's error.
         source: std::io::Error,
     },
-    /// The binary could not be executed.
-    #[error("starting {}: {source}", binary.display())]
+    /// The binary could not be executed (the system's error is the source).
+    #[error("starting {}", binary.display())]
     Exec {
         /// The binary.
         binary: PathBuf,

@@ -81,8 +81,9 @@ pub enum LaunchError {
     /// The run's iceoryx2 domain or the launcher's ports could not be set up.
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    /// A file or directory of the run could not be written.
-    #[error("{what} {}: {source}", path.display())]
+    /// A file or directory of the run could not be written (the system's error is the
+    /// source, printed once by `{:#}`).
+    #[error("{what} {}", path.display())]
     Io {
         /// `creating`, `writing`.
         what: &'static str,
@@ -105,4 +106,29 @@ pub(crate) fn io_err(
 ) -> impl FnOnce(std::io::Error) -> LaunchError {
     let path = path.to_owned();
     move |source| LaunchError::Io { what, path, source }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The chain as `hil` prints it (anyhow's `{:#}`: each source after a colon).
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut s = e.to_string();
+        let mut next = e.source();
+        while let Some(c) = next {
+            s += &format!(": {c}");
+            next = c.source();
+        }
+        s
+    }
+
+    #[test]
+    fn a_write_error_names_the_file_and_the_cause_once() {
+        let e = io_err("writing", Path::new("/run/summary.json"))(std::io::Error::other(
+            "no space left",
+        ));
+        let s = chain(&e);
+        assert_eq!(s, "writing /run/summary.json: no space left");
+    }
 }

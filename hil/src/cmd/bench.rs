@@ -145,7 +145,7 @@ fn time_one(base: &Scenario, v: &Variant, out: &Path, ipc_base: &Path) -> Result
         let mut feed = if v.record {
             Some(
                 SimFeed::start(&s, &cfg, out, ipc_base, &recording)
-                    .map_err(|e| failed(format!("starting the recorder: {e}")))?,
+                    .map_err(|e| CliError::error(e).context("starting the recorder"))?,
             )
         } else {
             None

@@ -115,7 +115,7 @@ fn external(
     let mut feed = launcher::replay_feed::ExternalFeed::attach(&s, &config, dir, &a.ipc_base)
         .map_err(|e| match e {
             launcher::replay_feed::FeedError::NoController { .. } => CliError::usage(e.to_string()),
-            _ => CliError::failed(e.to_string()),
+            _ => CliError::error(e),
         })?;
     let name = format!("external {}", feed.name.clone().unwrap_or_default());
     let mut last = 0;

@@ -136,7 +136,7 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
     let mut feed = if recording.enabled() {
         Some(
             SimFeed::start(&s, &config, &dir, &a.ipc_base, &recording)
-                .map_err(|e| CliError::failed(format!("starting the recorder: {e}")))?,
+                .map_err(|e| CliError::error(e).context("starting the recorder"))?,
         )
     } else {
         None
