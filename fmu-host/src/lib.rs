@@ -363,6 +363,7 @@ impl FmuController {
         let file = std::fs::File::open(fmu).map_err(|e| unpack(e.to_string()))?;
         let mut zip = zip::ZipArchive::new(file)
             .map_err(|e| unpack(format!("not an FMU (a zip archive): {e}")))?;
+        remove_orphans(&std::env::temp_dir());
         let dir = unpack_dir();
         zip.extract(&dir).map_err(|e| {
             let _ = std::fs::remove_dir_all(&dir);
@@ -710,10 +711,40 @@ impl Drop for Cleanup {
     }
 }
 
+const UNPACK_PREFIX: &str = "hil-fmu-";
+
 fn unpack_dir() -> PathBuf {
     static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    std::env::temp_dir().join(format!("hil-fmu-{}-{n}", std::process::id()))
+    std::env::temp_dir().join(format!("{UNPACK_PREFIX}{}-{n}", std::process::id()))
+}
+
+/// Remove the unpacked FMUs in `tmp` of processes that no longer run: a host killed by
+/// SIGKILL cannot remove its own (its `Cleanup` never drops). A directory whose process
+/// still exists (or a pid reused since) is left. Returns how many were removed.
+fn remove_orphans(tmp: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(tmp) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(UNPACK_PREFIX))
+            .and_then(|rest| rest.split_once('-'))
+            .and_then(|(pid, n)| n.parse::<u32>().ok().and(pid.parse::<u32>().ok()))
+        else {
+            continue;
+        };
+        if pid != std::process::id()
+            && !Path::new("/proc").join(pid.to_string()).exists()
+            && std::fs::remove_dir_all(e.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 /// A `file://` URI of an absolute path, with the characters a URI cannot hold escaped.
@@ -733,6 +764,26 @@ fn file_uri(p: &Path) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An unpacked FMU of a process that is gone is removed; one of a live process, this
+    /// one's, and anything not named like one are left.
+    #[test]
+    fn orphaned_unpack_dirs_of_dead_processes_are_removed() {
+        let tmp = std::env::temp_dir().join(format!("hil-fmu-orphans-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        // A pid above the kernel's pid_max is never a live process.
+        let dead = tmp.join(format!("{UNPACK_PREFIX}4294967294-0"));
+        let live = tmp.join(format!("{UNPACK_PREFIX}1-0"));
+        let own = tmp.join(format!("{UNPACK_PREFIX}{}-3", std::process::id()));
+        let other = tmp.join(format!("{UNPACK_PREFIX}notapid-0"));
+        for d in [&dead, &live, &own, &other] {
+            std::fs::create_dir_all(d.join("binaries")).unwrap();
+        }
+        assert_eq!(remove_orphans(&tmp), 1);
+        assert!(!dead.exists());
+        assert!(live.exists() && own.exists() && other.exists());
+        std::fs::remove_dir_all(&tmp).unwrap();
+    }
 
     fn md(vars: &str) -> ModelDescription {
         ModelDescription::parse(&format!(

@@ -208,10 +208,12 @@ fn a_third_party_controller_fmu_flies_case1_in_lockstep_with_its_own_digest_run_
 
     // The process set hosts the same FMU in controller-proc: the same flight, bit for bit.
     // Its own TMPDIR: the FMU is unpacked there (by hil's check and by controller-proc)
-    // and must be gone after.
+    // and must be gone after, with what a host killed by SIGKILL left there before (a pid
+    // above the kernel's pid_max: never a live process).
     let out = s.join("lockstep");
     let tmp = s.join("tmp");
-    std::fs::create_dir_all(&tmp).unwrap();
+    std::fs::create_dir_all(std::path::Path::new(&tmp).join("hil-fmu-4294967294-0/binaries"))
+        .unwrap();
     let o = hil()
         .args([
             "run",
