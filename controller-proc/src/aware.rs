@@ -317,13 +317,16 @@ impl Controller {
             }
             None => (x1, f1),
         };
+        let e1 = lx1 - xd0;
+        // The fast loop's target now: the rate filter's output.
+        let x2c = aw.rates.output;
         if self.learn
             && let Some(m) = &self.memory
         {
             let (eps1, eps2) = match aw.adaptation {
                 Adaptation::Prediction => (x1 - m.pred1, x2 - m.pred2),
-                // e(k+1) - xi(k+1); the fast loop's target now is the filter's output.
-                Adaptation::Compensated => (lx1 - xd0 - aw.xi[0], x2 - aw.rates.output - aw.xi[1]),
+                // e(k+1) - xi(k+1).
+                Adaptation::Compensated => (e1 - aw.xi[0], x2 - x2c - aw.xi[1]),
             };
             self.nn1.update(&eps1);
             out.eps1 = eps1.into();
@@ -340,9 +343,7 @@ impl Controller {
         let lo1 = if self.nn { self.nn1.smooth(o1) } else { o1 };
 
         // Slow loop: the raw virtual rates, then their limited filter.
-        let e1 = lx1 - xd0;
         let x2d = g1_inv * (xd1 - lf1 - lo1 + aw.k1.component_mul(&e1));
-        let x2c = aw.rates.output;
         let x2c_next = aw.rates.advance(&x2d);
         let e2 = x2 - x2c;
         let wanted = x2c_next + aw.k2.component_mul(&e2);

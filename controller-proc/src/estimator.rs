@@ -47,15 +47,10 @@ impl Effectiveness {
         })
     }
 
-    /// One observation: `y = G2 (eta .* u) + b` with `y` and `u` measured.
-    pub fn observe(&mut self, y: &Vector3<f64>, g2: &Matrix3<f64>, u: &Vector3<f64>) {
-        self.update(y, g2, u);
-    }
-
     /// The rates `x2` measured at step k: learn from the step before, if it was remembered.
     pub fn learn(&mut self, x2: &Vector3<f64>) {
         if let Some((f2p, g2p, up)) = self.last.take() {
-            self.update(&(x2 - f2p), &g2p, &up);
+            self.observe(&(x2 - f2p), &g2p, &up);
         }
     }
 
@@ -65,7 +60,8 @@ impl Effectiveness {
         self.last = Some((*f2, *g2, *u));
     }
 
-    fn update(&mut self, y: &Vector3<f64>, g2: &Matrix3<f64>, u: &Vector3<f64>) {
+    /// One observation: `y = G2 (eta .* u) + b` with `y` and `u` measured.
+    pub fn observe(&mut self, y: &Vector3<f64>, g2: &Matrix3<f64>, u: &Vector3<f64>) {
         // Rows: axis i; columns: eta_j (G2_ij u_j), then the bias of axis i.
         let mut phi = Matrix3x6::zeros();
         for i in 0..3 {
