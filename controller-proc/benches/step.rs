@@ -2,9 +2,11 @@
 //! state taken from case1's trim with rates (networks on and updating every step), against
 //! the same law with the networks off, measured in the same run. Then the 100-unit step
 //! as the real-time chain calls it: once per frame after the thread slept, spun or had its
-//! caches overwritten, against the same step back to back.
+//! caches overwritten, or slept with a rehearsal of the step a millisecond before it (the
+//! controller process's `rehearse_controller`), against the same step back to back.
 
-use controller_proc::Controller;
+use controller_proc::{Controller, Rehearsal};
+use std::cell::RefCell;
 use std::hint::black_box;
 use std::io::Write as _;
 use std::time::{Duration, Instant};
@@ -70,6 +72,27 @@ fn after_idle(c: &mut Controller, y: &[f64; 13], idle: &str) {
     benchkit::row("a 1 ms sleep", &t, &warm);
     let t = benchkit::time_each(300, || std::thread::sleep(10 * ms), || c.step(black_box(y)));
     benchkit::row("a 10 ms sleep", &t, &warm);
+    // What the controller process does (`pipeline.realtime.rehearse_controller`): the frame
+    // before, a spare copy repeats the last step and takes the law's place.
+    let warmed = RefCell::new((Box::new(c.clone()), None::<Rehearsal>));
+    let t = benchkit::time_each(
+        300,
+        || {
+            std::thread::sleep(9 * ms);
+            let (live, r) = &mut *warmed.borrow_mut();
+            r.get_or_insert_with(|| Rehearsal::new(live)).rehearse(live);
+            std::thread::sleep(ms);
+        },
+        || {
+            let (live, r) = &mut *warmed.borrow_mut();
+            let out = live.step(black_box(y));
+            if let Some(r) = r {
+                r.stepped(y);
+            }
+            out
+        },
+    );
+    benchkit::row("10 ms, rehearsed 1 ms before", &t, &warm);
     let t = benchkit::time_each(2000, || spin(ms), || c.step(black_box(y)));
     benchkit::row("1 ms spinning", &t, &warm);
     let mut junk = vec![0u8; 8 << 20];

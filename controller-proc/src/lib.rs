@@ -18,6 +18,7 @@ pub mod estimator;
 pub use reference::filter;
 pub mod law;
 pub mod network;
+pub mod rehearsal;
 pub mod slot;
 /// The nominal model (its own crate, shared with the flight metrics).
 pub use ::nominal;
@@ -25,4 +26,5 @@ pub mod weights;
 
 pub use law::{ControlOutput, Controller, ControllerError};
 pub use nominal::NominalModel;
+pub use rehearsal::Rehearsal;
 pub use slot::{SlotController, SlotError};

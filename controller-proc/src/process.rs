@@ -3,7 +3,7 @@
 //! [`frame::Schedule`] says the topic carries it (every frame in real time, so each frame's
 //! chain runs through all four stages and every hop is measured every frame).
 
-use crate::{ControlOutput, SlotController, SlotError};
+use crate::{ControlOutput, Rehearsal, SlotController, SlotError};
 use f16_model::StateVector;
 use ipc::{Command, Measurement, flags};
 use latency::id;
@@ -14,13 +14,33 @@ use runtime::{Ctx, Outcome, Process, ProcessError, StageReport};
 /// The law, or a controller FMU in its place (`controller.law = "fmu"`): the same loop,
 /// timing and samples; a failed FMI call ends the process naming the call and its status.
 struct ControllerShell {
-    law: SlotController,
+    law: LiveLaw,
     counts: ControllerReport,
     scenario: scenario::Scenario,
 }
 
+/// The slot's controller and, for this crate's law in real time, its spare copy
+/// (`pipeline.realtime.rehearse_controller`).
+struct LiveLaw {
+    slot: SlotController,
+    rehearsal: Option<Rehearsal>,
+}
+
+impl frame::Stage for LiveLaw {
+    type Input = StateVector;
+    type Output = ControlOutput;
+    type Error = fmu_host::StepError;
+    fn step(&mut self, frame: u64, y: &StateVector) -> Result<ControlOutput, Self::Error> {
+        let out = self.slot.step(frame, y)?;
+        if let Some(r) = &mut self.rehearsal {
+            r.stepped(y);
+        }
+        Ok(out)
+    }
+}
+
 impl Shell for ControllerShell {
-    type Model = SlotController;
+    type Model = LiveLaw;
     type In = Measurement;
     type Out = Command;
     const PROCESS: Process = Process::Controller;
@@ -28,7 +48,7 @@ impl Shell for ControllerShell {
     const HOP_IN: u32 = id::HOP_SENSOR_CONTROLLER;
     const COMPUTE: u32 = id::COMPUTE_CONTROLLER;
 
-    fn model(&mut self) -> &mut SlotController {
+    fn model(&mut self) -> &mut LiveLaw {
         &mut self.law
     }
     fn decode(&self, m: &Measurement) -> StateVector {
@@ -56,8 +76,19 @@ impl Shell for ControllerShell {
     fn report(&self) -> StageReport {
         StageReport::Controller(self.counts)
     }
+    fn rehearse(&mut self) {
+        if let (SlotController::Law(live), Some(r)) = (&mut self.law.slot, &mut self.law.rehearsal)
+        {
+            r.rehearse(live);
+        }
+    }
     fn at_end(&mut self) -> Result<(), ProcessError> {
+        if let Some(r) = &self.law.rehearsal {
+            self.counts.rehearsals = r.rehearsals();
+            self.counts.rehearsal_lost = r.lost();
+        }
         self.law
+            .slot
             .save(&self.scenario)
             .map_err(|e| ProcessError::Model(format!("saving the weights: {e}")))
     }
@@ -79,8 +110,20 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         command: trim.control.as_array(),
         ..Command::default()
     };
+    let rehearsal = match &law {
+        SlotController::Law(live)
+            if ctx.scenario.pipeline.mode == scenario::Mode::Realtime
+                && ctx.scenario.pipeline.realtime.rehearse_controller =>
+        {
+            Some(Rehearsal::new(live))
+        }
+        _ => None,
+    };
     let shell = ControllerShell {
-        law,
+        law: LiveLaw {
+            slot: law,
+            rehearsal,
+        },
         counts: ControllerReport::default(),
         scenario: ctx.scenario.clone(),
     };

@@ -113,6 +113,16 @@ impl Schedule {
         self.mode == Mode::Lockstep && self.batch_wakeups
     }
 
+    /// Whether `stage` may rehearse its next step after frame `k`: in real time, when it
+    /// woke for `k` (a frame's time before `k + 1`), its model does not run on `k` and runs
+    /// on `k + 1`. In lockstep nothing waits on a warm step.
+    pub fn rehearses(&self, stage: Process, k: u64) -> bool {
+        self.mode == Mode::Realtime
+            && self.consumes(stage, k)
+            && !self.runs(stage, k)
+            && self.runs(stage, k + 1)
+    }
+
     /// Whether `stage` publishes a sample for frame `k`.
     pub fn publishes(&self, stage: Process, k: u64) -> bool {
         match stage {
@@ -160,6 +170,10 @@ mod tests {
             }
             assert!(rt.publishes(Process::Controller, k));
             assert!(rt.consumes(Process::Actuator, k));
+            // The frame before a controller frame, in real time only.
+            assert_eq!(rt.rehearses(Process::Controller, k), k % 10 == 9);
+            assert!(!ls.rehearses(Process::Controller, k));
+            assert!(!rt.rehearses(Process::Plant, k) && !rt.rehearses(Process::Actuator, k));
             assert_eq!(rt.command_frame(k), k);
             assert_eq!(ls.publishes(Process::Controller, k), fresh);
             assert_eq!(ls.consumes(Process::Actuator, k), fresh);
@@ -175,6 +189,7 @@ mod tests {
         assert_eq!(ext.command_step(), 10);
         assert!(ext.consumes(Process::Actuator, 20) && !ext.consumes(Process::Actuator, 21));
         assert!(ext.consumes(Process::Controller, 21));
+        assert!(ext.rehearses(Process::Controller, 29));
         // A remote one gets the measurements of controller frames only.
         let remote = Schedule {
             controller: ControllerSlot::Remote,
@@ -183,6 +198,14 @@ mod tests {
         assert_eq!(remote.command_step(), 10);
         assert!(remote.consumes(Process::Controller, 20));
         assert!(!remote.consumes(Process::Controller, 21));
+        let remote_rt = Schedule {
+            mode: Mode::Realtime,
+            ..remote
+        };
+        assert!(
+            !remote_rt.rehearses(Process::Controller, 29),
+            "it never woke for 29"
+        );
         assert!(
             remote.consumes(Process::Controller, 15_000),
             "the FINAL marker"

@@ -62,7 +62,10 @@ fn stepping_every_model_allocates_nothing() {
         let trim = s.trim().unwrap();
         let mut plant = plant_proc::Plant::new(&s).unwrap();
         let mut sensor = sensor_proc::Sensor::new(&s);
-        let mut controller = controller_proc::Controller::with_trim(&s, &trim);
+        // As the real-time controller process steps it: rehearsed on a spare copy on the
+        // frame before each controller frame, which then takes the law's place.
+        let mut controller = Box::new(controller_proc::Controller::with_trim(&s, &trim));
+        let mut rehearsal = controller_proc::Rehearsal::new(&controller);
         let mut actuator = actuator_proc::Actuator::new(&s, &trim.control);
         let mut command = trim.control;
         let before = allocations();
@@ -70,6 +73,9 @@ fn stepping_every_model_allocates_nothing() {
             let y = sensor.measure(plant.state());
             if k % s.decimation() == 0 {
                 command = controller.step(&y).command;
+                rehearsal.stepped(&y);
+            } else if (k + 1) % s.decimation() == 0 {
+                assert!(rehearsal.rehearse(&mut controller));
             }
             let u = actuator.step(&command);
             plant.step(&u).unwrap();

@@ -162,6 +162,13 @@ pub struct ControllerReport {
     pub controller_steps: u64,
     /// Steps that held the last command (ill-conditioned G1 or G2).
     pub held_steps: u64,
+    /// Steps rehearsed on the spare copy before they were due
+    /// (`pipeline.realtime.rehearse_controller`).
+    #[serde(default)]
+    pub rehearsals: u64,
+    /// The spare fell too far behind (frames lost to misses) and was given up.
+    #[serde(default)]
+    pub rehearsal_lost: bool,
 }
 
 /// The actuators' own figures.

@@ -43,6 +43,9 @@ pub trait Shell {
     fn set_timing(sample: &mut Self::Out, hop_ns: Option<u64>, compute_ns: u64, rejected: u32);
     /// What only this stage reports.
     fn report(&self) -> StageReport;
+    /// After a frame on which the model did not run and before one on which it does
+    /// ([`Schedule::rehearses`]), with the frame's sample out: warm the model's next step.
+    fn rehearse(&mut self) {}
     /// After the last frame, before the report (e.g. save what the model learned).
     fn at_end(&mut self) -> Result<(), ProcessError> {
         Ok(())
@@ -130,6 +133,9 @@ pub fn drive<S: Shell>(
             stats.record(S::COMPUTE, compute_ns);
         }
         stats.frame_done(k, k as f64 * dt, inbox.counters.rejected())?;
+        if schedule.rehearses(role, k) {
+            shell.rehearse();
+        }
     }
     shell.at_end()?;
     let extra = shell.report();

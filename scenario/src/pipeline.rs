@@ -200,6 +200,14 @@ pub struct RealtimeSettings {
     /// Idle states while the run lasts.
     #[serde(default)]
     pub cpu_idle: CpuIdle,
+    /// On the frame before each controller frame, once that frame's command is out, the
+    /// controller process repeats its law's last step on a spare copy, which then takes
+    /// the law's place (`controller_proc::rehearsal`): the step that answers the next
+    /// measurement finds its code and data warm. Same commands, bit for bit; one more
+    /// step of CPU per controller step, off the critical path. No effect on a controller
+    /// FMU or with the controller at the base rate.
+    #[serde(default = "yes")]
+    pub rehearse_controller: bool,
 }
 
 /// `true`, as a serde default.
@@ -240,6 +248,7 @@ impl Default for RealtimeSettings {
             timer_slack_ns: default_slack(),
             spin_us: 0.0,
             cpu_idle: CpuIdle::Poll,
+            rehearse_controller: true,
         }
     }
 }

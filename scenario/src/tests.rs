@@ -63,6 +63,13 @@ fn defaults_are_the_controller_md_values_or_the_measured_ones() {
     ))
     .unwrap();
     assert_eq!(os.pipeline.realtime.cpu_idle, CpuIdle::Os);
+    // The controller rehearses its step unless told not to.
+    assert!(s.pipeline.realtime.rehearse_controller);
+    let cold = p(&format!(
+        "{MINIMAL}\n[pipeline.realtime]\nrehearse_controller = false\n"
+    ))
+    .unwrap();
+    assert!(!cold.pipeline.realtime.rehearse_controller);
     // The virtual rates' filter: per axis (yaw slower), or one number for all three.
     let rf = |s: &Scenario| s.controller.actuator_aware.rate_filter.bandwidth_rad_s;
     assert_eq!(rf(&s), [80.0, 80.0, 15.0]);

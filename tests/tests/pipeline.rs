@@ -183,6 +183,18 @@ fn a_three_second_realtime_run_completes_with_a_verdict() {
     // adds up likewise (a frame a stage skipped under load is counted as skipped).
     assert_eq!(latency_count(&v, "turnaround") + misses, 3000);
     assert_rt_accounted(&v, 3000);
+    // rehearse_controller (the default): a rehearsal before every controller frame but the
+    // first and one after the last (300), but for frames the controller never saw.
+    let c = report(&v, Process::Controller);
+    let runtime::report::StageReport::Controller(counts) = c.extra else {
+        panic!("the controller's report: {:?}", c.extra)
+    };
+    assert!(
+        counts.rehearsals <= 300 && counts.rehearsals + c.inbox.skipped >= 300,
+        "{counts:?}, {:?}",
+        c.inbox
+    );
+    assert!(!counts.rehearsal_lost || c.inbox.skipped >= 8, "{counts:?}");
     // cpu_idle = "poll" (the default): every stage holds the cores out of idle states, or
     // its warnings say why it could not (the device is root's).
     let allowed = std::fs::OpenOptions::new()
