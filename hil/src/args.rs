@@ -394,6 +394,12 @@ pub struct RealtimeBenchArgs {
     /// Seconds per row.
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// Slices per row: a load's rows run in turns of `seconds / slices` (cyclictest, ring,
+    /// chain, cyclictest, ...) and each row is its slices' histograms added, so the three
+    /// share the host's quiet and busy spells instead of each having its own ten seconds.
+    /// At least 0.5 s a slice.
+    #[arg(long, default_value_t = 5)]
+    pub slices: u32,
     /// Loads, each a phase of its own (comma-separated).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "none,cpu")]
     pub load: Vec<RtLoad>,

@@ -1,6 +1,6 @@
 //! `bench.json` of `hil bench realtime`: for each load, the machine's timer (cyclictest),
-//! the bare iceoryx2 ring and the chain, measured back to back, with their latency
-//! histograms at 1 us. Written by the bench, read by `hil plot DIR` to draw them again.
+//! the bare iceoryx2 ring and the chain, measured in turns, with their latency histograms
+//! at 1 us. Written by the bench, read by `hil plot DIR` to draw them again.
 
 use crate::run::MachineFacts;
 use serde::{Deserialize, Serialize};
@@ -65,20 +65,33 @@ pub struct Row {
     /// its misses woke late.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub status: Option<String>,
-    /// The chain: its run directory; the ring: its master's result file.
+    /// The chain: its run directory; the ring: its master's result file (of the first
+    /// slice; every slice's in `slice_runs`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub run: Option<PathBuf>,
+    /// Slices the row was measured in, in turns with the load's other rows
+    /// (`hil bench realtime --slices`); its figures are of all of them.
+    #[serde(default = "one")]
+    pub slices: u32,
+    /// The chain's and the ring's run of every slice, in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub slice_runs: Vec<PathBuf>,
     /// The latency histogram at 1 us: `[us, count]` for every microsecond with samples,
     /// ascending (cyclictest's own; the ring's and the chain's from their HdrHistograms,
-    /// see `latency::microsecond_counts`). Its counts add up to `samples`.
+    /// see `latency::microsecond_counts`), its slices' added. Its counts add up to
+    /// `samples`, and the row's percentiles are this histogram's.
     #[serde(default)]
     pub histogram_us: Vec<[u64; 2]>,
+}
+
+fn one() -> u32 {
+    1
 }
 
 /// `DIR/bench.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Bench {
-    /// Seconds per row.
+    /// Seconds per row (all its slices).
     pub seconds: f64,
     /// The scenario of the chain rows.
     pub scenario: String,

@@ -159,8 +159,8 @@ fn the_timer_test_runs_beside_cyclictest() {
     );
 }
 
-/// `hil bench realtime`: cyclictest, the bare ring and the chain back to back, idle and
-/// under a CPU load it starts and stops, in one invocation; `bench.json` has a row of each
+/// `hil bench realtime`: cyclictest, the bare ring and the chain in turns (two slices each),
+/// idle and under a CPU load it starts and stops, in one invocation; `bench.json` has a row of each
 /// kind per load, every row counted, every miss of the chain attributed, and the load and
 /// the ring's nodes are gone after. `--set` reaches every row (here: idle states left to
 /// the kernel, so the chain holds no idle-latency request and bench.json says so).
@@ -174,7 +174,9 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
         "bench",
         "realtime",
         "--seconds",
-        "1",
+        "2",
+        "--slices",
+        "2",
         "--load",
         "none,cpu",
         "--set",
@@ -220,15 +222,23 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
         // cyclictest counts every wake-up; the chain's turnaround every frame that came
         // round (a miss can lose one: how many is the machine's, the accounting is the
         // run's own, asserted by the pipeline tests).
+        // Two slices of a second each, in turns with the load's other rows: a row is both.
+        assert_eq!(r["slices"], 2, "{r}");
         let n = r["samples"].as_u64().unwrap();
         if r["kind"] == "cyclictest" {
-            assert_eq!(n, 1000, "{r}");
-        } else if r["kind"] == "ring" {
-            // Every frame comes round or is a miss.
-            let misses = (r["misses_per_10k"].as_f64().unwrap() * 1000.0 / 1e4).round() as u64;
-            assert_eq!(n + misses, 1000, "{r}");
+            assert_eq!(n, 2000, "{r}");
         } else {
-            assert!(n > 0 && n <= 1000, "{r}");
+            let runs = r["slice_runs"].as_array().unwrap();
+            assert_eq!(runs.len(), 2, "{r}");
+            assert_eq!(r["run"], runs[0], "{r}");
+            assert_ne!(runs[0], runs[1], "{r}");
+        }
+        if r["kind"] == "ring" {
+            // Every frame comes round or is a miss.
+            let misses = (r["misses_per_10k"].as_f64().unwrap() * 2000.0 / 1e4).round() as u64;
+            assert_eq!(n + misses, 2000, "{r}");
+        } else if r["kind"] == "chain" {
+            assert!(n > 0 && n <= 2000, "{r}");
         }
         let (p50, p99, max) = (
             r["p50_us"].as_f64().unwrap(),
@@ -255,10 +265,7 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
             })
             .unwrap()
             .0 as f64;
-        assert!(
-            (hist_p99 - p99).abs() <= 1.0 + 0.002 * p99,
-            "p99 {hist_p99} vs {r}"
-        );
+        assert!(hist_p99 == p99, "p99 {hist_p99} vs {r}");
         if r["kind"] == "chain" {
             assert_eq!(r["misses_attributed"], true, "{r}");
             assert!(r["status"].is_string() && r["run"].is_string(), "{r}");

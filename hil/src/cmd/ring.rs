@@ -33,6 +33,9 @@ pub struct RingResult {
     pub wake_late_ns: Percentiles,
     /// The turnaround's histogram at 1 us (`latency::microsecond_counts`).
     pub turnaround_us: Vec<[u64; 2]>,
+    /// The master's wake-up lateness at 1 us, likewise.
+    #[serde(default)]
+    pub wake_late_us: Vec<[u64; 2]>,
 }
 
 fn fail(e: impl std::fmt::Display) -> CliError {
@@ -152,6 +155,7 @@ fn master(a: &RingNodeArgs, ep: &Endpoint) -> Result<ExitCode, CliError> {
         turnaround_ns: Percentiles::of(&turnaround),
         wake_late_ns: Percentiles::of(&wake),
         turnaround_us: latency::microsecond_counts(&turnaround),
+        wake_late_us: latency::microsecond_counts(&wake),
     };
     let text = serde_json::to_string(&r).map_err(fail)?;
     if let Some(p) = &a.out {

@@ -1,11 +1,12 @@
 //! `hil bench realtime`: the chain beside the floor under it, in one invocation. For each
 //! load (none, or one the bench starts and stops: `stress-ng` CPU, memory or I/O workers,
-//! `hackbench`), back to back: cyclictest at the plant's core, priority and rate (the
-//! machine's timer), the bare iceoryx2 ring of the chain's shape (`cmd::ring`: the
-//! transport), then the chain itself (the scenario in real time). Each row: the
-//! percentiles of cyclictest's latency or the chain's turnaround, the chain's own plant
-//! wake-up lateness beside cyclictest's, and the misses per 10^4 frames, every miss of the
-//! chain attributed to a cause. `DIR/bench.json` holds the rows.
+//! `hackbench`), in turns (`--slices`): cyclictest at the plant's core, priority and rate
+//! (the machine's timer), the bare iceoryx2 ring of the chain's shape (`cmd::ring`: the
+//! transport), then the chain itself (the scenario in real time), and again, each row its
+//! slices added. Each row: the percentiles of cyclictest's latency or the chain's
+//! turnaround, the chain's own plant wake-up lateness beside cyclictest's, and the misses
+//! per 10^4 frames, every miss of the chain attributed to a cause. `DIR/bench.json` holds
+//! the rows.
 //!
 //! The rows' latency histograms (1 us) are in `bench.json` too; `hil plot DIR` draws them
 //! (`figures::bench`), as the bench does when it ends.
@@ -90,22 +91,98 @@ impl Drop for Load {
     }
 }
 
-/// Percentiles of a histogram of whole microseconds (`counts[us]`, with `overflow`
-/// samples beyond it at `max_us`).
-fn percentiles(counts: &[u64], overflow: u64, max_us: f64) -> (f64, f64, f64, u64) {
-    let n: u64 = counts.iter().sum::<u64>() + overflow;
+/// Percentiles p50, p99, p99.9 and the sample count of a histogram at 1 us (`[us, count]`,
+/// ascending): nearest rank, as cyclictest's own.
+fn percentiles(h: &[[u64; 2]]) -> (f64, f64, f64, u64) {
+    let n: u64 = h.iter().map(|b| b[1]).sum();
     let at = |q: f64| {
         let rank = ((n as f64) * q).ceil().max(1.0) as u64;
         let mut seen = 0;
-        for (us, c) in counts.iter().enumerate() {
+        for &[us, c] in h {
             seen += c;
             if seen >= rank {
                 return us as f64;
             }
         }
-        max_us
+        h.last().map_or(0.0, |b| b[0] as f64)
     };
     (at(0.5), at(0.99), at(0.999), n)
+}
+
+/// Histograms at 1 us added bin by bin, ascending.
+fn add_histograms<'a>(hs: impl Iterator<Item = &'a [[u64; 2]]>) -> Vec<[u64; 2]> {
+    let mut sum = std::collections::BTreeMap::<u64, u64>::new();
+    for h in hs {
+        for &[us, c] in h {
+            *sum.entry(us).or_default() += c;
+        }
+    }
+    sum.into_iter().map(|(us, c)| [us, c]).collect()
+}
+
+/// One slice of a row, with what adding slices needs beyond the row.
+struct Part {
+    row: Row,
+    /// Frames (cyclictest: wake-ups) late and in all.
+    misses: u64,
+    frames: u64,
+    /// The master's wake-up lateness at 1 us (the ring and the chain).
+    wake_late_us: Vec<[u64; 2]>,
+    /// The ring: misses its master woke late for.
+    woke_late_misses: u64,
+}
+
+/// A row of its slices: histograms added and the percentiles of the sum, the largest
+/// maximum, misses over all frames; the chain's misses attributed when every slice's were.
+fn merge(parts: Vec<Part>) -> Option<Row> {
+    let first = parts.first()?;
+    let histogram_us = add_histograms(parts.iter().map(|p| p.row.histogram_us.as_slice()));
+    let (p50_us, p99_us, p999_us, samples) = percentiles(&histogram_us);
+    let wake = add_histograms(parts.iter().map(|p| p.wake_late_us.as_slice()));
+    let misses: u64 = parts.iter().map(|p| p.misses).sum();
+    let frames: u64 = parts.iter().map(|p| p.frames).sum();
+    let status = match first.row.kind {
+        RowKind::Cyclictest => None,
+        RowKind::Ring => Some(format!(
+            "{} of {misses} misses woke late",
+            parts.iter().map(|p| p.woke_late_misses).sum::<u64>()
+        )),
+        RowKind::Chain => Some(
+            parts
+                .iter()
+                .enumerate()
+                .find_map(|(i, p)| {
+                    let st = p.row.status.as_deref().unwrap_or("completed");
+                    (st != "completed").then(|| format!("slice {}: {st}", i + 1))
+                })
+                .unwrap_or_else(|| "completed".into()),
+        ),
+    };
+    let slice_runs: Vec<PathBuf> = parts.iter().filter_map(|p| p.row.run.clone()).collect();
+    Some(Row {
+        load: first.row.load.clone(),
+        kind: first.row.kind,
+        p50_us,
+        p99_us,
+        p999_us,
+        max_us: parts.iter().map(|p| p.row.max_us).fold(0.0, f64::max),
+        misses_per_10k: misses as f64 * 1e4 / frames.max(1) as f64,
+        samples,
+        wake_late_p99_us: (first.row.kind != RowKind::Cyclictest).then(|| percentiles(&wake).1),
+        misses_attributed: first
+            .row
+            .misses_attributed
+            .map(|_| parts.iter().all(|p| p.row.misses_attributed == Some(true))),
+        status,
+        run: slice_runs.first().cloned(),
+        slices: parts.len() as u32,
+        slice_runs: if parts.len() > 1 {
+            slice_runs
+        } else {
+            Vec::new()
+        },
+        histogram_us,
+    })
 }
 
 /// cyclictest at `core`/`prio`, one thread at `period_us` for `seconds`, its histogram at
@@ -117,7 +194,7 @@ fn cyclictest(
     period_us: u64,
     seconds: f64,
     budget_us: f64,
-) -> Result<Row, CliError> {
+) -> Result<Part, CliError> {
     let (core, prio) = (rt.cores.plant, rt.fifo_priority.plant);
     let mut c = Command::new("cyclictest");
     if rt.cpu_idle == scenario::CpuIdle::Os {
@@ -165,13 +242,6 @@ fn cyclictest(
             }
         }
     }
-    let (p50, p99, p999, n) = percentiles(&counts, overflow, max_us);
-    if n == 0 {
-        return Err(CliError::failed(format!(
-            "cyclictest printed no histogram: {}",
-            text.lines().take(5).collect::<Vec<_>>().join(" | ")
-        )));
-    }
     let late: u64 = counts
         .iter()
         .enumerate()
@@ -189,20 +259,35 @@ fn cyclictest(
         // Beyond the histogram's range: at the maximum, as the percentiles put them.
         histogram_us.push([max_us as u64, overflow]);
     }
-    Ok(Row {
-        load: load.into(),
-        kind: RowKind::Cyclictest,
-        p50_us: p50,
-        p99_us: p99,
-        p999_us: p999,
-        max_us,
-        misses_per_10k: late as f64 * 1e4 / n as f64,
-        samples: n,
-        wake_late_p99_us: None,
-        misses_attributed: None,
-        status: None,
-        run: None,
-        histogram_us,
+    let (p50, p99, p999, n) = percentiles(&histogram_us);
+    if n == 0 {
+        return Err(CliError::failed(format!(
+            "cyclictest printed no histogram: {}",
+            text.lines().take(5).collect::<Vec<_>>().join(" | ")
+        )));
+    }
+    Ok(Part {
+        row: Row {
+            load: load.into(),
+            kind: RowKind::Cyclictest,
+            p50_us: p50,
+            p99_us: p99,
+            p999_us: p999,
+            max_us,
+            misses_per_10k: late as f64 * 1e4 / n as f64,
+            samples: n,
+            wake_late_p99_us: None,
+            misses_attributed: None,
+            status: None,
+            run: None,
+            slices: 1,
+            slice_runs: Vec::new(),
+            histogram_us,
+        },
+        misses: late,
+        frames: n,
+        wake_late_us: Vec::new(),
+        woke_late_misses: 0,
     })
 }
 
@@ -211,9 +296,9 @@ fn cyclictest(
 fn ring(
     a: &RealtimeBenchArgs,
     s: &scenario::Scenario,
-    load: &str,
+    slice: &Slice,
     dir: &Path,
-) -> Result<Row, CliError> {
+) -> Result<Part, CliError> {
     use crate::args::{RingNodeArgs, RingRole};
     let exe = std::env::current_exe().map_err(CliError::failed)?;
     let run_id = ipc::RunId::new(ipc::clock::monotonic_ns() | 1);
@@ -222,8 +307,9 @@ fn ring(
     let rt = &s.pipeline.realtime;
     let period_ns = (1e9 / s.rates.base_rate_hz).round() as u64;
     let budget_ns = period_ns - (s.pipeline.plant_budget_us * 1e3).round() as u64;
-    let frames = (a.seconds * s.rates.base_rate_hz).round() as u64;
-    let result = dir.join(format!("ring-{load}.json"));
+    let frames = (slice.seconds * s.rates.base_rate_hz).round() as u64;
+    let result = dir.join(format!("ring-{}.json", slice.tag));
+    let load = slice.load;
     let mut children = Vec::new();
     let spawn = |role: RingRole, p: scenario::Process| {
         let args = RingNodeArgs {
@@ -277,30 +363,36 @@ fn ring(
     domain.remove_all();
     let r = run?;
     let us = |ns: u64| ns as f64 / 1e3;
-    Ok(Row {
-        load: load.into(),
-        kind: RowKind::Ring,
-        p50_us: us(r.turnaround_ns.p50),
-        p99_us: us(r.turnaround_ns.p99),
-        p999_us: us(r.turnaround_ns.p999),
-        max_us: us(r.turnaround_ns.max),
-        misses_per_10k: r.misses as f64 * 1e4 / r.frames.max(1) as f64,
-        samples: r.turnaround_ns.count,
-        wake_late_p99_us: Some(us(r.wake_late_ns.p99)),
-        misses_attributed: None,
-        status: Some(format!(
-            "{} of {} misses woke late",
-            r.woke_late_misses, r.misses
-        )),
-        run: Some(result),
-        histogram_us: r.turnaround_us,
+    Ok(Part {
+        row: Row {
+            load: load.into(),
+            kind: RowKind::Ring,
+            p50_us: us(r.turnaround_ns.p50),
+            p99_us: us(r.turnaround_ns.p99),
+            p999_us: us(r.turnaround_ns.p999),
+            max_us: us(r.turnaround_ns.max),
+            misses_per_10k: r.misses as f64 * 1e4 / r.frames.max(1) as f64,
+            samples: r.turnaround_ns.count,
+            wake_late_p99_us: Some(us(r.wake_late_ns.p99)),
+            misses_attributed: None,
+            status: None,
+            run: Some(result),
+            slices: 1,
+            slice_runs: Vec::new(),
+            histogram_us: r.turnaround_us,
+        },
+        misses: r.misses,
+        frames: r.frames,
+        wake_late_us: r.wake_late_us,
+        woke_late_misses: r.woke_late_misses,
     })
 }
 
 /// The chain: `hil run` of the scenario in real time for `seconds`, a miss budget it
 /// cannot exhaust (the bench counts misses; it does not fail on them).
-fn chain(a: &RealtimeBenchArgs, load: &str, dir: &Path) -> Result<Row, CliError> {
-    let out = dir.join(format!("chain-{load}"));
+fn chain(a: &RealtimeBenchArgs, slice: &Slice, dir: &Path) -> Result<Part, CliError> {
+    let out = dir.join(format!("chain-{}", slice.tag));
+    let load = slice.load;
     let exe = std::env::current_exe().map_err(CliError::failed)?;
     let o = Command::new(exe)
         .args([
@@ -318,7 +410,7 @@ fn chain(a: &RealtimeBenchArgs, load: &str, dir: &Path) -> Result<Row, CliError>
             "pipeline.abort_after_consecutive_misses=1000000000",
         ])
         .arg("--duration")
-        .arg(a.seconds.to_string())
+        .arg(slice.seconds.to_string())
         .args(["--max-misses", "1000000000", "--out"])
         .arg(&out)
         .arg("--ipc-base")
@@ -348,29 +440,48 @@ fn chain(a: &RealtimeBenchArgs, load: &str, dir: &Path) -> Result<Row, CliError>
     let t = summary.latency_ns.get("turnaround").unwrap_or(&none);
     let us = |ns: u64| ns as f64 / 1e3;
     let causes: u64 = summary.deadline.causes.values().sum();
-    // The whole run's turnaround from its interval log, the run's own record of it.
-    let log = out.join("latency").join("turnaround.hlog");
-    let mut whole = latency::histogram();
-    for i in latency::read_log(&log).map_err(CliError::failed)? {
-        whole
-            .add(&i.histogram)
-            .map_err(|e| CliError::failed(format!("{}: {e:?}", log.display())))?;
-    }
-    Ok(Row {
-        load: load.into(),
-        kind: RowKind::Chain,
-        p50_us: us(t.p50),
-        p99_us: us(t.p99),
-        p999_us: us(t.p999),
-        max_us: us(t.max),
-        misses_per_10k: summary.deadline.misses as f64 * 1e4 / summary.frames.max(1) as f64,
-        samples: t.count,
-        wake_late_p99_us: summary.latency_ns.get("wake_late_plant").map(|w| us(w.p99)),
-        misses_attributed: Some(causes == summary.deadline.misses),
-        status: Some(status),
-        run: Some(out),
-        histogram_us: latency::microsecond_counts(&whole),
+    // The whole run's turnaround and wake-up lateness from their interval logs, the run's
+    // own record of them.
+    let whole = |name: &str| -> Result<Vec<[u64; 2]>, CliError> {
+        let log = out.join("latency").join(format!("{name}.hlog"));
+        let mut h = latency::histogram();
+        for i in latency::read_log(&log).map_err(CliError::failed)? {
+            h.add(&i.histogram)
+                .map_err(|e| CliError::failed(format!("{}: {e:?}", log.display())))?;
+        }
+        Ok(latency::microsecond_counts(&h))
+    };
+    Ok(Part {
+        row: Row {
+            load: load.into(),
+            kind: RowKind::Chain,
+            p50_us: us(t.p50),
+            p99_us: us(t.p99),
+            p999_us: us(t.p999),
+            max_us: us(t.max),
+            misses_per_10k: summary.deadline.misses as f64 * 1e4 / summary.frames.max(1) as f64,
+            samples: t.count,
+            wake_late_p99_us: summary.latency_ns.get("wake_late_plant").map(|w| us(w.p99)),
+            misses_attributed: Some(causes == summary.deadline.misses),
+            status: Some(status),
+            run: Some(out.clone()),
+            slices: 1,
+            slice_runs: Vec::new(),
+            histogram_us: whole("turnaround")?,
+        },
+        misses: summary.deadline.misses,
+        frames: summary.frames,
+        wake_late_us: whole("wake_late_plant")?,
+        woke_late_misses: 0,
     })
+}
+
+/// One slice of a load's rows: its load, how long, and the name of its files.
+struct Slice {
+    load: &'static str,
+    seconds: f64,
+    /// `none`, or `none-3` when a row has several slices.
+    tag: String,
 }
 
 /// `hil bench realtime`.
@@ -379,6 +490,13 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
         return Err(CliError::usage(format!(
             "--seconds {}: allowed range [0.5, 86400]",
             a.seconds
+        )));
+    }
+    if a.slices == 0 || a.seconds / f64::from(a.slices) < 0.5 {
+        return Err(CliError::usage(format!(
+            "--slices {}: allowed range [1, --seconds / 0.5 = {}] (a slice is at least 0.5 s)",
+            a.slices,
+            (a.seconds / 0.5).floor()
         )));
     }
     let overrides = crate::prepare::overrides(&a.set)?;
@@ -406,18 +524,32 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
     );
     for &l in &a.load {
         let load = Load::start(l, &dir)?;
-        for kind in RowKind::ALL {
-            let r = match kind {
-                RowKind::Cyclictest => cyclictest(
-                    l.name(),
-                    &s.pipeline.realtime,
-                    period_us,
-                    a.seconds,
-                    budget_us,
-                )?,
-                RowKind::Ring => ring(a, &s, l.name(), &dir)?,
-                RowKind::Chain => chain(a, l.name(), &dir)?,
+        let mut parts: [Vec<Part>; 3] = Default::default();
+        for i in 0..a.slices {
+            let slice = Slice {
+                load: l.name(),
+                seconds: a.seconds / f64::from(a.slices),
+                tag: if a.slices > 1 {
+                    format!("{}-{}", l.name(), i + 1)
+                } else {
+                    l.name().into()
+                },
             };
+            for (k, kind) in RowKind::ALL.into_iter().enumerate() {
+                parts[k].push(match kind {
+                    RowKind::Cyclictest => cyclictest(
+                        l.name(),
+                        &s.pipeline.realtime,
+                        period_us,
+                        slice.seconds,
+                        budget_us,
+                    )?,
+                    RowKind::Ring => ring(a, &s, &slice, &dir)?,
+                    RowKind::Chain => chain(a, &slice, &dir)?,
+                });
+            }
+        }
+        for r in parts.into_iter().filter_map(merge) {
             runtime::say!(
                 "{:<10} {:<11} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>11.2} {:>14}",
                 r.load,
@@ -500,13 +632,76 @@ mod tests {
 
     #[test]
     fn percentiles_of_a_microsecond_histogram() {
-        let mut counts = vec![0u64; 100];
-        counts[5] = 990;
-        counts[50] = 9;
-        let (p50, p99, p999, n) = percentiles(&counts, 1, 700.0);
-        assert_eq!((p50, p99, n), (5.0, 5.0, 1000));
-        assert_eq!(p999, 50.0);
-        let (_, _, p, _) = percentiles(&counts, 5, 700.0);
-        assert_eq!(p, 700.0, "overflowed samples sit at the max");
+        let h = [[5, 990], [50, 9], [700, 1]];
+        assert_eq!(percentiles(&h), (5.0, 5.0, 50.0, 1000));
+        let h = [[5, 990], [50, 5], [700, 5]];
+        assert_eq!(
+            percentiles(&h).2,
+            700.0,
+            "overflowed samples sit at the max"
+        );
+        assert_eq!(percentiles(&[]).3, 0);
+    }
+
+    fn part(kind: RowKind, hist: Vec<[u64; 2]>, misses: u64, run: &str, status: &str) -> Part {
+        let samples = hist.iter().map(|b| b[1]).sum();
+        Part {
+            row: Row {
+                load: "cpu".into(),
+                kind,
+                p50_us: 0.0,
+                p99_us: 0.0,
+                p999_us: 0.0,
+                max_us: hist.last().map_or(0.0, |b| b[0] as f64 + 0.5),
+                misses_per_10k: 0.0,
+                samples,
+                wake_late_p99_us: Some(0.0),
+                misses_attributed: Some(misses < 3),
+                status: Some(status.into()),
+                run: Some(run.into()),
+                slices: 1,
+                slice_runs: Vec::new(),
+                histogram_us: hist.clone(),
+            },
+            misses,
+            frames: samples,
+            wake_late_us: hist,
+            woke_late_misses: misses,
+        }
+    }
+
+    /// A row of slices is their sum: a quiet slice and a busy one give the percentiles of
+    /// both together, the larger maximum, the misses over all frames.
+    #[test]
+    fn slices_add_up_to_one_row() {
+        let quiet = part(RowKind::Chain, vec![[40, 99], [60, 1]], 0, "a", "completed");
+        let busy = part(
+            RowKind::Chain,
+            vec![[40, 50], [90, 50]],
+            2,
+            "b",
+            "completed",
+        );
+        let r = merge(vec![quiet, busy]).unwrap();
+        assert_eq!(r.histogram_us, vec![[40, 149], [60, 1], [90, 50]]);
+        assert_eq!((r.p50_us, r.p99_us, r.samples), (40.0, 90.0, 200));
+        assert_eq!(r.max_us, 90.5);
+        assert_eq!(r.misses_per_10k, 100.0);
+        assert_eq!(r.wake_late_p99_us, Some(90.0));
+        assert_eq!(r.misses_attributed, Some(true));
+        assert_eq!((r.slices, r.run.clone()), (2, Some("a".into())));
+        assert_eq!(r.slice_runs, vec![PathBuf::from("a"), PathBuf::from("b")]);
+        assert_eq!(r.status.as_deref(), Some("completed"));
+        // An unexplained miss or an aborted slice in any slice shows in the row.
+        let bad = part(RowKind::Chain, vec![[40, 10]], 5, "c", "aborted: x");
+        let ok = part(RowKind::Chain, vec![[40, 10]], 0, "d", "completed");
+        let r = merge(vec![ok, bad]).unwrap();
+        assert_eq!(r.misses_attributed, Some(false));
+        assert_eq!(r.status.as_deref(), Some("slice 2: aborted: x"));
+        // One slice keeps its own files' names and lists no slices.
+        let one = merge(vec![part(RowKind::Ring, vec![[30, 4]], 1, "e", "")]).unwrap();
+        assert!(one.slice_runs.is_empty() && one.slices == 1);
+        assert_eq!(one.status.as_deref(), Some("1 of 1 misses woke late"));
+        assert!(merge(Vec::new()).is_none());
     }
 }
