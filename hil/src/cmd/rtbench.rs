@@ -120,9 +120,14 @@ fn add_histograms<'a>(hs: impl Iterator<Item = &'a [[u64; 2]]>) -> Vec<[u64; 2]>
     sum.into_iter().map(|(us, c)| [us, c]).collect()
 }
 
-/// One slice of a row, with what adding slices needs beyond the row.
+/// What one slice of a row measured: what [`merge`] adds up into the row.
 struct Part {
-    row: Row,
+    load: &'static str,
+    kind: RowKind,
+    /// The latency histogram at 1 us (`Row::histogram_us`).
+    histogram_us: Vec<[u64; 2]>,
+    /// Largest latency [us] (exact; the histogram's top bin is floored).
+    max_us: f64,
     /// Frames (cyclictest: wake-ups) late and in all.
     misses: u64,
     frames: u64,
@@ -130,18 +135,25 @@ struct Part {
     wake_late_us: Vec<[u64; 2]>,
     /// The ring: misses its master woke late for.
     woke_late_misses: u64,
+    /// The chain: every miss has a cause.
+    attributed: bool,
+    /// The chain: how and why its run ended early (`None`: completed).
+    ended_early: Option<String>,
+    /// The chain's run directory or the ring's result file.
+    run: Option<PathBuf>,
 }
 
 /// A row of its slices: histograms added and the percentiles of the sum, the largest
 /// maximum, misses over all frames; the chain's misses attributed when every slice's were.
 fn merge(parts: Vec<Part>) -> Option<Row> {
     let first = parts.first()?;
-    let histogram_us = add_histograms(parts.iter().map(|p| p.row.histogram_us.as_slice()));
+    let kind = first.kind;
+    let histogram_us = add_histograms(parts.iter().map(|p| p.histogram_us.as_slice()));
     let (p50_us, p99_us, p999_us, samples) = percentiles(&histogram_us);
     let wake = add_histograms(parts.iter().map(|p| p.wake_late_us.as_slice()));
     let misses: u64 = parts.iter().map(|p| p.misses).sum();
     let frames: u64 = parts.iter().map(|p| p.frames).sum();
-    let status = match first.row.kind {
+    let status = match kind {
         RowKind::Cyclictest => None,
         RowKind::Ring => Some(format!(
             "{} of {misses} misses woke late",
@@ -152,27 +164,24 @@ fn merge(parts: Vec<Part>) -> Option<Row> {
                 .iter()
                 .enumerate()
                 .find_map(|(i, p)| {
-                    let st = p.row.status.as_deref().unwrap_or("completed");
-                    (st != "completed").then(|| format!("slice {}: {st}", i + 1))
+                    let st = p.ended_early.as_ref()?;
+                    Some(format!("slice {}: {st}", i + 1))
                 })
                 .unwrap_or_else(|| "completed".into()),
         ),
     };
-    let slice_runs: Vec<PathBuf> = parts.iter().filter_map(|p| p.row.run.clone()).collect();
+    let slice_runs: Vec<PathBuf> = parts.iter().filter_map(|p| p.run.clone()).collect();
     Some(Row {
-        load: first.row.load.clone(),
-        kind: first.row.kind,
+        load: first.load.into(),
+        kind,
         p50_us,
         p99_us,
         p999_us,
-        max_us: parts.iter().map(|p| p.row.max_us).fold(0.0, f64::max),
+        max_us: parts.iter().map(|p| p.max_us).fold(0.0, f64::max),
         misses_per_10k: misses as f64 * 1e4 / frames.max(1) as f64,
         samples,
-        wake_late_p99_us: (first.row.kind != RowKind::Cyclictest).then(|| percentiles(&wake).1),
-        misses_attributed: first
-            .row
-            .misses_attributed
-            .map(|_| parts.iter().all(|p| p.row.misses_attributed == Some(true))),
+        wake_late_p99_us: (kind != RowKind::Cyclictest).then(|| percentiles(&wake).1),
+        misses_attributed: (kind == RowKind::Chain).then(|| parts.iter().all(|p| p.attributed)),
         status,
         run: slice_runs.first().cloned(),
         slices: parts.len() as u32,
@@ -189,7 +198,7 @@ fn merge(parts: Vec<Part>) -> Option<Row> {
 /// 1 us resolution; on the chain's terms for idle states too (cyclictest holds
 /// `/dev/cpu_dma_latency` at 0 unless `--laptop`, the chain with `cpu_idle = "poll"`).
 fn cyclictest(
-    load: &str,
+    load: &'static str,
     rt: &scenario::RealtimeSettings,
     period_us: u64,
     seconds: f64,
@@ -259,7 +268,7 @@ fn cyclictest(
         // Beyond the histogram's range: at the maximum, as the percentiles put them.
         histogram_us.push([max_us as u64, overflow]);
     }
-    let (p50, p99, p999, n) = percentiles(&histogram_us);
+    let n: u64 = histogram_us.iter().map(|b| b[1]).sum();
     if n == 0 {
         return Err(CliError::failed(format!(
             "cyclictest printed no histogram: {}",
@@ -267,27 +276,17 @@ fn cyclictest(
         )));
     }
     Ok(Part {
-        row: Row {
-            load: load.into(),
-            kind: RowKind::Cyclictest,
-            p50_us: p50,
-            p99_us: p99,
-            p999_us: p999,
-            max_us,
-            misses_per_10k: late as f64 * 1e4 / n as f64,
-            samples: n,
-            wake_late_p99_us: None,
-            misses_attributed: None,
-            status: None,
-            run: None,
-            slices: 1,
-            slice_runs: Vec::new(),
-            histogram_us,
-        },
+        load,
+        kind: RowKind::Cyclictest,
+        histogram_us,
+        max_us,
         misses: late,
         frames: n,
         wake_late_us: Vec::new(),
         woke_late_misses: 0,
+        attributed: true,
+        ended_early: None,
+        run: None,
     })
 }
 
@@ -362,29 +361,18 @@ fn ring(
     }
     domain.remove_all();
     let r = run?;
-    let us = |ns: u64| ns as f64 / 1e3;
     Ok(Part {
-        row: Row {
-            load: load.into(),
-            kind: RowKind::Ring,
-            p50_us: us(r.turnaround_ns.p50),
-            p99_us: us(r.turnaround_ns.p99),
-            p999_us: us(r.turnaround_ns.p999),
-            max_us: us(r.turnaround_ns.max),
-            misses_per_10k: r.misses as f64 * 1e4 / r.frames.max(1) as f64,
-            samples: r.turnaround_ns.count,
-            wake_late_p99_us: Some(us(r.wake_late_ns.p99)),
-            misses_attributed: None,
-            status: None,
-            run: Some(result),
-            slices: 1,
-            slice_runs: Vec::new(),
-            histogram_us: r.turnaround_us,
-        },
+        load,
+        kind: RowKind::Ring,
+        histogram_us: r.turnaround_us,
+        max_us: r.turnaround_ns.max as f64 / 1e3,
         misses: r.misses,
         frames: r.frames,
         wake_late_us: r.wake_late_us,
         woke_late_misses: r.woke_late_misses,
+        attributed: true,
+        ended_early: None,
+        run: Some(result),
     })
 }
 
@@ -426,19 +414,18 @@ fn chain(a: &RealtimeBenchArgs, slice: &Slice, dir: &Path) -> Result<Part, CliEr
     })?;
     // A run that did not complete is a row too (its figures up to where it stopped),
     // with the reason: under load is where that happens.
-    let status = if summary.status == crate::launcher::Status::Completed {
-        "completed".to_string()
-    } else {
+    let ended_early = (summary.status != crate::launcher::Status::Completed).then(|| {
         format!(
             "{:?}: {}",
             summary.status,
             summary.reason.clone().unwrap_or_default()
         )
         .to_lowercase()
-    };
-    let none = latency::Percentiles::default();
-    let t = summary.latency_ns.get("turnaround").unwrap_or(&none);
-    let us = |ns: u64| ns as f64 / 1e3;
+    });
+    let max_us = summary
+        .latency_ns
+        .get("turnaround")
+        .map_or(0.0, |t| t.max as f64 / 1e3);
     let causes: u64 = summary.deadline.causes.values().sum();
     // The whole run's turnaround and wake-up lateness from their interval logs, the run's
     // own record of them.
@@ -452,27 +439,17 @@ fn chain(a: &RealtimeBenchArgs, slice: &Slice, dir: &Path) -> Result<Part, CliEr
         Ok(latency::microsecond_counts(&h))
     };
     Ok(Part {
-        row: Row {
-            load: load.into(),
-            kind: RowKind::Chain,
-            p50_us: us(t.p50),
-            p99_us: us(t.p99),
-            p999_us: us(t.p999),
-            max_us: us(t.max),
-            misses_per_10k: summary.deadline.misses as f64 * 1e4 / summary.frames.max(1) as f64,
-            samples: t.count,
-            wake_late_p99_us: summary.latency_ns.get("wake_late_plant").map(|w| us(w.p99)),
-            misses_attributed: Some(causes == summary.deadline.misses),
-            status: Some(status),
-            run: Some(out.clone()),
-            slices: 1,
-            slice_runs: Vec::new(),
-            histogram_us: whole("turnaround")?,
-        },
+        load,
+        kind: RowKind::Chain,
+        histogram_us: whole("turnaround")?,
+        max_us,
         misses: summary.deadline.misses,
         frames: summary.frames,
         wake_late_us: whole("wake_late_plant")?,
         woke_late_misses: 0,
+        attributed: causes == summary.deadline.misses,
+        ended_early,
+        run: Some(out),
     })
 }
 
@@ -643,30 +620,19 @@ mod tests {
         assert_eq!(percentiles(&[]).3, 0);
     }
 
-    fn part(kind: RowKind, hist: Vec<[u64; 2]>, misses: u64, run: &str, status: &str) -> Part {
-        let samples = hist.iter().map(|b| b[1]).sum();
+    fn part(kind: RowKind, hist: Vec<[u64; 2]>, misses: u64, run: &str, ended: &str) -> Part {
         Part {
-            row: Row {
-                load: "cpu".into(),
-                kind,
-                p50_us: 0.0,
-                p99_us: 0.0,
-                p999_us: 0.0,
-                max_us: hist.last().map_or(0.0, |b| b[0] as f64 + 0.5),
-                misses_per_10k: 0.0,
-                samples,
-                wake_late_p99_us: Some(0.0),
-                misses_attributed: Some(misses < 3),
-                status: Some(status.into()),
-                run: Some(run.into()),
-                slices: 1,
-                slice_runs: Vec::new(),
-                histogram_us: hist.clone(),
-            },
+            load: "cpu",
+            kind,
+            max_us: hist.last().map_or(0.0, |b| b[0] as f64 + 0.5),
             misses,
-            frames: samples,
-            wake_late_us: hist,
+            frames: hist.iter().map(|b| b[1]).sum(),
+            wake_late_us: hist.clone(),
+            histogram_us: hist,
             woke_late_misses: misses,
+            attributed: misses < 3,
+            ended_early: (!ended.is_empty()).then(|| ended.into()),
+            run: Some(run.into()),
         }
     }
 
@@ -674,14 +640,8 @@ mod tests {
     /// both together, the larger maximum, the misses over all frames.
     #[test]
     fn slices_add_up_to_one_row() {
-        let quiet = part(RowKind::Chain, vec![[40, 99], [60, 1]], 0, "a", "completed");
-        let busy = part(
-            RowKind::Chain,
-            vec![[40, 50], [90, 50]],
-            2,
-            "b",
-            "completed",
-        );
+        let quiet = part(RowKind::Chain, vec![[40, 99], [60, 1]], 0, "a", "");
+        let busy = part(RowKind::Chain, vec![[40, 50], [90, 50]], 2, "b", "");
         let r = merge(vec![quiet, busy]).unwrap();
         assert_eq!(r.histogram_us, vec![[40, 149], [60, 1], [90, 50]]);
         assert_eq!((r.p50_us, r.p99_us, r.samples), (40.0, 90.0, 200));
@@ -694,7 +654,7 @@ mod tests {
         assert_eq!(r.status.as_deref(), Some("completed"));
         // An unexplained miss or an aborted slice in any slice shows in the row.
         let bad = part(RowKind::Chain, vec![[40, 10]], 5, "c", "aborted: x");
-        let ok = part(RowKind::Chain, vec![[40, 10]], 0, "d", "completed");
+        let ok = part(RowKind::Chain, vec![[40, 10]], 0, "d", "");
         let r = merge(vec![ok, bad]).unwrap();
         assert_eq!(r.misses_attributed, Some(false));
         assert_eq!(r.status.as_deref(), Some("slice 2: aborted: x"));
