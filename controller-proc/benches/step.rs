@@ -3,7 +3,8 @@
 //! the same law with the networks off, measured in the same run. Then the 100-unit step
 //! as the real-time chain calls it: once per frame after the thread slept, spun or had its
 //! caches overwritten, or slept with a rehearsal of the step a millisecond before it (the
-//! controller process's `rehearse_controller`), against the same step back to back.
+//! controller process's `rehearse_controller`, which also reads the networks' instruments
+//! ahead), against the same step back to back.
 
 use controller_proc::{Controller, Rehearsal};
 use std::cell::RefCell;
@@ -67,6 +68,13 @@ fn after_idle(c: &mut Controller, y: &[f64; 13], idle: &str) {
         "back to back",
     );
     benchkit::row("nothing (back to back)", &warm, &warm);
+    let ahead = RefCell::new(c.clone());
+    let t = benchkit::time_each(
+        2000,
+        || ahead.borrow_mut().prepare(),
+        || ahead.borrow_mut().step(black_box(y)),
+    );
+    benchkit::row("back to back, instruments read ahead", &t, &warm);
     let ms = Duration::from_millis(1);
     let t = benchkit::time_each(2000, || std::thread::sleep(ms), || c.step(black_box(y)));
     benchkit::row("a 1 ms sleep", &t, &warm);
@@ -93,6 +101,27 @@ fn after_idle(c: &mut Controller, y: &[f64; 13], idle: &str) {
         },
     );
     benchkit::row("10 ms, rehearsed 1 ms before", &t, &warm);
+    // The same rehearsal without the read-ahead of the instruments (`Controller::prepare`):
+    // the step reads them itself, as it did before the read-ahead.
+    let pair = RefCell::new((Box::new(c.clone()), Box::new(c.clone()), false));
+    let t = benchkit::time_each(
+        300,
+        || {
+            std::thread::sleep(9 * ms);
+            let (live, spare, behind) = &mut *pair.borrow_mut();
+            if std::mem::take(behind) {
+                spare.step(black_box(y));
+                std::mem::swap(live, spare);
+            }
+            std::thread::sleep(ms);
+        },
+        || {
+            let (live, _, behind) = &mut *pair.borrow_mut();
+            *behind = true;
+            live.step(black_box(y))
+        },
+    );
+    benchkit::row("10 ms, rehearsed, instruments in the step", &t, &warm);
     let t = benchkit::time_each(2000, || spin(ms), || c.step(black_box(y)));
     benchkit::row("1 ms spinning", &t, &warm);
     let mut junk = vec![0u8; 8 << 20];

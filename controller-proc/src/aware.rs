@@ -407,7 +407,6 @@ impl Controller {
         out.virtual_rates_rad_s = x2c.into();
         out.nn1_output = lo1.into();
         out.nn2_output = lo2.into();
-        self.instruments(&mut out);
         out
     }
 }

@@ -65,6 +65,31 @@ pub struct Controller {
     pub(crate) step: u64,
     /// The actuator-aware laws' state (`None`: the seed's law).
     pub(crate) aware: Option<crate::aware::Aware>,
+    /// The networks' instruments as the next step will report them, read ahead by
+    /// [`Controller::prepare`] (`None`: the step reads them itself).
+    prepared: Option<Readings>,
+}
+
+/// The networks' instruments as a step reports them: the networks as the step began
+/// (after the previous step's updates and forward passes). Reading them takes about
+/// 40% of a 100-unit step (two passes over each layer and its initial draw), none of
+/// which the command needs, so the real-time controller reads them before the
+/// measurement arrives ([`Controller::prepare`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Readings {
+    nn_norms: [f64; 4],
+    hidden_sd_units: [f64; 2],
+    hidden_sd_steps: [f64; 2],
+    weight_change: [f64; 4],
+}
+
+impl Readings {
+    fn write(&self, out: &mut ControlOutput) {
+        out.nn_norms = self.nn_norms;
+        out.hidden_sd_units = self.hidden_sd_units;
+        out.hidden_sd_steps = self.hidden_sd_steps;
+        out.weight_change = self.weight_change;
+    }
 }
 
 /// Network 1's input scaling by physical ranges: `[x1 (angles); x2 (rates); x1d(k+1)
@@ -200,6 +225,7 @@ impl Controller {
             last_u: u0,
             step: 0,
             aware: crate::aware::Aware::new(scenario, trim, &u0),
+            prepared: None,
         }
     }
 
@@ -298,11 +324,33 @@ impl Controller {
         (x, applied_now)
     }
 
-    /// One controller step on measurement `y` of step k (k counts controller steps).
+    /// One controller step on measurement `y` of step k (k counts controller steps). The
+    /// networks' instruments in the output are those of the networks as the step began
+    /// (read ahead by [`Controller::prepare`], or here).
     pub fn step(&mut self, y: &StateVector) -> ControlOutput {
-        if let Some(aw) = self.aware.take() {
-            return self.step_aware(y, aw);
+        let readings = match self.prepared.take() {
+            Some(r) => r,
+            None => self.readings(),
+        };
+        let mut out = match self.aware.take() {
+            Some(aw) => self.step_aware(y, aw),
+            None => self.step_law(y),
+        };
+        readings.write(&mut out);
+        out
+    }
+
+    /// Off the critical path, before the next step: read the instruments that step will
+    /// report (a pure function of the state, so the step's output is the same bits with or
+    /// without it). Anything that changes the networks in between discards the reading.
+    pub fn prepare(&mut self) {
+        if self.prepared.is_none() {
+            self.prepared = Some(self.readings());
         }
+    }
+
+    /// The seed's law (and its delay compensation).
+    fn step_law(&mut self, y: &StateVector) -> ControlOutput {
         let k = self.step;
         self.step += 1;
         self.advance_references(k);
@@ -453,27 +501,30 @@ impl Controller {
         out.virtual_rates_rad_s = x2d.into();
         out.nn1_output = lo1.into();
         out.nn2_output = lo2.into();
-        self.instruments(&mut out);
         out
     }
 
-    /// The networks' norms and instruments into `out`: with the networks on, both from one
-    /// pass over each layer.
-    pub(crate) fn instruments(&self, out: &mut ControlOutput) {
+    /// The networks' norms and instruments as they stand: with the networks on, both from
+    /// one pass over each layer.
+    fn readings(&mut self) -> Readings {
         if !self.nn {
-            out.nn_norms = self.norms();
-            return;
+            return Readings {
+                nn_norms: self.norms(),
+                ..Readings::default()
+            };
         }
         let (a, b) = (self.nn1.instruments(), self.nn2.instruments());
-        out.nn_norms = [a.w_norm, a.v_norm, b.w_norm, b.v_norm];
-        out.hidden_sd_units = [a.hidden_sd_units, b.hidden_sd_units];
-        out.hidden_sd_steps = [a.hidden_sd_steps, b.hidden_sd_steps];
-        out.weight_change = [
-            a.w_change_rel,
-            a.v_change_rel,
-            b.w_change_rel,
-            b.v_change_rel,
-        ];
+        Readings {
+            nn_norms: [a.w_norm, a.v_norm, b.w_norm, b.v_norm],
+            hidden_sd_units: [a.hidden_sd_units, b.hidden_sd_units],
+            hidden_sd_steps: [a.hidden_sd_steps, b.hidden_sd_steps],
+            weight_change: [
+                a.w_change_rel,
+                a.v_change_rel,
+                b.w_change_rel,
+                b.v_change_rel,
+            ],
+        }
     }
 
     /// Both networks' weights, for saving (`--save-weights`).
@@ -505,6 +556,7 @@ impl Controller {
             })?;
         self.nn1 = n1;
         self.nn2 = n2;
+        self.prepared = None;
         Ok(())
     }
 
@@ -513,7 +565,6 @@ impl Controller {
         self.memory = None;
         out.held = true;
         out.command = self.command(&self.last_u);
-        self.instruments(&mut out);
         out
     }
 
@@ -602,5 +653,59 @@ impl ActuatorModel {
             }
         }
         sum / (self.substeps as f64 * RAD_TO_DEG)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn measured(trim: &f16_model::Trim, k: u64) -> StateVector {
+        let t = k as f64 * 0.01;
+        let mut y = trim.state;
+        y[idx::P_RAD_S] += 0.2 * (1.3 * t).sin();
+        y[idx::Q_RAD_S] += 0.05 * (0.7 * t).sin();
+        y[idx::ALPHA_RAD] += 0.02 * (0.5 * t).sin();
+        y
+    }
+
+    /// A step reports the networks as it began: what they read after the step before,
+    /// whether read ahead or not; and they move, so reading after the step would differ.
+    #[test]
+    fn a_step_reports_the_networks_as_it_began() {
+        let s = scenario::builtin("case1").unwrap();
+        let trim = s.trim().unwrap();
+        let mut ahead = Controller::with_trim(&s, &trim);
+        let mut inline = Controller::with_trim(&s, &trim);
+        for k in 0..50 {
+            let y = measured(&trim, k);
+            let before = inline.readings();
+            ahead.prepare();
+            let (a, b) = (ahead.step(&y), inline.step(&y));
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "step {k}");
+            assert_eq!(b.nn_norms, before.nn_norms, "step {k}");
+            assert_eq!(b.weight_change, before.weight_change, "step {k}");
+            assert_eq!(b.hidden_sd_steps, before.hidden_sd_steps, "step {k}");
+            if k > 2 {
+                assert_ne!(inline.readings().nn_norms, before.nn_norms, "step {k}");
+            }
+        }
+    }
+
+    /// Weights taken after a read-ahead are what the next step reports, not the reading.
+    #[test]
+    fn a_reading_ahead_is_dropped_when_the_weights_change() {
+        let s = scenario::builtin("case1").unwrap();
+        let trim = s.trim().unwrap();
+        let mut w = Controller::with_trim(&s, &trim).weights("case1");
+        w.nn1.v.iter_mut().for_each(|v| *v *= 2.0);
+        let mut prepared = Controller::with_trim(&s, &trim);
+        prepared.prepare();
+        prepared.set_weights(&w).unwrap();
+        let mut plain = Controller::with_trim(&s, &trim);
+        plain.set_weights(&w).unwrap();
+        let y = measured(&trim, 0);
+        let (a, b) = (prepared.step(&y), plain.step(&y));
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
     }
 }

@@ -24,8 +24,11 @@ pub struct Network {
     unit_mean: DVector<f64>,
     unit_m2: DVector<f64>,
     passes: u64,
-    /// Spread of the hidden layer across its units at the last forward pass.
+    /// Spread of the hidden layer across its units at the last counted forward pass.
     sd_units: f64,
+    /// The last forward pass's activations are not yet counted into the instruments:
+    /// counting waits for [`Network::instruments`] or the next pass, off the law's path.
+    uncounted: bool,
     /// Scaled input of the last forward pass.
     z: DVector<f64>,
     /// Hidden activations of the last forward pass.
@@ -142,6 +145,7 @@ impl Network {
             unit_m2: DVector::zeros(n),
             passes: 0,
             sd_units: 0.0,
+            uncounted: false,
             z: DVector::zeros(inputs),
             h: DVector::zeros(n),
             s: DVector::zeros(n),
@@ -157,16 +161,21 @@ impl Network {
         self.z.len()
     }
 
-    /// Forward pass; keeps `z` and `h` for the next [`Network::update`] and counts the
-    /// hidden activations into the instruments.
+    /// Forward pass; keeps `z` and `h` for the next [`Network::update`]. Its hidden
+    /// activations are counted into the instruments later: by [`Network::instruments`]
+    /// or, at the latest, by the next pass (each pass once, in order).
     pub fn forward(&mut self, raw: &[f64]) -> Vector3<f64> {
         debug_assert_eq!(raw.len(), self.z.len());
+        self.count_hidden();
         let y = eval(&self.v, &self.w, &self.scale, raw, &mut self.z, &mut self.h);
-        self.observe_hidden();
+        self.uncounted = true;
         y
     }
 
-    fn observe_hidden(&mut self) {
+    fn count_hidden(&mut self) {
+        if !std::mem::take(&mut self.uncounted) {
+            return;
+        }
         self.passes += 1;
         let n = self.passes as f64;
         let mut sum = 0.0;
@@ -203,7 +212,8 @@ impl Network {
     /// last pass, its spread over the passes (per unit, averaged over the units), and the
     /// relative change of W and V from their initial draws, `|X - X0| / max(|X0|, |X|)`
     /// (0: unmoved, 1: as large as the weights themselves).
-    pub fn instruments(&self) -> Instruments {
+    pub fn instruments(&mut self) -> Instruments {
+        self.count_hidden();
         let n = self.passes.max(1) as f64;
         let units = self.unit_m2.len().max(1) as f64;
         let sd_steps = self.unit_m2.iter().map(|m2| (m2 / n).sqrt()).sum::<f64>() / units;

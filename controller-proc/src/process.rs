@@ -77,9 +77,12 @@ impl Shell for ControllerShell {
         StageReport::Controller(self.counts)
     }
     fn rehearse(&mut self) {
-        if let (SlotController::Law(live), Some(r)) = (&mut self.law.slot, &mut self.law.rehearsal)
-        {
-            r.rehearse(live);
+        if let SlotController::Law(live) = &mut self.law.slot {
+            if let Some(r) = &mut self.law.rehearsal {
+                r.rehearse(live);
+            }
+            // With the spare given up or rehearsal off, still read the instruments ahead.
+            live.prepare();
         }
     }
     fn at_end(&mut self) -> Result<(), ProcessError> {

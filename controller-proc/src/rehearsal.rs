@@ -9,8 +9,9 @@
 //! and then the two trade places: the step that answers the next measurement runs on code
 //! and data touched a frame ago. The law is deterministic (its state and the measurement
 //! decide its output), so after the repeat the spare is the live law bit for bit and the
-//! commands are those of a plain run. Both copies are built at start-up; repeating and
-//! trading allocates nothing.
+//! commands are those of a plain run. The new live law then reads the networks'
+//! instruments its next step will report (some 40% of the step, and nothing the
+//! command needs). Both copies are built at start-up; none of this allocates.
 
 use crate::Controller;
 use f16_model::StateVector;
@@ -53,7 +54,8 @@ impl Rehearsal {
     }
 
     /// Off the critical path, before the live law's next step: the spare repeats the steps
-    /// it has not made, in order, and takes the live law's place. `false` (nothing done)
+    /// it has not made, in order, takes the live law's place and reads ahead the
+    /// instruments the next step reports ([`Controller::prepare`]). `false` (nothing done)
     /// when there is no step to repeat or the spare has been given up.
     pub fn rehearse(&mut self, live: &mut Box<Controller>) -> bool {
         if self.lost || self.behind.is_empty() {
@@ -63,6 +65,8 @@ impl Rehearsal {
             self.spare.step(&y);
         }
         std::mem::swap(live, &mut self.spare);
+        // And the instruments the next step reports, which its command does not need.
+        live.prepare();
         self.rehearsals += 1;
         true
     }

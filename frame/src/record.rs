@@ -25,7 +25,10 @@ pub struct ControlOutput {
     /// The errors eps2(k) [rad/s] this step's update of network 2 used (0 when none), as
     /// `eps1`.
     pub eps2: [f64; 3],
-    /// Frobenius norms `[W1, V1, W2, V2]` after this step's updates.
+    /// Frobenius norms `[W1, V1, W2, V2]` as this step began (after the previous step's
+    /// updates). This and the three instruments below describe the networks as the step
+    /// began, so the real-time controller can read them before the measurement arrives:
+    /// step k reports what step k - 1's updates and forward passes left.
     pub nn_norms: [f64; 4],
     /// Condition numbers of G1 and G2.
     pub condition: [f64; 2],
@@ -38,11 +41,12 @@ pub struct ControlOutput {
     pub nominal2: [f64; 3],
     /// Network 2's prediction of `e2(k+1)`, `F2 + G2 u - x2d(k) + W2^T h2` [rad/s].
     pub prediction2: [f64; 3],
-    /// Spread of each network's hidden layer across its units this step `[nn1, nn2]`.
+    /// Spread of each network's hidden layer across its units at the previous step's
+    /// forward pass `[nn1, nn2]` (0 at step 0).
     pub hidden_sd_units: [f64; 2],
-    /// Spread of each network's hidden units over the steps so far `[nn1, nn2]`.
+    /// Spread of each network's hidden units over the steps before this one `[nn1, nn2]`.
     pub hidden_sd_steps: [f64; 2],
-    /// Relative change of `[W1, V1, W2, V2]` from their initial draws so far.
+    /// Relative change of `[W1, V1, W2, V2]` from their initial draws as this step began.
     pub weight_change: [f64; 4],
     /// The fast-subsystem estimator's effectiveness `[elevator, aileron, rudder]` relative
     /// to the nominal model (0 when no estimator runs).

@@ -120,7 +120,8 @@ pub struct Command {
     pub eps1: [f64; 3],
     /// Prediction errors eps2 [rad/s].
     pub eps2: [f64; 3],
-    /// `|W1|, |V1|, |W2|, |V2|` (Frobenius).
+    /// `|W1|, |V1|, |W2|, |V2|` (Frobenius) as this step began; this and the three
+    /// instruments below describe the networks as step k - 1 left them.
     pub nn_norms: [f64; 4],
     /// Condition numbers of G1 and G2.
     pub condition: [f64; 2],
@@ -132,11 +133,11 @@ pub struct Command {
     pub nominal2: [f64; 3],
     /// Network 2's prediction of `e2(k+1)` [rad/s].
     pub prediction2: [f64; 3],
-    /// Hidden-layer spread across units this step `[nn1, nn2]`.
+    /// Hidden-layer spread across units at the previous step's pass `[nn1, nn2]`.
     pub hidden_sd_units: [f64; 2],
-    /// Hidden-unit spread over the steps so far `[nn1, nn2]`.
+    /// Hidden-unit spread over the steps before this one `[nn1, nn2]`.
     pub hidden_sd_steps: [f64; 2],
-    /// Relative change of `[W1, V1, W2, V2]` from their initial draws.
+    /// Relative change of `[W1, V1, W2, V2]` from their initial draws as this step began.
     pub weight_change: [f64; 4],
     /// Estimated effectiveness `[elevator, aileron, rudder]` (0: no estimator).
     pub effectiveness: [f64; 3],
