@@ -68,7 +68,11 @@ fn preemption(version: &str) -> String {
         return format!("PREEMPT_DYNAMIC ({})", m.trim_matches(['(', ')']));
     }
     if version.contains("PREEMPT_DYNAMIC") {
-        "PREEMPT_DYNAMIC".into()
+        // Without debugfs, the boot's choice, when it made one.
+        match cmdline_arg("preempt") {
+            m if m.is_empty() => "PREEMPT_DYNAMIC".into(),
+            m => format!("PREEMPT_DYNAMIC (preempt={m})"),
+        }
     } else if version.contains("PREEMPT") {
         "PREEMPT".into()
     } else {
@@ -151,6 +155,7 @@ pub fn machine_facts() -> MachineFacts {
             .write(true)
             .open(runtime::sched::DMA_LATENCY)
             .is_ok(),
+        idle: cmdline_arg("idle"),
     }
 }
 
@@ -393,29 +398,7 @@ pub fn checks(f: &MachineFacts, s: &scenario::Scenario, ipc_base: &Path) -> Vec<
             "FIFO tasks using more than this are stopped for the rest of the second; the chain uses far less unless spin_us is large",
         )
     });
-    out.push(match (rt.cpu_idle, f.cpu_dma_latency_allowed) {
-        (scenario::CpuIdle::Os, _) => check(
-            "cpu.idle",
-            format!("cpu_idle = \"os\" (cpuidle driver {})", f.cpuidle_driver),
-            Warn,
-            "cores may halt between frames, and a halted vCPU comes back slow: the controller's step after one ran up to 6x slower here (pipeline.realtime.cpu_idle = \"poll\")",
-        ),
-        (scenario::CpuIdle::Poll, true) => check(
-            "cpu.idle",
-            format!(
-                "the chain holds /dev/cpu_dma_latency at 0 us (cpuidle driver {})",
-                f.cpuidle_driver
-            ),
-            Ok,
-            "",
-        ),
-        (scenario::CpuIdle::Poll, false) => check(
-            "cpu.idle",
-            format!("/dev/cpu_dma_latency refused (cpuidle driver {})", f.cpuidle_driver),
-            Warn,
-            "cores may halt between frames: run as root to let the chain keep them polling",
-        ),
-    });
+    out.push(cpu_idle_check(rt.cpu_idle, f));
     // SAFETY: PR_GET_TIMERSLACK takes no pointer.
     let slack = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK, 0, 0, 0, 0) };
     out.push(check(
@@ -473,6 +456,45 @@ fn cpu_list(s: &str) -> Vec<usize> {
         }
     }
     out
+}
+
+/// Whether idle cores halt between frames, as the chain will run (`pipeline.realtime.cpu_idle`).
+fn cpu_idle_check(cpu_idle: scenario::CpuIdle, f: &MachineFacts) -> Check {
+    use Verdict::*;
+    match (cpu_idle, f.cpu_dma_latency_allowed) {
+        (scenario::CpuIdle::Os, _) => check(
+            "cpu.idle",
+            format!("cpu_idle = \"os\" (cpuidle driver {})", f.cpuidle_driver),
+            Warn,
+            "cores may halt between frames, and a halted vCPU comes back slow: the controller's step after one ran up to 6x slower here (pipeline.realtime.cpu_idle = \"poll\")",
+        ),
+        // The latency request is read by a cpuidle governor; with no cpuidle driver the
+        // kernel's idle loop halts (HLT) whatever it asks, unless booted with idle=poll.
+        (scenario::CpuIdle::Poll, true) if f.cpuidle_driver == "none" && f.idle != "poll" => check(
+            "cpu.idle",
+            "the chain holds /dev/cpu_dma_latency at 0 us, but there is no cpuidle driver",
+            Warn,
+            "with no cpuidle driver the request has nothing to act on and idle cores halt between frames (a halted vCPU comes back slow); boot with idle=poll to keep them polling",
+        ),
+        (scenario::CpuIdle::Poll, true) => check(
+            "cpu.idle",
+            format!(
+                "the chain holds /dev/cpu_dma_latency at 0 us (cpuidle driver {})",
+                f.cpuidle_driver
+            ),
+            Ok,
+            "",
+        ),
+        (scenario::CpuIdle::Poll, false) => check(
+            "cpu.idle",
+            format!(
+                "/dev/cpu_dma_latency refused (cpuidle driver {})",
+                f.cpuidle_driver
+            ),
+            Warn,
+            "cores may halt between frames: run as root to let the chain keep them polling",
+        ),
+    }
 }
 
 fn shm_check() -> Check {
@@ -580,5 +602,30 @@ pub fn timer_check(t: &TimerResult) -> Check {
                 "expect about {per_min:.0} deadline misses a minute from the plant's own wake-ups (plant_woke_late); give the run a miss budget or fix the checks above"
             ),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With no cpuidle driver the latency request holds nothing: idle cores halt, and the
+    /// doctor says so rather than reporting the hold as if it worked.
+    #[test]
+    fn polling_without_a_cpuidle_driver_is_a_warning_unless_booted_idle_poll() {
+        let mut f = MachineFacts {
+            cpuidle_driver: "haltpoll".into(),
+            cpu_dma_latency_allowed: true,
+            ..MachineFacts::default()
+        };
+        let verdict = |f: &MachineFacts| cpu_idle_check(scenario::CpuIdle::Poll, f).verdict;
+        assert_eq!(verdict(&f), Verdict::Ok);
+        f.cpuidle_driver = "none".into();
+        assert_eq!(verdict(&f), Verdict::Warn);
+        f.idle = "poll".into();
+        assert_eq!(verdict(&f), Verdict::Ok);
+        f.cpu_dma_latency_allowed = false;
+        f.idle.clear();
+        assert_eq!(verdict(&f), Verdict::Warn);
     }
 }

@@ -110,4 +110,8 @@ pub struct MachineFacts {
     /// Whether this user may hold `/dev/cpu_dma_latency` (`cpu_idle = "poll"`; tried).
     #[serde(default)]
     pub cpu_dma_latency_allowed: bool,
+    /// `idle=` of the kernel command line (empty: none). `poll` keeps idle cores polling
+    /// with or without a cpuidle driver; without one, `/dev/cpu_dma_latency` does nothing.
+    #[serde(default)]
+    pub idle: String,
 }
