@@ -94,8 +94,8 @@ fn fifo_allowed() -> bool {
 /// Try mlockall, then undo it. `MCL_ONFAULT` asks the kernel the same question (its
 /// limit check is that of `MCL_CURRENT` alone) without faulting in every page of the
 /// process first: `MCL_CURRENT` alone took 4.1 ms here, and 1.0 ms more to undo, against
-/// 1.2 + 0.7 ms with the flag (`strace`), in every `hil sim` and `hil run`. A kernel older than 4.4 refuses the flag (EINVAL) and
-/// is asked without it.
+/// 1.2 + 0.7 ms with the flag (`strace`), in every `hil sim` and `hil run`. A kernel
+/// older than 4.4 refuses the flag (EINVAL) and is asked without it.
 fn mlock_allowed() -> bool {
     // SAFETY: mlockall/munlockall take flags only.
     unsafe {
