@@ -81,47 +81,36 @@ fn after_idle(c: &mut Controller, y: &[f64; 13], idle: &str) {
     let t = benchkit::time_each(300, || std::thread::sleep(10 * ms), || c.step(black_box(y)));
     benchkit::row("a 10 ms sleep", &t, &warm);
     // What the controller process does (`pipeline.realtime.rehearse_controller`): the frame
-    // before, a spare copy repeats the last step and takes the law's place.
-    let warmed = RefCell::new((Box::new(c.clone()), None::<Rehearsal>));
-    let t = benchkit::time_each(
-        300,
-        || {
-            std::thread::sleep(9 * ms);
-            let (live, r) = &mut *warmed.borrow_mut();
-            r.get_or_insert_with(|| Rehearsal::new(live)).rehearse(live);
-            std::thread::sleep(ms);
-        },
-        || {
-            let (live, r) = &mut *warmed.borrow_mut();
-            let out = live.step(black_box(y));
-            if let Some(r) = r {
-                r.stepped(y);
-            }
-            out
-        },
-    );
-    benchkit::row("10 ms, rehearsed 1 ms before", &t, &warm);
-    // The same rehearsal without the read-ahead of the instruments (`Controller::prepare`):
-    // the step reads them itself, as it did before the read-ahead.
-    let pair = RefCell::new((Box::new(c.clone()), Box::new(c.clone()), false));
-    let t = benchkit::time_each(
-        300,
-        || {
-            std::thread::sleep(9 * ms);
-            let (live, spare, behind) = &mut *pair.borrow_mut();
-            if std::mem::take(behind) {
-                spare.step(black_box(y));
-                std::mem::swap(live, spare);
-            }
-            std::thread::sleep(ms);
-        },
-        || {
-            let (live, _, behind) = &mut *pair.borrow_mut();
-            *behind = true;
-            live.step(black_box(y))
-        },
-    );
-    benchkit::row("10 ms, rehearsed, instruments in the step", &t, &warm);
+    // before, a spare copy repeats the last step and takes the law's place, and the new live
+    // law reads its instruments ahead (`Controller::prepare`); then the same without the
+    // read-ahead, the step reading them itself.
+    for (read_ahead, name) in [
+        (true, "10 ms, rehearsed 1 ms before"),
+        (false, "10 ms, rehearsed, instruments in the step"),
+    ] {
+        let warmed = RefCell::new((Box::new(c.clone()), None::<Rehearsal>));
+        let t = benchkit::time_each(
+            300,
+            || {
+                std::thread::sleep(9 * ms);
+                let (live, r) = &mut *warmed.borrow_mut();
+                r.get_or_insert_with(|| Rehearsal::new(live)).rehearse(live);
+                if read_ahead {
+                    live.prepare();
+                }
+                std::thread::sleep(ms);
+            },
+            || {
+                let (live, r) = &mut *warmed.borrow_mut();
+                let out = live.step(black_box(y));
+                if let Some(r) = r {
+                    r.stepped(y);
+                }
+                out
+            },
+        );
+        benchkit::row(name, &t, &warm);
+    }
     let t = benchkit::time_each(2000, || spin(ms), || c.step(black_box(y)));
     benchkit::row("1 ms spinning", &t, &warm);
     let mut junk = vec![0u8; 8 << 20];

@@ -659,15 +659,7 @@ impl ActuatorModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn measured(trim: &f16_model::Trim, k: u64) -> StateVector {
-        let t = k as f64 * 0.01;
-        let mut y = trim.state;
-        y[idx::P_RAD_S] += 0.2 * (1.3 * t).sin();
-        y[idx::Q_RAD_S] += 0.05 * (0.7 * t).sin();
-        y[idx::ALPHA_RAD] += 0.02 * (0.5 * t).sin();
-        y
-    }
+    use crate::testing::measured;
 
     /// A step reports the networks as it began: what they read after the step before,
     /// whether read ahead or not; and they move, so reading after the step would differ.

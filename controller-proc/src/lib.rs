@@ -20,6 +20,8 @@ pub mod law;
 pub mod network;
 pub mod rehearsal;
 pub mod slot;
+#[cfg(test)]
+mod testing;
 /// The nominal model (its own crate, shared with the flight metrics).
 pub use ::nominal;
 pub mod weights;

@@ -81,7 +81,7 @@ impl Shell for ControllerShell {
             if let Some(r) = &mut self.law.rehearsal {
                 r.rehearse(live);
             }
-            // With the spare given up or rehearsal off, still read the instruments ahead.
+            // Rehearsed or not (the spare given up, rehearsal off): the instruments ahead.
             live.prepare();
         }
     }

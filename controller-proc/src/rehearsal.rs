@@ -9,9 +9,9 @@
 //! and then the two trade places: the step that answers the next measurement runs on code
 //! and data touched a frame ago. The law is deterministic (its state and the measurement
 //! decide its output), so after the repeat the spare is the live law bit for bit and the
-//! commands are those of a plain run. The new live law then reads the networks'
-//! instruments its next step will report (some 40% of the step, and nothing the
-//! command needs). Both copies are built at start-up; none of this allocates.
+//! commands are those of a plain run. (The controller process then has the new live law
+//! read its instruments ahead, [`Controller::prepare`], rehearsed or not.) Both copies are
+//! built at start-up; none of this allocates.
 
 use crate::Controller;
 use f16_model::StateVector;
@@ -54,8 +54,7 @@ impl Rehearsal {
     }
 
     /// Off the critical path, before the live law's next step: the spare repeats the steps
-    /// it has not made, in order, takes the live law's place and reads ahead the
-    /// instruments the next step reports ([`Controller::prepare`]). `false` (nothing done)
+    /// it has not made, in order, and takes the live law's place. `false` (nothing done)
     /// when there is no step to repeat or the spare has been given up.
     pub fn rehearse(&mut self, live: &mut Box<Controller>) -> bool {
         if self.lost || self.behind.is_empty() {
@@ -65,8 +64,6 @@ impl Rehearsal {
             self.spare.step(&y);
         }
         std::mem::swap(live, &mut self.spare);
-        // And the instruments the next step reports, which its command does not need.
-        live.prepare();
         self.rehearsals += 1;
         true
     }
@@ -85,19 +82,7 @@ impl Rehearsal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use f16_model::idx;
-
-    /// A measured state that moves: the trim with rates and angles on slow sinusoids.
-    fn measured(trim: &f16_model::Trim, k: u64) -> StateVector {
-        let t = k as f64 * 0.01;
-        let mut y = trim.state;
-        y[idx::P_RAD_S] += 0.2 * (1.3 * t).sin();
-        y[idx::Q_RAD_S] += 0.05 * (0.7 * t).sin();
-        y[idx::R_RAD_S] += 0.02 * (2.1 * t).cos();
-        y[idx::ALPHA_RAD] += 0.02 * (0.5 * t).sin();
-        y[idx::PHI_RAD] += 0.3 * (0.4 * t).sin();
-        y
-    }
+    use crate::testing::measured;
 
     /// The outputs of a plain run and of one rehearsed before the steps `rehearse_before`
     /// says are the same bits over 600 steps; the trades made.

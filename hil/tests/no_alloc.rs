@@ -63,7 +63,8 @@ fn stepping_every_model_allocates_nothing() {
         let mut plant = plant_proc::Plant::new(&s).unwrap();
         let mut sensor = sensor_proc::Sensor::new(&s);
         // As the real-time controller process steps it: rehearsed on a spare copy on the
-        // frame before each controller frame, which then takes the law's place.
+        // frame before each controller frame, which then takes the law's place and reads
+        // its instruments ahead.
         let mut controller = Box::new(controller_proc::Controller::with_trim(&s, &trim));
         let mut rehearsal = controller_proc::Rehearsal::new(&controller);
         let mut actuator = actuator_proc::Actuator::new(&s, &trim.control);
@@ -76,6 +77,7 @@ fn stepping_every_model_allocates_nothing() {
                 rehearsal.stepped(&y);
             } else if (k + 1) % s.decimation() == 0 {
                 assert!(rehearsal.rehearse(&mut controller));
+                controller.prepare();
             }
             let u = actuator.step(&command);
             plant.step(&u).unwrap();
