@@ -209,7 +209,10 @@ pub fn timer_test(s: &scenario::Scenario, seconds: f64, rate_hz: f64) -> TimerRe
     };
     let spin_ns = (rt.spin_us * 1e3).round() as u64;
     let n = (seconds * rate_hz).round().max(1.0) as u64;
-    let (hist, sum, over, warnings) = std::thread::spawn(move || {
+    // The plant's core kept polling as a run's launcher keeps it.
+    let (spinners, spin_warning) =
+        runtime::sched::keep_cores_polling(rt.cpu_idle, &Vec::from_iter(rt.cores.plant));
+    let (hist, sum, over, mut warnings) = std::thread::spawn(move || {
         let warnings = runtime::sched::apply(&settings);
         let mut h = latency::histogram();
         let (mut sum, mut over) = (0u128, 0u64);
@@ -236,6 +239,8 @@ pub fn timer_test(s: &scenario::Scenario, seconds: f64, rate_hz: f64) -> TimerRe
             vec!["the timer thread panicked".into()],
         )
     });
+    drop(spinners);
+    warnings.extend(spin_warning);
     let us = |ns: u64| ns as f64 / 1e3;
     TimerResult {
         rate_hz,
@@ -470,12 +475,17 @@ fn cpu_idle_check(cpu_idle: scenario::CpuIdle, f: &MachineFacts) -> Check {
         ),
         // The latency request is read by a cpuidle governor; with no cpuidle driver the
         // kernel's idle loop halts (HLT) whatever it asks, unless booted with idle=poll.
-        (scenario::CpuIdle::Poll, true) if f.cpuidle_driver == "none" && f.idle != "poll" => check(
-            "cpu.idle",
-            "the chain holds /dev/cpu_dma_latency at 0 us, but there is no cpuidle driver",
-            Warn,
-            "with no cpuidle driver the request has nothing to act on and idle cores halt between frames (a halted vCPU comes back slow); boot with idle=poll to keep them polling",
-        ),
+        // The launcher then keeps the chain's cores busy itself.
+        (scenario::CpuIdle::Poll, _)
+            if !runtime::sched::idle_request_acts(&f.cpuidle_driver, &f.idle) =>
+        {
+            check(
+                "cpu.idle",
+                "no cpuidle driver: the chain's cores are kept polling by idle-priority spinners",
+                Ok,
+                "a core's CPU time while a run lasts (the latency request has nothing to act on here); booting with idle=poll does it in the kernel",
+            )
+        }
         (scenario::CpuIdle::Poll, true) => check(
             "cpu.idle",
             format!(
@@ -609,23 +619,34 @@ pub fn timer_check(t: &TimerResult) -> Check {
 mod tests {
     use super::*;
 
-    /// With no cpuidle driver the latency request holds nothing: idle cores halt, and the
-    /// doctor says so rather than reporting the hold as if it worked.
+    /// With no cpuidle driver the latency request holds nothing: the doctor says that
+    /// spinners keep the cores polling instead (no root needed for them), and warns only
+    /// where the request would act and may not be made.
     #[test]
-    fn polling_without_a_cpuidle_driver_is_a_warning_unless_booted_idle_poll() {
+    fn without_a_cpuidle_driver_spinners_stand_in_for_the_latency_request() {
         let mut f = MachineFacts {
             cpuidle_driver: "haltpoll".into(),
             cpu_dma_latency_allowed: true,
             ..MachineFacts::default()
         };
-        let verdict = |f: &MachineFacts| cpu_idle_check(scenario::CpuIdle::Poll, f).verdict;
-        assert_eq!(verdict(&f), Verdict::Ok);
-        f.cpuidle_driver = "none".into();
-        assert_eq!(verdict(&f), Verdict::Warn);
-        f.idle = "poll".into();
-        assert_eq!(verdict(&f), Verdict::Ok);
+        let check = |f: &MachineFacts| cpu_idle_check(scenario::CpuIdle::Poll, f);
+        assert_eq!(check(&f).verdict, Verdict::Ok);
+        assert!(
+            check(&f).value.contains("cpu_dma_latency"),
+            "{:?}",
+            check(&f)
+        );
         f.cpu_dma_latency_allowed = false;
-        f.idle.clear();
-        assert_eq!(verdict(&f), Verdict::Warn);
+        assert_eq!(check(&f).verdict, Verdict::Warn);
+        f.cpuidle_driver = "none".into();
+        assert_eq!(check(&f).verdict, Verdict::Ok);
+        assert!(check(&f).value.contains("spinners"), "{:?}", check(&f));
+        f.idle = "poll".into();
+        f.cpu_dma_latency_allowed = true;
+        assert!(
+            check(&f).value.contains("cpu_dma_latency"),
+            "{:?}",
+            check(&f)
+        );
     }
 }

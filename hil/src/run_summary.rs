@@ -102,6 +102,7 @@ pub fn run_summary(s: &Scenario, r: &RunResult) -> RunSummary {
         machine: Some(crate::doctor::machine_facts()),
         warnings: warnings(r),
         chain_core: r.chain_core,
+        idle_spinners: r.idle_spinners.clone(),
         stale_runs_removed: r.stale_removed,
         leftover_files: r
             .leftovers

@@ -50,6 +50,8 @@ pub fn launch(
         let (claim, unpinned) = claim_chain_core(scenario);
         let chain_core = claim.as_ref().map(runtime::sched::CoreClaim::core);
         let realtime_claims = hold_realtime_cores(scenario);
+        // `cpu_idle = "poll"` where no cpuidle driver reads the stages' latency request.
+        let (spinners, spin_warning) = keep_realtime_cores_polling(scenario);
         let restore = RestoreAffinity(runtime::sched::allowed_cores());
         let mut kids = start_children(&bins, &args, scenario, recording, chain_core)?;
         keep_off_the_chain(scenario, chain_core);
@@ -73,9 +75,13 @@ pub fn launch(
         drop(claim);
         drop(realtime_claims);
         drop(restore);
+        let idle_spinners = spinners.as_ref().map_or(Vec::new(), |s| s.cores().to_vec());
+        drop(spinners);
         let mut r = watch.into_result(run_id, stale.runs.len(), outcome);
         r.chain_core = chain_core;
+        r.idle_spinners = idle_spinners;
         r.launcher_warnings.extend(unpinned);
+        r.launcher_warnings.extend(spin_warning);
         collect_children(&mut r, &kids, dir);
         r
     };
@@ -133,6 +139,21 @@ fn hold_realtime_cores(scenario: &Scenario) -> Vec<runtime::sched::CoreClaim> {
         .into_iter()
         .filter_map(runtime::sched::CoreClaim::hold)
         .collect()
+}
+
+/// Real time with `cpu_idle = "poll"` on a machine whose kernel cannot act on the stages'
+/// latency request: idle-priority spinners on the chain's cores while the run lasts
+/// (`runtime::sched::IdleSpinners`).
+fn keep_realtime_cores_polling(
+    scenario: &Scenario,
+) -> (Option<runtime::sched::IdleSpinners>, Option<String>) {
+    if scenario.pipeline.mode != Mode::Realtime {
+        return (None, None);
+    }
+    runtime::sched::keep_cores_polling(
+        scenario.pipeline.realtime.cpu_idle,
+        &realtime_chain_cores(scenario),
+    )
 }
 
 /// The cores the real-time configuration pins the chain's stages to.

@@ -61,6 +61,8 @@ pub struct RunResult {
     pub file_errors: Vec<String>,
     /// Lockstep: the core the chain's stages shared (`None`: unpinned).
     pub chain_core: Option<usize>,
+    /// Real time: the cores the launcher's idle-priority spinners kept polling.
+    pub idle_spinners: Vec<usize>,
     /// What the launcher itself warns of (beside the processes' scheduling warnings).
     pub launcher_warnings: Vec<String>,
     /// An external controller's name for itself (its iceoryx2 node).

@@ -357,6 +357,7 @@ impl Watch {
             controller_name: self.external_name,
             attach_failed: end.attach_failed,
             chain_core: None,
+            idle_spinners: Vec::new(),
             launcher_warnings: Vec::new(),
         }
     }

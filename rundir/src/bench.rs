@@ -108,6 +108,10 @@ pub struct Bench {
     /// `"os"`).
     #[serde(default)]
     pub cpu_idle: scenario::CpuIdle,
+    /// The cores kept polling by idle-priority spinners in every row (`cpu_idle = "poll"`
+    /// on a kernel with no cpuidle driver to read the latency request); empty: none.
+    #[serde(default)]
+    pub idle_spinners: Vec<usize>,
     /// The rows, in the order run.
     pub rows: Vec<Row>,
     /// The machine.

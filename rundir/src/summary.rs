@@ -259,6 +259,11 @@ pub struct RunSummary {
     /// every core).
     #[serde(default)]
     pub chain_core: Option<usize>,
+    /// Real time: the cores kept polling by the launcher's idle-priority spinners
+    /// (`cpu_idle = "poll"` on a kernel with no cpuidle driver to read the stages' latency
+    /// request); empty: none ran.
+    #[serde(default)]
+    pub idle_spinners: Vec<usize>,
     /// Stale runs cleaned up before this one started.
     pub stale_runs_removed: usize,
     /// Files of this run left behind after clean-up (should be empty).

@@ -74,6 +74,158 @@ pub fn holds_cores_awake() -> bool {
     CPU_DMA_LATENCY.get().is_some()
 }
 
+/// Whether the 0 us request of [`hold_cores_awake`] keeps idle cores polling on a machine
+/// with this cpuidle driver (`/sys/devices/system/cpu/cpuidle/current_driver`, empty or
+/// `none` when there is none) and kernel `idle=` argument: a cpuidle governor reads the
+/// request; with no driver the kernel's idle loop halts whatever it asks, unless booted
+/// `idle=poll`, which polls anyway.
+pub fn idle_request_acts(cpuidle_driver: &str, kernel_idle: &str) -> bool {
+    !matches!(cpuidle_driver.trim(), "" | "none") || kernel_idle.trim() == "poll"
+}
+
+/// [`idle_request_acts`] on this machine.
+pub fn idle_request_acts_here() -> bool {
+    let driver = std::fs::read_to_string("/sys/devices/system/cpu/cpuidle/current_driver")
+        .unwrap_or_default();
+    let cmdline = std::fs::read_to_string("/proc/cmdline").unwrap_or_default();
+    let idle = cmdline
+        .split_whitespace()
+        .find_map(|a| a.strip_prefix("idle="))
+        .unwrap_or("");
+    idle_request_acts(&driver, idle)
+}
+
+/// Threads at `SCHED_IDLE` that keep cores busy, so that a core never halts between
+/// frames: what `cpu_idle = "poll"` asks of the kernel, where the kernel cannot do it (no
+/// cpuidle driver to read the request, [`idle_request_acts`]). Any other thread preempts
+/// them at once, normal ones too; they touch no memory but their stop flag. On a
+/// Firecracker guest without a cpuidle driver a halted vCPU comes back slow: a hop of the
+/// chain cost 20 us at p50 against 11 us with a spinner on its core, the plant's step 2.9
+/// against 1.4 (README, "Real-time"). Stopped and joined when dropped.
+#[derive(Debug)]
+pub struct IdleSpinners {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+    cores: Vec<usize>,
+    tids: Vec<libc::pid_t>,
+}
+
+/// Why the spinners could not all start.
+#[derive(Debug, thiserror::Error)]
+pub enum SpinnerError {
+    /// The thread would not spawn.
+    #[error("could not start the idle spinner of core {core}: {source}")]
+    Spawn {
+        /// The core.
+        core: usize,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The thread could not pin itself or leave the normal scheduling class.
+    #[error("the idle spinner of core {core} stopped: {reason}")]
+    Setup {
+        /// The core.
+        core: usize,
+        /// What failed.
+        reason: String,
+    },
+}
+
+impl IdleSpinners {
+    /// One spinner per distinct core of `cores`, each pinned there at `SCHED_IDLE`; returns
+    /// when every one runs in its class (or has failed, and is stopped).
+    pub fn start(cores: &[usize]) -> Result<Self, SpinnerError> {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let mut wanted = cores.to_vec();
+        wanted.sort_unstable();
+        wanted.dedup();
+        let mut me = Self {
+            stop: std::sync::Arc::new(AtomicBool::new(false)),
+            threads: Vec::new(),
+            cores: Vec::new(),
+            tids: Vec::new(),
+        };
+        for core in wanted {
+            let stop = me.stop.clone();
+            let (ready, started) = std::sync::mpsc::sync_channel(1);
+            let thread = std::thread::Builder::new()
+                .name(format!("idle-spin-{core}"))
+                .spawn(move || {
+                    let setup = if !pin(core) {
+                        Err(format!("core {core} is not available"))
+                    } else {
+                        let param = libc::sched_param { sched_priority: 0 };
+                        // SAFETY: a plain syscall on the calling thread with a valid argument.
+                        if unsafe { libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) } != 0 {
+                            Err(format!("SCHED_IDLE refused: {}", errno()))
+                        } else {
+                            // SAFETY: gettid has no preconditions.
+                            Ok(unsafe { libc::gettid() })
+                        }
+                    };
+                    let ok = setup.is_ok();
+                    let _ = ready.send(setup);
+                    while ok && !stop.load(Ordering::Relaxed) {
+                        std::hint::spin_loop();
+                    }
+                })
+                .map_err(|source| SpinnerError::Spawn { core, source })?;
+            me.threads.push(thread);
+            match started.recv() {
+                Ok(Ok(tid)) => {
+                    me.cores.push(core);
+                    me.tids.push(tid);
+                }
+                Ok(Err(reason)) => return Err(SpinnerError::Setup { core, reason }),
+                Err(_) => {
+                    return Err(SpinnerError::Setup {
+                        core,
+                        reason: "the thread ended before it started".into(),
+                    });
+                }
+            }
+        }
+        Ok(me)
+    }
+
+    /// The cores spun on, ascending.
+    pub fn cores(&self) -> &[usize] {
+        &self.cores
+    }
+
+    /// The spinner threads' ids (`gettid`), one per core of [`IdleSpinners::cores`].
+    pub fn thread_ids(&self) -> &[libc::pid_t] {
+        &self.tids
+    }
+}
+
+impl Drop for IdleSpinners {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+/// What `cpu_idle` asks for `cores` from the process that supervises them (the launcher,
+/// the real-time bench, `hil doctor`'s timer test): with `"poll"` on a machine whose kernel
+/// cannot act on the latency request ([`idle_request_acts_here`]), spinners on `cores`;
+/// otherwise none (the processes' own request suffices, or `"os"` wants none). A spinner
+/// that cannot start is a warning, not a failure.
+pub fn keep_cores_polling(
+    cpu_idle: scenario::CpuIdle,
+    cores: &[usize],
+) -> (Option<IdleSpinners>, Option<String>) {
+    if cpu_idle != scenario::CpuIdle::Poll || cores.is_empty() || idle_request_acts_here() {
+        return (None, None);
+    }
+    match IdleSpinners::start(cores) {
+        Ok(s) => (Some(s), None),
+        Err(e) => (None, Some(format!("{e}; idle cores halt between frames"))),
+    }
+}
+
 fn errno() -> String {
     std::io::Error::last_os_error().to_string()
 }
@@ -291,5 +443,55 @@ mod tests {
         drop(a);
         let c = CoreClaim::take(&cores).expect("the freed core");
         assert_eq!(c.core(), freed);
+    }
+
+    /// The latency request keeps cores polling only where something reads it.
+    #[test]
+    fn the_latency_request_acts_with_a_cpuidle_driver_or_idle_poll() {
+        assert!(idle_request_acts("haltpoll\n", ""));
+        assert!(idle_request_acts("intel_idle", ""));
+        assert!(!idle_request_acts("none\n", ""));
+        assert!(!idle_request_acts("", "halt"));
+        assert!(idle_request_acts("none", "poll"));
+    }
+
+    /// A spinner runs on its core in the idle class (so it never competes with a stage)
+    /// and is gone once the guard drops.
+    #[test]
+    fn spinners_run_at_idle_priority_on_their_core_and_stop_when_dropped() {
+        let core = allowed_cores()[0];
+        let s = IdleSpinners::start(&[core, core]).expect("a spinner");
+        assert_eq!(s.cores(), [core], "one spinner per distinct core");
+        let tid = s.thread_ids()[0];
+        // SAFETY: plain syscalls on a thread of this process that lives while `s` does.
+        let (policy, on) = unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            let got =
+                libc::sched_getaffinity(tid, std::mem::size_of::<libc::cpu_set_t>(), &mut set);
+            assert_eq!(got, 0, "{}", errno());
+            let on: Vec<usize> = (0..libc::CPU_SETSIZE as usize)
+                .filter(|c| libc::CPU_ISSET(*c, &set))
+                .collect();
+            (libc::sched_getscheduler(tid), on)
+        };
+        assert_eq!(policy, libc::SCHED_IDLE);
+        assert_eq!(on, [core]);
+        let task = format!("/proc/self/task/{tid}");
+        assert!(std::path::Path::new(&task).exists());
+        drop(s);
+        // Joined; the kernel reaps the task just after (a thread's join wakes before its
+        // task is released).
+        let gone = (0..1000).any(|_| {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+            !std::path::Path::new(&task).exists()
+        });
+        assert!(gone, "{task} still there a second after the drop");
+    }
+
+    /// A core that does not exist is an error naming it, and nothing keeps spinning.
+    #[test]
+    fn a_spinner_on_a_missing_core_is_an_error() {
+        let e = IdleSpinners::start(&[4000]).expect_err("no core 4000");
+        assert!(e.to_string().contains("core 4000"), "{e}");
     }
 }

@@ -170,7 +170,10 @@ pub enum CpuIdle {
     /// while it runs, as cyclictest does by default: no core enters an idle state, an idle
     /// core polls. On a KVM guest a halted vCPU comes back slow: a controller step after
     /// 10 ms idle cost 1.35-6.35x its back-to-back time, mostly 1.03-1.35x with the request
-    /// held (`cargo bench -p controller-proc`). Needs root (the device is 0600).
+    /// held (`cargo bench -p controller-proc`). Needs root (the device is 0600). Where no
+    /// cpuidle driver reads the request (and the kernel was not booted `idle=poll`), the
+    /// launcher keeps the chain's cores busy with `SCHED_IDLE` spinners instead, which any
+    /// thread preempts: a core's CPU time while the run lasts.
     #[default]
     Poll,
     /// The kernel's idle governor decides (saves power; a laptop's battery).

@@ -194,6 +194,28 @@ fn merge(parts: Vec<Part>) -> Option<Row> {
     })
 }
 
+/// For a cyclictest or ring row, the idle terms of the chain's run: its cores kept polling
+/// as its launcher keeps them (`runtime::sched::keep_cores_polling`); `spun` gets the
+/// cores, a spinner that cannot start is said once per row.
+fn keep_polling(
+    s: &scenario::Scenario,
+    spun: &mut Vec<usize>,
+) -> Option<runtime::sched::IdleSpinners> {
+    let rt = &s.pipeline.realtime;
+    let cores: Vec<usize> = scenario::Process::CHAIN
+        .iter()
+        .filter_map(|p| rt.cores.get(*p))
+        .collect();
+    let (spinners, warning) = runtime::sched::keep_cores_polling(rt.cpu_idle, &cores);
+    if let Some(w) = warning {
+        runtime::say!("warning: {w}");
+    }
+    if let Some(sp) = &spinners {
+        *spun = sp.cores().to_vec();
+    }
+    spinners
+}
+
 /// cyclictest at `core`/`prio`, one thread at `period_us` for `seconds`, its histogram at
 /// 1 us resolution; on the chain's terms for idle states too (cyclictest holds
 /// `/dev/cpu_dma_latency` at 0 unless `--laptop`, the chain with `cpu_idle = "poll"`).
@@ -499,6 +521,7 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
         "misses/1e4",
         "wake p99 [us]"
     );
+    let mut spun = Vec::new();
     for &l in &a.load {
         let load = Load::start(l, &dir)?;
         let mut parts: [Vec<Part>; 3] = Default::default();
@@ -513,6 +536,9 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
                 },
             };
             for (k, kind) in RowKind::ALL.into_iter().enumerate() {
+                // The chain's run keeps its cores polling itself (the launcher); the other
+                // rows get the same terms here.
+                let polling = (kind != RowKind::Chain).then(|| keep_polling(&s, &mut spun));
                 parts[k].push(match kind {
                     RowKind::Cyclictest => cyclictest(
                         l.name(),
@@ -524,6 +550,7 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
                     RowKind::Ring => ring(a, &s, &slice, &dir)?,
                     RowKind::Chain => chain(a, &slice, &dir)?,
                 });
+                drop(polling);
             }
         }
         for r in parts.into_iter().filter_map(merge) {
@@ -593,6 +620,7 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
         core: s.pipeline.realtime.cores.plant,
         priority: s.pipeline.realtime.fifo_priority.plant,
         cpu_idle: s.pipeline.realtime.cpu_idle,
+        idle_spinners: spun,
         rows,
         machine: crate::doctor::machine_facts(),
     };
