@@ -555,6 +555,10 @@ pub struct RingNodeArgs {
     /// Hold every core out of idle states (`pipeline.realtime.cpu_idle = "poll"`).
     #[arg(long)]
     pub poll_idle: bool,
+    /// Wake with futexes in the run's shared page instead of iceoryx2 events (the chain's
+    /// `pipeline.wait = "futex"`).
+    #[arg(long)]
+    pub futex: bool,
     /// The master's result (JSON).
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
@@ -589,6 +593,9 @@ impl RingNodeArgs {
         }
         if self.poll_idle {
             v.push("--poll-idle".into());
+        }
+        if self.futex {
+            v.push("--futex".into());
         }
         if let Some(o) = &self.out {
             v.extend(["--out".into(), o.clone().into()]);

@@ -18,8 +18,8 @@ pub enum Mode {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum WaitStrategy {
-    /// `"futex"` in lockstep with the built-in controller, `"event"` otherwise (real time,
-    /// an external or a remote controller): [`Pipeline::wait_strategy`].
+    /// `"futex"` with the built-in controller (lockstep and real time), `"event"` with an
+    /// external or a remote controller: [`Pipeline::wait_strategy`].
     #[default]
     Auto,
     /// Sleep on an iceoryx2 event until the publisher notifies (no CPU while waiting).
@@ -32,7 +32,7 @@ pub enum WaitStrategy {
     /// (probing again every 16th wait), so only the short waits spin. Pays only when the
     /// stages have cores of their own.
     Spin,
-    /// Sleep on a futex in the run's shared memory (lockstep, hil's own processes only): a
+    /// Sleep on a futex in the run's shared memory (hil's own processes only): a
     /// notify costs no system call unless the subscriber sleeps, a wake-up two instead of
     /// an iceoryx2 event's three socket calls. External and remote controllers sleep on
     /// iceoryx2 events, so they need `"event"`.
@@ -470,16 +470,13 @@ fn default_connect() -> f64 {
 }
 
 impl Pipeline {
-    /// The wait the processes use: `wait`, with `"auto"` resolved. Futex wake-ups need
-    /// every sleeper to be one of hil's processes and are kept out of real time, whose
-    /// figures were measured with events.
+    /// The wait the processes use: `wait`, with `"auto"` resolved: futex wake-ups where
+    /// every sleeper is one of hil's processes (the built-in controller), in both modes;
+    /// events where an outside controller sleeps on them. In real time the futex halved
+    /// the chain's hops against events (README, "Real-time").
     pub fn wait_strategy(&self) -> WaitStrategy {
         match self.wait {
-            WaitStrategy::Auto
-                if self.mode == Mode::Lockstep && self.controller == ControllerSlot::Builtin =>
-            {
-                WaitStrategy::Futex
-            }
+            WaitStrategy::Auto if self.controller == ControllerSlot::Builtin => WaitStrategy::Futex,
             WaitStrategy::Auto => WaitStrategy::Event,
             w => w,
         }

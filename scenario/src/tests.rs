@@ -172,11 +172,6 @@ fn bad_values_name_the_field_and_the_range() {
         ),
         (
             "[manoeuvre]",
-            "[manoeuvre]\n[pipeline]\nmode = \"realtime\"\nwait = \"futex\"",
-            "pipeline.wait",
-        ),
-        (
-            "[manoeuvre]",
             "[manoeuvre]\n[pipeline]\ncontroller = \"external\"\nwait = \"futex\"",
             "\"futex\" needs the built-in controller",
         ),
@@ -280,10 +275,10 @@ fn unknown_builtin_lists_the_known_ones() {
     assert!(e.contains("case1") && e.contains("sensor_noise"), "{e}");
 }
 
-/// `"auto"` is the futex only where every sleeper is one of hil's processes and the run
-/// is lockstep; an explicit choice is kept.
+/// `"auto"` is the futex only where every sleeper is one of hil's processes, in either
+/// mode; an explicit choice is kept.
 #[test]
-fn auto_wait_is_futex_in_lockstep_with_the_builtin_controller_only() {
+fn auto_wait_is_futex_with_the_builtin_controller_only() {
     let mut p = Pipeline::default();
     assert_eq!(p.wait, WaitStrategy::Auto);
     assert_eq!(p.wait_strategy(), WaitStrategy::Futex);
@@ -293,7 +288,10 @@ fn auto_wait_is_futex_in_lockstep_with_the_builtin_controller_only() {
     assert_eq!(p.wait_strategy(), WaitStrategy::Event);
     p.controller = ControllerSlot::Builtin;
     p.mode = Mode::Realtime;
+    assert_eq!(p.wait_strategy(), WaitStrategy::Futex);
+    p.controller = ControllerSlot::External;
     assert_eq!(p.wait_strategy(), WaitStrategy::Event);
+    p.controller = ControllerSlot::Builtin;
     p.mode = Mode::Lockstep;
     p.wait = WaitStrategy::Event;
     assert_eq!(p.wait_strategy(), WaitStrategy::Event);

@@ -542,13 +542,6 @@ impl Scenario {
                 "\"spin\" is allowed in lockstep only: a spinning SCHED_FIFO process holds the core its producer needs",
             ));
         }
-        if p.wait == WaitStrategy::Futex && p.mode == Mode::Realtime {
-            return Err(err(
-                "pipeline.wait",
-                "\"futex\"",
-                "\"futex\" is allowed in lockstep only: real-time runs keep the wake-up their figures were measured with",
-            ));
-        }
         if p.wait == WaitStrategy::Futex && p.controller != ControllerSlot::Builtin {
             return Err(err(
                 "pipeline.wait",

@@ -443,8 +443,17 @@ fn a_full_disk_is_reported_and_does_not_disturb_the_run() {
     assert!(stdout.contains("status completed"), "{stdout}");
 }
 
+/// Shared memory (the samples, and the futex page of the default wake-up) and the event
+/// sockets (`pipeline.wait = "event"`, what an external controller's run uses) are the
+/// user's alone.
 #[test]
 fn runs_are_private_to_their_user() {
+    for wait in ["auto", "event"] {
+        private_run(wait);
+    }
+}
+
+fn private_run(wait: &str) {
     let _g = pipeline_lock();
     let s = Scratch::new("perm");
     let out = s.join("p");
@@ -461,6 +470,8 @@ fn runs_are_private_to_their_user() {
             "--max-misses",
             "3000",
             "--no-record",
+            "--set",
+            &format!("pipeline.wait=\"{wait}\""),
             "--out",
             &out,
             "--ipc-base",
@@ -504,7 +515,10 @@ fn runs_are_private_to_their_user() {
     assert_eq!(v.status, Status::Completed, "{:?}", v.reason);
     assert_misses_explained(&v);
     assert!(st.success());
-    assert!(seen > 0 && sockets > 0, "shm {seen}, sockets {sockets}");
+    assert!(seen > 0, "{wait}: no shared memory of the run seen");
+    if wait == "event" {
+        assert!(sockets > 0, "no event sockets seen");
+    }
 }
 
 use std::os::unix::fs::FileTypeExt;

@@ -60,8 +60,12 @@ pub fn node(a: &RingNodeArgs) -> Result<ExitCode, CliError> {
     }
     let domain = RunDomain::new(a.run_id, &a.ipc_base).map_err(ipc_fail)?;
     let name = format!("ring-{:?}", a.role).to_lowercase();
-    let ep =
-        Endpoint::open(&domain, &name, Delivery::DropOldest, Wakeup::Event).map_err(ipc_fail)?;
+    let wakeup = if a.futex {
+        Wakeup::Futex
+    } else {
+        Wakeup::Event
+    };
+    let ep = Endpoint::open(&domain, &name, Delivery::DropOldest, wakeup).map_err(ipc_fail)?;
     match a.role {
         RingRole::Plant => master(a, &ep),
         RingRole::Sensor => forward::<PlantState, Measurement>(&ep),

@@ -331,6 +331,13 @@ fn ring(
     let frames = (slice.seconds * s.rates.base_rate_hz).round() as u64;
     let result = dir.join(format!("ring-{}.json", slice.tag));
     let load = slice.load;
+    // The chain's wake-up in its real-time run (the bench's scenario is resolved as given,
+    // lockstep unless `--set` says otherwise).
+    let chain_wakes_with_futex = {
+        let mut p = s.pipeline.clone();
+        p.mode = scenario::Mode::Realtime;
+        p.wait_strategy() == scenario::WaitStrategy::Futex
+    };
     let mut children = Vec::new();
     let spawn = |role: RingRole, p: scenario::Process| {
         let args = RingNodeArgs {
@@ -343,6 +350,7 @@ fn ring(
             core: rt.cores.get(p),
             priority: rt.fifo_priority.get(p),
             poll_idle: rt.cpu_idle == scenario::CpuIdle::Poll,
+            futex: chain_wakes_with_futex,
             out: (role == RingRole::Plant).then(|| result.clone()),
             ipc_base: a.ipc_base.clone(),
         };
