@@ -211,7 +211,7 @@ pub fn timer_test(s: &scenario::Scenario, seconds: f64, rate_hz: f64) -> TimerRe
     let n = (seconds * rate_hz).round().max(1.0) as u64;
     // The plant's core kept polling as a run's launcher keeps it.
     let (spinners, spin_warning) =
-        runtime::sched::keep_cores_polling(rt.cpu_idle, &Vec::from_iter(rt.cores.plant));
+        runtime::sched::keep_cores_polling(rt.cpu_idle, rt.cores.plant.as_slice());
     let (hist, sum, over, mut warnings) = std::thread::spawn(move || {
         let warnings = runtime::sched::apply(&settings);
         let mut h = latency::histogram();

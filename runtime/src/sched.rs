@@ -101,11 +101,10 @@ pub fn idle_request_acts_here() -> bool {
 /// them at once, normal ones too; they touch no memory but their stop flag. On a
 /// Firecracker guest without a cpuidle driver a halted vCPU comes back slow: a hop of the
 /// chain cost 20 us at p50 against 11 us with a spinner on its core, the plant's step 2.9
-/// against 1.4 (README, "Real-time"). Stopped and joined when dropped.
+/// against 1.4 (README, "Real-time"). Told to stop when dropped.
 #[derive(Debug)]
 pub struct IdleSpinners {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    threads: Vec<std::thread::JoinHandle<()>>,
     cores: Vec<usize>,
     tids: Vec<libc::pid_t>,
 }
@@ -141,14 +140,14 @@ impl IdleSpinners {
         wanted.dedup();
         let mut me = Self {
             stop: std::sync::Arc::new(AtomicBool::new(false)),
-            threads: Vec::new(),
             cores: Vec::new(),
             tids: Vec::new(),
         };
         for core in wanted {
             let stop = me.stop.clone();
             let (ready, started) = std::sync::mpsc::sync_channel(1);
-            let thread = std::thread::Builder::new()
+            // Detached: the drop tells it to stop and does not wait for it.
+            std::thread::Builder::new()
                 .name(format!("idle-spin-{core}"))
                 .spawn(move || {
                     let setup = if !pin(core) {
@@ -170,7 +169,6 @@ impl IdleSpinners {
                     }
                 })
                 .map_err(|source| SpinnerError::Spawn { core, source })?;
-            me.threads.push(thread);
             match started.recv() {
                 Ok(Ok(tid)) => {
                     me.cores.push(core);
@@ -200,10 +198,17 @@ impl IdleSpinners {
 }
 
 impl Drop for IdleSpinners {
+    /// Tell the spinners to stop and let them go without waiting: on a loaded core an
+    /// idle-class thread may not run for a second (a launcher that joined them took 1.4 s
+    /// to exit after a crashed peer under two busy loops). Each is moved back to the
+    /// normal class first, where permitted, so that it ends within a time slice.
     fn drop(&mut self) {
         self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        for t in self.threads.drain(..) {
-            let _ = t.join();
+        let param = libc::sched_param { sched_priority: 0 };
+        for &tid in &self.tids {
+            // SAFETY: a plain syscall on a thread of this process; a thread that has ended
+            // meanwhile makes it fail with ESRCH, which is ignored.
+            unsafe { libc::sched_setscheduler(tid, libc::SCHED_OTHER, &param) };
         }
     }
 }
@@ -479,13 +484,13 @@ mod tests {
         let task = format!("/proc/self/task/{tid}");
         assert!(std::path::Path::new(&task).exists());
         drop(s);
-        // Joined; the kernel reaps the task just after (a thread's join wakes before its
-        // task is released).
-        let gone = (0..1000).any(|_| {
+        // Not joined (see the drop): it ends once it runs, which on a loaded machine
+        // (scripts/test-under-load.sh) may take a while.
+        let gone = (0..10_000).any(|_| {
             std::thread::sleep(std::time::Duration::from_millis(1));
             !std::path::Path::new(&task).exists()
         });
-        assert!(gone, "{task} still there a second after the drop");
+        assert!(gone, "{task} still there 10 s after the drop");
     }
 
     /// A core that does not exist is an error naming it, and nothing keeps spinning.
