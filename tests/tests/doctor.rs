@@ -195,6 +195,8 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
     let text = std::fs::read_to_string(format!("{out}/bench.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(v["cpu_idle"], "os");
+    // With "os" nothing keeps the cores polling, whatever the machine's cpuidle driver.
+    assert_eq!(v["idle_spinners"], serde_json::json!([]));
     assert_eq!(v["set"][0], "pipeline.realtime.cpu_idle=\"os\"");
     let rows = v["rows"].as_array().unwrap();
     let kinds: Vec<(String, String)> = rows

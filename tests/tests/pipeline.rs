@@ -183,6 +183,14 @@ fn a_three_second_realtime_run_completes_with_a_verdict() {
     // adds up likewise (a frame a stage skipped under load is counted as skipped).
     assert_eq!(latency_count(&v, "turnaround") + misses, 3000);
     assert_rt_accounted(&v, 3000);
+    // cpu_idle = "poll" (the default): spinners on the chain's core (all four on core 0)
+    // exactly where the kernel has no cpuidle driver to read the latency request.
+    let spun: &[usize] = if runtime::sched::idle_request_acts_here() {
+        &[]
+    } else {
+        &[0]
+    };
+    assert_eq!(v.idle_spinners, spun);
     // rehearse_controller (the default): a rehearsal before every controller frame but the
     // first and one after the last (300), but for frames the controller never saw.
     let c = report(&v, Process::Controller);
