@@ -76,6 +76,11 @@ pub struct Row {
     /// The chain's and the ring's run of every slice, in order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub slice_runs: Vec<PathBuf>,
+    /// Every slice's own p99 [us], in order (empty with one slice): the chain's and the
+    /// ring's of the same turn met the same spell of the host, so their ratio per turn
+    /// tells the chain's cost from the host's noise better than the rows' alone.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub slice_p99_us: Vec<f64>,
     /// The latency histogram at 1 us: `[us, count]` for every microsecond with samples,
     /// ascending (cyclictest's own; the ring's and the chain's from their HdrHistograms,
     /// see `latency::microsecond_counts`), its slices' added. Its counts add up to

@@ -143,6 +143,22 @@ struct Part {
     run: Option<PathBuf>,
 }
 
+/// Median, least and largest of the per-turn ratios `a[i] / b[i]` (`None` without turns).
+fn per_turn(a: &[f64], b: &[f64]) -> Option<(f64, f64, f64)> {
+    let mut r: Vec<f64> = a.iter().zip(b).map(|(x, y)| x / y.max(1e-3)).collect();
+    if r.len() < 2 || a.len() != b.len() {
+        return None;
+    }
+    r.sort_by(f64::total_cmp);
+    let n = r.len();
+    let median = if n % 2 == 1 {
+        r[n / 2]
+    } else {
+        (r[n / 2 - 1] + r[n / 2]) / 2.0
+    };
+    Some((median, r[0], r[n - 1]))
+}
+
 /// A row of its slices: histograms added and the percentiles of the sum, the largest
 /// maximum, misses over all frames; the chain's misses attributed when every slice's were.
 fn merge(parts: Vec<Part>) -> Option<Row> {
@@ -187,6 +203,14 @@ fn merge(parts: Vec<Part>) -> Option<Row> {
         slices: parts.len() as u32,
         slice_runs: if parts.len() > 1 {
             slice_runs
+        } else {
+            Vec::new()
+        },
+        slice_p99_us: if parts.len() > 1 {
+            parts
+                .iter()
+                .map(|p| percentiles(&p.histogram_us).1)
+                .collect()
         } else {
             Vec::new()
         },
@@ -606,6 +630,15 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
                 c.p99_us
             );
         }
+        if let (Some(ring), Some(ch)) = (of(RowKind::Ring), of(RowKind::Chain))
+            && let Some((median, lo, hi)) = per_turn(&ch.slice_p99_us, &ring.slice_p99_us)
+        {
+            runtime::say!(
+                "{}: chain / ring p99 per turn: median {median:.2} ({lo:.2}-{hi:.2}, {} turns)",
+                l.name(),
+                ch.slice_p99_us.len()
+            );
+        }
         if let (Some(c), Some(ch)) = (of(RowKind::Cyclictest), of(RowKind::Chain)) {
             runtime::say!(
                 "{}: the chain's plant wakes {} its p99 late against cyclictest's {:.1} us ({}x); turnaround p99 {:.1} us; misses attributed: {}",
@@ -687,6 +720,7 @@ mod tests {
         assert_eq!(r.misses_attributed, Some(true));
         assert_eq!((r.slices, r.run.clone()), (2, Some("a".into())));
         assert_eq!(r.slice_runs, vec![PathBuf::from("a"), PathBuf::from("b")]);
+        assert_eq!(r.slice_p99_us, vec![40.0, 90.0], "each slice's own p99");
         assert_eq!(r.status.as_deref(), Some("completed"));
         // An unexplained miss or an aborted slice in any slice shows in the row.
         let bad = part(RowKind::Chain, vec![[40, 10]], 5, "c", "aborted: x");
@@ -696,8 +730,27 @@ mod tests {
         assert_eq!(r.status.as_deref(), Some("slice 2: aborted: x"));
         // One slice keeps its own files' names and lists no slices.
         let one = merge(vec![part(RowKind::Ring, vec![[30, 4]], 1, "e", "")]).unwrap();
-        assert!(one.slice_runs.is_empty() && one.slices == 1);
+        assert!(one.slice_runs.is_empty() && one.slices == 1 && one.slice_p99_us.is_empty());
         assert_eq!(one.status.as_deref(), Some("1 of 1 misses woke late"));
         assert!(merge(Vec::new()).is_none());
+    }
+
+    /// The per-turn ratio of two rows: the median of the turns' own ratios, and their range.
+    #[test]
+    fn per_turn_ratios_are_the_median_of_each_turns_own() {
+        assert_eq!(
+            per_turn(&[110.0, 60.0, 100.0], &[100.0, 50.0, 50.0]),
+            Some((1.2, 1.1, 2.0))
+        );
+        assert_eq!(
+            per_turn(&[90.0, 30.0], &[60.0, 30.0]),
+            Some((1.25, 1.0, 1.5))
+        );
+        assert_eq!(per_turn(&[90.0], &[60.0]), None, "one slice: no turns");
+        assert_eq!(
+            per_turn(&[90.0, 1.0], &[60.0]),
+            None,
+            "rows of unequal turns"
+        );
     }
 }
