@@ -69,7 +69,7 @@ fn preemption(version: &str) -> String {
     }
     if version.contains("PREEMPT_DYNAMIC") {
         // Without debugfs, the boot's choice, when it made one.
-        match cmdline_arg("preempt") {
+        match runtime::sched::kernel_cmdline_arg("preempt") {
             m if m.is_empty() => "PREEMPT_DYNAMIC".into(),
             m => format!("PREEMPT_DYNAMIC (preempt={m})"),
         }
@@ -110,13 +110,6 @@ fn mlock_allowed() -> bool {
     }
 }
 
-fn cmdline_arg(name: &str) -> String {
-    read("/proc/cmdline")
-        .split_whitespace()
-        .find_map(|w| w.strip_prefix(&format!("{name}=")).map(String::from))
-        .unwrap_or_default()
-}
-
 /// Gather the machine's facts (a few ms; no timer test).
 pub fn machine_facts() -> MachineFacts {
     let (host, kernel, version) = uname();
@@ -138,24 +131,21 @@ pub fn machine_facts() -> MachineFacts {
         cpu_model,
         cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
         isolated_cores: read("/sys/devices/system/cpu/isolated"),
-        nohz_full: cmdline_arg("nohz_full"),
+        nohz_full: runtime::sched::kernel_cmdline_arg("nohz_full"),
         governor,
         fifo_allowed: fifo_allowed(),
         mlock_allowed: mlock_allowed(),
         rt_runtime_us: read("/proc/sys/kernel/sched_rt_runtime_us")
             .parse()
             .unwrap_or(950_000),
-        cpuidle_driver: match read("/sys/devices/system/cpu/cpuidle/current_driver") {
-            d if d.is_empty() => "none".into(),
-            d => d,
-        },
+        cpuidle_driver: runtime::sched::cpuidle_driver(),
         // Opening for writing is the right the hold needs; nothing is requested until a
         // value is written, and closing withdraws it.
         cpu_dma_latency_allowed: std::fs::OpenOptions::new()
             .write(true)
             .open(runtime::sched::DMA_LATENCY)
             .is_ok(),
-        idle: cmdline_arg("idle"),
+        idle: runtime::sched::kernel_cmdline_arg("idle"),
     }
 }
 

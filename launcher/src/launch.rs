@@ -132,7 +132,7 @@ fn hold_realtime_cores(scenario: &Scenario) -> Vec<runtime::sched::CoreClaim> {
     if scenario.pipeline.mode != Mode::Realtime {
         return Vec::new();
     }
-    let mut wanted = realtime_chain_cores(scenario);
+    let mut wanted = scenario.pipeline.realtime.chain_cores();
     wanted.sort_unstable();
     wanted.dedup();
     wanted
@@ -152,17 +152,8 @@ fn keep_realtime_cores_polling(
     }
     runtime::sched::keep_cores_polling(
         scenario.pipeline.realtime.cpu_idle,
-        &realtime_chain_cores(scenario),
+        &scenario.pipeline.realtime.chain_cores(),
     )
-}
-
-/// The cores the real-time configuration pins the chain's stages to.
-fn realtime_chain_cores(scenario: &Scenario) -> Vec<usize> {
-    let cores = &scenario.pipeline.realtime.cores;
-    Process::CHAIN
-        .iter()
-        .filter_map(|p| cores.get(*p))
-        .collect()
 }
 
 fn start_children(
@@ -226,7 +217,7 @@ fn keep_off_the_chain(scenario: &Scenario, chain_core: Option<usize>) {
     if scenario.pipeline.mode != Mode::Realtime {
         return;
     }
-    if let Some(c) = runtime::sched::free_core(&realtime_chain_cores(scenario)) {
+    if let Some(c) = runtime::sched::free_core(&scenario.pipeline.realtime.chain_cores()) {
         runtime::sched::pin(c);
     }
 }

@@ -83,16 +83,28 @@ pub fn idle_request_acts(cpuidle_driver: &str, kernel_idle: &str) -> bool {
     !matches!(cpuidle_driver.trim(), "" | "none") || kernel_idle.trim() == "poll"
 }
 
+/// The cpuidle driver of this machine (`/sys/devices/system/cpu/cpuidle/current_driver`),
+/// `none` when there is none.
+pub fn cpuidle_driver() -> String {
+    match std::fs::read_to_string("/sys/devices/system/cpu/cpuidle/current_driver") {
+        Ok(d) if !d.trim().is_empty() => d.trim().to_string(),
+        _ => "none".into(),
+    }
+}
+
+/// The value of `name=` on the kernel command line (empty: not given).
+pub fn kernel_cmdline_arg(name: &str) -> String {
+    let cmdline = std::fs::read_to_string("/proc/cmdline").unwrap_or_default();
+    let key = format!("{name}=");
+    cmdline
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix(key.as_str()).map(String::from))
+        .unwrap_or_default()
+}
+
 /// [`idle_request_acts`] on this machine.
 pub fn idle_request_acts_here() -> bool {
-    let driver = std::fs::read_to_string("/sys/devices/system/cpu/cpuidle/current_driver")
-        .unwrap_or_default();
-    let cmdline = std::fs::read_to_string("/proc/cmdline").unwrap_or_default();
-    let idle = cmdline
-        .split_whitespace()
-        .find_map(|a| a.strip_prefix("idle="))
-        .unwrap_or("");
-    idle_request_acts(&driver, idle)
+    idle_request_acts(&cpuidle_driver(), &kernel_cmdline_arg("idle"))
 }
 
 /// Threads at `SCHED_IDLE` that keep cores busy, so that a core never halts between

@@ -242,6 +242,16 @@ fn default_priorities() -> PerProcess<u8> {
     }
 }
 
+impl RealtimeSettings {
+    /// The cores the chain's stages are pinned to, in the chain's order (repeats kept).
+    pub fn chain_cores(&self) -> Vec<usize> {
+        Process::CHAIN
+            .iter()
+            .filter_map(|p| self.cores.get(*p))
+            .collect()
+    }
+}
+
 impl Default for RealtimeSettings {
     fn default() -> Self {
         Self {

@@ -2,9 +2,10 @@
 //! (`PlantState`, `Measurement`, `Command`, `Surfaces`, the same sizes and topics) around
 //! over iceoryx2 with the chain's delivery (a full queue drops its oldest), wake-ups
 //! (futex or events, `--futex`), queue depth, cores, SCHED_FIFO priorities, mlockall and
-//! timer slack, and no models. The first node is the timing master as the plant is: it sleeps until frame k's
-//! start, publishes, and waits for frame k to come round until the chain's deadline (the
-//! period less `pipeline.plant_budget_us`). What the chain costs beyond this is its own.
+//! timer slack, and no models. The first node is the timing master as the plant is: it
+//! sleeps until frame k's start, publishes, and waits for frame k to come round until the
+//! chain's deadline (the period less `pipeline.plant_budget_us`). What the chain costs
+//! beyond this is its own.
 
 use crate::args::{RingNodeArgs, RingRole};
 use crate::error::CliError;

@@ -226,11 +226,7 @@ fn keep_polling(
     spun: &mut Vec<usize>,
 ) -> Option<runtime::sched::IdleSpinners> {
     let rt = &s.pipeline.realtime;
-    let cores: Vec<usize> = scenario::Process::CHAIN
-        .iter()
-        .filter_map(|p| rt.cores.get(*p))
-        .collect();
-    let (spinners, warning) = runtime::sched::keep_cores_polling(rt.cpu_idle, &cores);
+    let (spinners, warning) = runtime::sched::keep_cores_polling(rt.cpu_idle, &rt.chain_cores());
     if let Some(w) = warning {
         runtime::say!("warning: {w}");
     }
@@ -355,13 +351,8 @@ fn ring(
     let frames = (slice.seconds * s.rates.base_rate_hz).round() as u64;
     let result = dir.join(format!("ring-{}.json", slice.tag));
     let load = slice.load;
-    // The chain's wake-up in its real-time run (the bench's scenario is resolved as given,
-    // lockstep unless `--set` says otherwise).
-    let chain_wakes_with_futex = {
-        let mut p = s.pipeline.clone();
-        p.mode = scenario::Mode::Realtime;
-        p.wait_strategy() == scenario::WaitStrategy::Futex
-    };
+    // The chain's wake-up (the same in either mode).
+    let chain_wakes_with_futex = s.pipeline.wait_strategy() == scenario::WaitStrategy::Futex;
     let mut children = Vec::new();
     let spawn = |role: RingRole, p: scenario::Process| {
         let args = RingNodeArgs {
