@@ -25,7 +25,14 @@ pub(crate) struct Memory {
 pub enum ControllerError {
     /// The initial trim failed.
     #[error("initial trim: {0}")]
-    Trim(#[from] f16_model::TrimError),
+    Trim(f16_model::TrimError),
+}
+
+/// The trim's error is in the message, not a source: a chain prints it once.
+impl From<f16_model::TrimError> for ControllerError {
+    fn from(e: f16_model::TrimError) -> Self {
+        Self::Trim(e)
+    }
 }
 
 /// The NN-augmented discrete backstepping controller of one run.

@@ -19,10 +19,10 @@ pub enum SlotController {
 #[derive(Debug, thiserror::Error)]
 pub enum SlotError {
     /// The law's saved network weights could not be read.
-    #[error("{0}")]
+    #[error(transparent)]
     Weights(#[from] crate::weights::WeightsError),
     /// The controller FMU could not be loaded.
-    #[error("{0}")]
+    #[error(transparent)]
     Fmu(#[from] fmu_host::LoadError),
 }
 

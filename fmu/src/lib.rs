@@ -245,7 +245,7 @@ pub const VR_SURFACES: u32 = 17;
 pub enum ExportError {
     /// The scenario's initial condition could not be trimmed.
     #[error("initial trim: {0}")]
-    Trim(#[from] f16_model::TrimError),
+    Trim(f16_model::TrimError),
     /// The binary to package is missing.
     #[error("{}: the FMU's binary is missing (build it: cargo build --release -p f16-fmu)", .0.display())]
     NoBinary(std::path::PathBuf),
@@ -267,6 +267,13 @@ pub enum ExportError {
         /// The zip writer's error.
         source: zip::result::ZipError,
     },
+}
+
+/// The trim's error is in the message, not a source: a chain prints it once.
+impl From<f16_model::TrimError> for ExportError {
+    fn from(e: f16_model::TrimError) -> Self {
+        Self::Trim(e)
+    }
 }
 
 fn xml_escape(s: &str) -> String {

@@ -87,7 +87,7 @@ fn main() -> ExitCode {
     match run(&dir, place, core, fifo) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("pd_controller: {e}");
+            eprintln!("pd_controller: {}", hil_client::error_chain(e.as_ref()));
             ExitCode::FAILURE
         }
     }

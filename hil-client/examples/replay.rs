@@ -57,7 +57,7 @@ fn main() -> ExitCode {
     match run(&args[1], &args[2]) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("replay: {e}");
+            eprintln!("replay: {}", hil_client::error_chain(e.as_ref()));
             ExitCode::FAILURE
         }
     }

@@ -34,6 +34,9 @@ use std::time::{Duration, Instant};
 pub mod ffi;
 
 pub use ipc::Command as CommandSample;
+/// An error and its sources on one line (`outer: inner: ...`): print errors with it, as
+/// the examples do; the messages name the operation and leave the cause to the source.
+pub use ipc::chain as error_chain;
 pub use rundir::attach::FORMAT;
 
 /// Index of each state in [`Measurement::measured`] (model order, SI-like units of
@@ -105,7 +108,7 @@ pub enum AttachError {
         what: String,
     },
     /// iceoryx2 refused a node or port.
-    #[error("attaching to the run: {0}")]
+    #[error("attaching to the run")]
     Ipc(#[from] ipc::IpcError),
 }
 

@@ -52,14 +52,54 @@ pub fn resolve_scenario(
     if let Some(f) = &w.save_weights {
         s.controller.save_weights = Some(absolute(f));
     }
+    if let Some(f) = &s.controller.save_weights {
+        check_save_weights(f)?;
+    }
+    // A flight condition the aircraft cannot trim at is bad input too: found here, before
+    // an output directory or a process exists (a trim takes milliseconds).
+    let trim = s.trim().map_err(|e| {
+        let from = match &source {
+            scenario::Source::File(f) => f.display().to_string(),
+            scenario::Source::Builtin(n) => format!("scenario {n}"),
+        };
+        CliError::usage(format!(
+            "{from}: [flight] vt_ft_s = {}, altitude_ft = {}: initial trim: {e}",
+            s.flight.vt_ft_s, s.flight.altitude_ft
+        ))
+    })?;
     if s.controller.load_weights.is_some() {
-        let trim = s
-            .trim()
-            .map_err(|e| CliError::usage(format!("initial trim: {e}")))?;
         controller_proc::Controller::load(&s, &trim)
             .map_err(|e| CliError::usage(format!("--load-weights: {e}")))?;
     }
     Ok(s)
+}
+
+/// Where the weights will be saved at the run's end must be a file in an existing
+/// directory: found out before the run, not after it.
+fn check_save_weights(f: &Path) -> Result<(), CliError> {
+    let dir = f
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let why = if !dir.is_dir() {
+        format!("the directory {} does not exist", dir.display())
+    } else if f.is_dir() {
+        "is a directory".to_string()
+    } else {
+        return Ok(());
+    };
+    Err(CliError::usage(format!(
+        "--save-weights (controller.save_weights) {}: {why}",
+        f.display()
+    )))
+}
+
+/// `SimFeed::start`'s error: the trim's failure is the scenario's, not the recorder's.
+pub fn recorder_start_error(e: launcher::sim_feed::FeedError) -> CliError {
+    match e {
+        launcher::sim_feed::FeedError::Trim(_) => CliError::error(e),
+        e => CliError::error(e).context("starting the recorder"),
+    }
 }
 
 /// The output directory: `--out`, or `out/<scenario>/<what>`.

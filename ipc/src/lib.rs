@@ -33,6 +33,20 @@ pub fn iceoryx2_version() -> String {
 /// (`PublisherCreateError`, `NodeCreationFailure`, ...) and an error chain prints it.
 pub type Source = Box<dyn std::error::Error + Send + Sync + 'static>;
 
+/// An error and its sources on one line, `outer: inner: ...`, as anyhow's `{:#}` prints
+/// them: how a process or a client reports a failure ([`IpcError`]'s message names the
+/// operation, iceoryx2's own error is its source).
+pub fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut next = e.source();
+    while let Some(s) = next {
+        out.push_str(": ");
+        out.push_str(&s.to_string());
+        next = s.source();
+    }
+    out
+}
+
 /// A transport failure: which operation, on what, and iceoryx2's own error as the source
 /// (iceoryx2's errors are many types, one per operation; a peer can act on the operation
 /// and the name, a developer on the source). The message names the operation only: print

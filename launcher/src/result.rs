@@ -99,7 +99,14 @@ pub enum LaunchError {
     Spawn(#[from] SpawnError),
     /// The scenario's initial condition could not be trimmed.
     #[error("initial trim: {0}")]
-    Trim(#[from] f16_model::TrimError),
+    Trim(f16_model::TrimError),
+}
+
+/// The trim's error is in the message, not a source: a chain prints it once.
+impl From<f16_model::TrimError> for LaunchError {
+    fn from(e: f16_model::TrimError) -> Self {
+        Self::Trim(e)
+    }
 }
 
 pub(crate) fn io_err(
@@ -132,5 +139,20 @@ mod tests {
         ));
         let s = chain(&e);
         assert_eq!(s, "writing /run/summary.json: no space left");
+    }
+
+    #[test]
+    fn a_trim_failure_is_printed_once() {
+        let mut s = scenario::builtin("case1").unwrap();
+        s.flight.vt_ft_s = 160.0;
+        s.flight.altitude_ft = 45_000.0;
+        let trim = s.trim().unwrap_err();
+        let why = trim.to_string();
+        for e in [
+            chain(&LaunchError::from(trim.clone())),
+            chain(&crate::sim_feed::FeedError::from(trim)),
+        ] {
+            assert_eq!(e, format!("initial trim: {why}"));
+        }
     }
 }

@@ -35,7 +35,14 @@ pub enum FeedError {
     Connect(String),
     /// The scenario's initial condition could not be trimmed.
     #[error("initial trim: {0}")]
-    Trim(#[from] f16_model::TrimError),
+    Trim(f16_model::TrimError),
+}
+
+/// The trim's error is in the message, not a source: a chain prints it once.
+impl From<f16_model::TrimError> for FeedError {
+    fn from(e: f16_model::TrimError) -> Self {
+        Self::Trim(e)
+    }
 }
 
 /// The publishers of the frames: the batches, and the chain topics for the FINAL markers.

@@ -16,7 +16,7 @@ use scenario::Scenario;
 pub enum PlantError {
     /// The initial trim failed.
     #[error("initial trim: {0}")]
-    Trim(#[from] f16_model::TrimError),
+    Trim(f16_model::TrimError),
     /// The state left the valid envelope or became non-finite.
     #[error("diverged at t = {t_s:.3} s: {reason}")]
     Diverged {
@@ -33,6 +33,13 @@ pub enum PlantError {
         /// The offending input.
         control: Control,
     },
+}
+
+/// The trim's error is in the message, not a source: a chain prints it once.
+impl From<f16_model::TrimError> for PlantError {
+    fn from(e: f16_model::TrimError) -> Self {
+        Self::Trim(e)
+    }
 }
 
 /// The plant of one run.

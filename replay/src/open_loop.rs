@@ -37,9 +37,9 @@ pub fn trajectory_columns() -> Vec<Column> {
 pub enum ReplayError {
     /// The scenario's initial condition could not be trimmed.
     #[error("initial trim: {0}")]
-    Trim(#[from] f16_model::TrimError),
+    Trim(f16_model::TrimError),
     /// The scenario's `load_weights` could not be read.
-    #[error("{0}")]
+    #[error(transparent)]
     Weights(#[from] controller_proc::weights::WeightsError),
     /// A step whose measurement the run did not record.
     #[error(
@@ -61,6 +61,13 @@ pub enum ReplayError {
         /// What happened.
         detail: String,
     },
+}
+
+/// The trim's error is in the message, not a source: a chain prints it once.
+impl From<f16_model::TrimError> for ReplayError {
+    fn from(e: f16_model::TrimError) -> Self {
+        Self::Trim(e)
+    }
 }
 
 /// What a replay found.

@@ -126,19 +126,7 @@ impl From<SiteArg> for ipc::run::Site {
     }
 }
 
-/// An error and its sources on one line, `outer: inner: ...`, as anyhow's `{:#}` prints
-/// them: how a process reports a failure (iceoryx2's own error is the source of an
-/// [`ipc::IpcError`]).
-pub fn chain(e: &(dyn std::error::Error + 'static)) -> String {
-    let mut out = e.to_string();
-    let mut next = e.source();
-    while let Some(s) = next {
-        out.push_str(": ");
-        out.push_str(&s.to_string());
-        next = s.source();
-    }
-    out
-}
+pub use ipc::chain;
 
 /// Why a process stopped early.
 #[derive(Debug, thiserror::Error)]

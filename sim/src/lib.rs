@@ -31,11 +31,11 @@ pub struct SimOutcome {
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// The initial condition could not be trimmed.
-    #[error("{0}")]
+    #[error(transparent)]
     Trim(#[from] f16_model::TrimError),
     /// The trajectory file could not be written.
     #[error("writing the trajectory: {0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
     /// The plant rejected its input.
     #[error("{0}")]
     Plant(PlantError),
@@ -43,8 +43,15 @@ pub enum SimError {
     #[error("{0}")]
     Fmu(String),
     /// The networks' weights could not be loaded or saved.
-    #[error("{0}")]
+    #[error(transparent)]
     Weights(#[from] controller_proc::weights::WeightsError),
+}
+
+/// The system's error is in the message, not a source: a chain prints it once.
+impl From<std::io::Error> for SimError {
+    fn from(e: std::io::Error) -> Self {
+        Self::Io(e)
+    }
 }
 
 /// The scenario's four models in a chain at frame 0.

@@ -40,6 +40,14 @@ fn broken_configs() -> Vec<(&'static str, String, &'static str)> {
         ),
         ("missing section", replace("[manoeuvre]\n", ""), "manoeuvre"),
         (
+            "a flight condition with no trim",
+            replace(
+                "vt_ft_s = 600.0\naltitude_ft = 10000.0",
+                "vt_ft_s = 160.0\naltitude_ft = 45000.0",
+            ),
+            "vt_ft_s = 160, altitude_ft = 45000: initial trim: no trim within the limits",
+        ),
+        (
             "negative duration",
             replace("duration_s = 1.0", "duration_s = -1.0"),
             "(0, 3600]",
@@ -212,6 +220,20 @@ fn bad_command_lines_are_usage_errors() {
             "--out: cannot create the output directory /proc/forbidden/dir",
         ),
         (vec!["sim", "--out", "/proc/forbidden/dir"], "--out"),
+        (
+            vec![
+                "run",
+                "--save-weights",
+                "/nonexistent/dir/w.json",
+                "--out",
+                &out,
+            ],
+            "--save-weights (controller.save_weights) /nonexistent/dir/w.json: the directory /nonexistent/dir does not exist",
+        ),
+        (
+            vec!["sim", "--save-weights", "/", "--out", &out],
+            "--save-weights (controller.save_weights) /: is a directory",
+        ),
     ];
     for (args, needle) in cases {
         let o = run_hil(&args);

@@ -3,7 +3,9 @@
 
 use crate::args::SimArgs;
 use crate::error::CliError;
-use crate::prepare::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
+use crate::prepare::{
+    out_dir, prepare_out_dir, recorder_start_error, resolve_scenario, write_config, write_json,
+};
 use crate::sim::{SimOutcome, simulate_to_csv_and};
 use crate::sim_feed::SimFeed;
 use crate::summary::{Baseline, Improvement, RunMode, SimSummary};
@@ -36,7 +38,12 @@ fn run_one(s: &Scenario, dir: &Path, feed: Option<&mut SimFeed>) -> Result<SimOu
             None => Ok(()),
         }
     })
-    .map_err(|e| CliError::failed(format!("{}: {e}", path.display())))?;
+    .map_err(|e| match e {
+        // The trajectory, the controller's log or the recorder's feed (the I/O error names
+        // which); anything else (a trim, a weights file) names its own file.
+        sim::SimError::Io(io) => CliError::failed(format!("writing {}: {io}", dir.display())),
+        e => CliError::failed(e.to_string()),
+    })?;
     steps
         .finish()
         .with_context(|| format!("writing {}", steps_path.display()))?;
@@ -136,7 +143,7 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
     let mut feed = if recording.enabled() {
         Some(
             SimFeed::start(&s, &config, &dir, &a.ipc_base, &recording)
-                .map_err(|e| CliError::error(e).context("starting the recorder"))?,
+                .map_err(recorder_start_error)?,
         )
     } else {
         None
