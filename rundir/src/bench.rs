@@ -117,6 +117,10 @@ pub struct Bench {
     /// on a kernel with no cpuidle driver to read the latency request); empty: none.
     #[serde(default)]
     pub idle_spinners: Vec<usize>,
+    /// How the chain's stages and the ring's nodes wake (`pipeline.wait` resolved:
+    /// `futex` or `event`); `auto` in files from before it was recorded.
+    #[serde(default)]
+    pub wait: scenario::WaitStrategy,
     /// The rows, in the order run.
     pub rows: Vec<Row>,
     /// The machine.

@@ -198,6 +198,8 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
     // With "os" nothing keeps the cores polling, whatever the machine's cpuidle driver.
     assert_eq!(v["idle_spinners"], serde_json::json!([]));
     assert_eq!(v["set"][0], "pipeline.realtime.cpu_idle=\"os\"");
+    // The built-in controller's chain wakes on the futex page, and so does the ring.
+    assert_eq!(v["wait"], "futex");
     let rows = v["rows"].as_array().unwrap();
     let kinds: Vec<(String, String)> = rows
         .iter()
@@ -236,6 +238,10 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
             assert_ne!(runs[0], runs[1], "{r}");
         }
         if r["kind"] == "ring" {
+            let ring: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(r["run"].as_str().unwrap()).unwrap())
+                    .unwrap();
+            assert_eq!(ring["wait"], "futex", "{r}");
             // Every frame comes round or is a miss.
             let misses = (r["misses_per_10k"].as_f64().unwrap() * 2000.0 / 1e4).round() as u64;
             assert_eq!(n + misses, 2000, "{r}");
@@ -331,4 +337,51 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
         "stress-ng still running: {}",
         String::from_utf8_lossy(&left.stdout)
     );
+}
+
+/// `pipeline.wait = "event"` reaches the bench's ring as it does the chain: its nodes wake
+/// on iceoryx2 events (their result file says so, as bench.json does), and every frame of
+/// the ring still comes round or is counted a miss. The figures are the machine's.
+#[test]
+fn the_realtime_bench_ring_wakes_as_the_chain_does() {
+    let _g = pipeline_lock();
+    let s = Scratch::new("rtbench-event");
+    let out = s.join("bench");
+    let o = run_hil(&[
+        "bench",
+        "realtime",
+        "--seconds",
+        "1",
+        "--slices",
+        "1",
+        "--load",
+        "none",
+        "--set",
+        "pipeline.wait=\"event\"",
+        "--out",
+        &out,
+        "--ipc-base",
+        &s.ipc_base(),
+    ]);
+    assert!(
+        o.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(format!("{out}/bench.json")).unwrap())
+            .unwrap();
+    assert_eq!(v["wait"], "event");
+    let rows = v["rows"].as_array().unwrap();
+    let ring = rows.iter().find(|r| r["kind"] == "ring").unwrap();
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ring["run"].as_str().unwrap()).unwrap())
+            .unwrap();
+    assert_eq!(file["wait"], "event", "{file}");
+    let n = ring["samples"].as_u64().unwrap();
+    let misses = (ring["misses_per_10k"].as_f64().unwrap() * 1000.0 / 1e4).round() as u64;
+    assert_eq!(n + misses, 1000, "{ring}");
+    let chain = rows.iter().find(|r| r["kind"] == "chain").unwrap();
+    assert_eq!(chain["misses_attributed"], true, "{chain}");
 }

@@ -37,6 +37,9 @@ pub struct RingResult {
     /// The master's wake-up lateness at 1 us, likewise.
     #[serde(default)]
     pub wake_late_us: Vec<[u64; 2]>,
+    /// How the nodes woke: `futex` or `event` (`--futex`); `auto` in files from before.
+    #[serde(default)]
+    pub wait: scenario::WaitStrategy,
 }
 
 fn fail(e: impl std::fmt::Display) -> CliError {
@@ -161,6 +164,11 @@ fn master(a: &RingNodeArgs, ep: &Endpoint) -> Result<ExitCode, CliError> {
         wake_late_ns: Percentiles::of(&wake),
         turnaround_us: latency::microsecond_counts(&turnaround),
         wake_late_us: latency::microsecond_counts(&wake),
+        wait: if a.futex {
+            scenario::WaitStrategy::Futex
+        } else {
+            scenario::WaitStrategy::Event
+        },
     };
     let text = serde_json::to_string(&r).map_err(fail)?;
     if let Some(p) = &a.out {

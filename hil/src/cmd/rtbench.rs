@@ -653,6 +653,7 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
         priority: s.pipeline.realtime.fifo_priority.plant,
         cpu_idle: s.pipeline.realtime.cpu_idle,
         idle_spinners: spun,
+        wait: s.pipeline.wait_strategy(),
         rows,
         machine: crate::doctor::machine_facts(),
     };
