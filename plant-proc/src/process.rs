@@ -25,6 +25,42 @@ struct PrevFrame {
     missed: bool,
 }
 
+/// When frame 0 starts. Frame 0 is due at the launcher's t0 (100 ms after it sent START).
+/// A START in hand later than that by the plant's own late-wake threshold (the launcher, a
+/// normal-priority process, was not run in time: 69 ms to 1.1 s late under hackbench here)
+/// would make every frame up to now a miss before the plant could run one, a burst that
+/// says nothing of the chain: frame 0 then starts one period after receipt, and the report
+/// and a warning say so. Lockstep has no t0 to be late for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FirstFrame {
+    /// Frame 0's start [monotonic ns].
+    t0_ns: u64,
+    /// How late START was in hand against its t0 [ns] (0 in lockstep or on time).
+    start_late_ns: u64,
+    /// Frame 0 starts on receipt, not at t0.
+    rebased: bool,
+}
+
+impl FirstFrame {
+    fn of(mode: Mode, t0_sent_ns: u64, received_ns: u64, woke_late_ns: u64, dt_ns: u64) -> Self {
+        let start_late_ns = if mode == Mode::Realtime {
+            received_ns.saturating_sub(t0_sent_ns)
+        } else {
+            0
+        };
+        let rebased = mode == Mode::Realtime && start_late_ns >= woke_late_ns;
+        Self {
+            t0_ns: if rebased {
+                received_ns + dt_ns
+            } else {
+                t0_sent_ns
+            },
+            start_late_ns,
+            rebased,
+        }
+    }
+}
+
 /// Run the frames, then publish the FINAL state and wait for the launcher's STOP.
 pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
     let mode = ctx.mode();
@@ -57,26 +93,14 @@ pub fn run(ctx: &mut Ctx) -> Result<Outcome, ProcessError> {
         ctx.scenario.rates.base_rate_hz,
     )?;
     let t0_sent = ctx.wait_start()?;
-    // Frame 0 is due at the launcher's t0 (100 ms after it sent START). A START in hand
-    // later than that (the launcher, a normal-priority process, was not run in time:
-    // 69 ms to 1.1 s late under hackbench here) would make every frame up to now a miss
-    // before the plant could run one, a burst that says nothing of the chain. Frame 0
-    // then starts one period after receipt, and the report and a warning say so.
-    let received = clock::monotonic_ns();
-    let start_late_ns = if mode == Mode::Realtime {
-        received.saturating_sub(t0_sent)
-    } else {
-        0
-    };
-    let t0 = if start_late_ns >= woke_late_ns {
+    let start = FirstFrame::of(mode, t0_sent, clock::monotonic_ns(), woke_late_ns, dt_ns);
+    let (t0, start_late_ns) = (start.t0_ns, start.start_late_ns);
+    if start.rebased {
         ctx.warnings.push(format!(
             "the launcher's START came {:.1} ms after its t0: frame 0 started on receipt, not at t0 (no frame was missed for it)",
             start_late_ns as f64 / 1e6
         ));
-        received + dt_ns
-    } else {
-        t0_sent
-    };
+    }
     let watchdog = ctx.watchdog();
     let batched = schedule.batches_wakeups();
 
@@ -221,5 +245,55 @@ fn state_sample(
         late_discarded: inbox.counters.late as u32,
         rejected: inbox.counters.rejected() as u32,
         ..PlantState::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn a_start_in_hand_before_t0_keeps_t0() {
+        // START in hand 100 ms before t0, as the launcher means it.
+        let f = FirstFrame::of(Mode::Realtime, 1_000 * MS, 900 * MS, 450_000, MS);
+        assert_eq!(
+            (f.t0_ns, f.start_late_ns, f.rebased),
+            (1_000 * MS, 0, false)
+        );
+    }
+
+    #[test]
+    fn a_start_late_by_less_than_the_late_wake_threshold_keeps_t0() {
+        // 0.4 ms late: frame 0 is a little late, as a late timer would make it.
+        let f = FirstFrame::of(
+            Mode::Realtime,
+            1_000 * MS,
+            1_000 * MS + 400_000,
+            450_000,
+            MS,
+        );
+        assert_eq!(f.t0_ns, 1_000 * MS);
+        assert_eq!(f.start_late_ns, 400_000);
+        assert!(!f.rebased);
+    }
+
+    #[test]
+    fn a_start_late_by_the_threshold_or_more_starts_frame_0_a_period_after_receipt() {
+        let received = 1_000 * MS + 250 * MS;
+        let f = FirstFrame::of(Mode::Realtime, 1_000 * MS, received, 450_000, MS);
+        assert_eq!(f.t0_ns, received + MS);
+        assert_eq!(f.start_late_ns, 250 * MS);
+        assert!(f.rebased);
+    }
+
+    #[test]
+    fn lockstep_has_no_t0_to_be_late_for() {
+        let f = FirstFrame::of(Mode::Lockstep, 1_000 * MS, 2_000 * MS, 450_000, MS);
+        assert_eq!(
+            (f.t0_ns, f.start_late_ns, f.rebased),
+            (1_000 * MS, 0, false)
+        );
     }
 }
