@@ -18,7 +18,8 @@ pub fn overrides(set: &[String]) -> Result<Vec<scenario::Override>, CliError> {
 
 /// Resolve `--scenario` / `--config` (default: the built-in `case1`), `--nn` and the
 /// weights files. A weights file to load is checked here, against this scenario's
-/// networks, so a wrong one is bad input before anything runs.
+/// networks, so a wrong one is bad input before anything runs; so are a flight condition
+/// with no trim and a place to save the weights in a directory that does not exist.
 pub fn resolve_scenario(
     a: &ScenarioArgs,
     nn: Option<NnArg>,
