@@ -9,8 +9,8 @@
 //! Departure is not monotonic in the perturbation: case1_f16_act (no angle filter) with
 //! every loop delayed limit-cycles from 45 ms and flies, badly but without a limit cycle,
 //! at 100 ms, so a bisection over the whole range reported 148 ms. The scan finds the
-//! first departure from below at its step (2 dB, 10 ms); a departure window narrower than
-//! a step can still be missed.
+//! first departure from below at its step ([`Scan`]: 2 dB and 10 ms unless asked for
+//! finer); a departure window narrower than a step can still be missed.
 //!
 //! Unlike a linear analysis this needs no linearisation, and it includes the limits, the
 //! adaptation and the manoeuvre; it says nothing about loops it does not break (a margin
@@ -28,9 +28,35 @@ pub const GAIN_RANGE_DB: f64 = 20.0;
 pub const GAIN_RESOLUTION_DB: f64 = 0.25;
 /// Extra delay searched, up to [s].
 pub const DELAY_RANGE_S: f64 = 0.2;
-/// Points of the upward scan before the bisection: 2 dB and 10 ms apart.
-const GAIN_SCAN_POINTS: usize = 10;
-const DELAY_SCAN_POINTS: usize = 20;
+
+/// The upward scan's steps before the bisection. A departure window narrower than a step
+/// can fall between two points (sensor_noise_f16_act, every loop, limit-cycle criterion:
+/// the aileron limit-cycles at +5.5 dB and not at +5 or +6); a finer step costs a run per
+/// point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Scan {
+    /// Gain step [dB], in [[`GAIN_RESOLUTION_DB`], [`GAIN_RANGE_DB`]].
+    pub gain_step_db: f64,
+    /// Delay step [ms], from one base frame to the range ([`DELAY_RANGE_S`]); snapped to
+    /// whole frames.
+    pub delay_step_ms: f64,
+}
+
+impl Default for Scan {
+    fn default() -> Self {
+        Self {
+            gain_step_db: 2.0,
+            delay_step_ms: 10.0,
+        }
+    }
+}
+
+impl Scan {
+    /// Points from 0 to `range` at `step` (the last one at `range`).
+    fn points(range: f64, step: f64) -> usize {
+        ((range / step).ceil() as usize).max(1)
+    }
+}
 
 /// What counts as departing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -206,6 +232,8 @@ pub struct LoopMargins {
 pub struct Margins {
     /// What counts as departing.
     pub criterion: Criterion,
+    /// The scan's steps.
+    pub scan: Scan,
     /// Why the unperturbed run departs, when it does (then there are no margins).
     pub nominal_departs: Option<String>,
     /// Per loop.
@@ -272,7 +300,12 @@ fn first_departure(
 }
 
 /// The margins of one loop of `base` (which must not depart itself), judged by `judge`.
-pub fn loop_margins(base: &Scenario, lp: Loop, judge: &Judge) -> Result<LoopMargins, SimError> {
+pub fn loop_margins(
+    base: &Scenario,
+    lp: Loop,
+    judge: &Judge,
+    scan: Scan,
+) -> Result<LoopMargins, SimError> {
     let mut runs = 0u64;
     let mut test = |s: Scenario| -> Result<Option<String>, SimError> {
         runs += 1;
@@ -291,7 +324,7 @@ pub fn loop_margins(base: &Scenario, lp: Loop, judge: &Judge) -> Result<LoopMarg
         let at = |g_db: f64| perturbed(base, lp, gain(g_db), 0.0);
         let margin = match first_departure(
             end,
-            GAIN_SCAN_POINTS,
+            Scan::points(GAIN_RANGE_DB, scan.gain_step_db),
             |g| test(at(g)),
             |g| g,
             |a, b| (a + b) / 2.0,
@@ -318,7 +351,10 @@ pub fn loop_margins(base: &Scenario, lp: Loop, judge: &Judge) -> Result<LoopMarg
     let at = |frames: f64| perturbed(base, lp, 1.0, frames * dt);
     m.delay_margin_ms = match first_departure(
         frames_max,
-        DELAY_SCAN_POINTS,
+        Scan::points(
+            frames_max,
+            (scan.delay_step_ms / (dt * 1e3)).round().max(1.0),
+        ),
         |f| test(at(f)),
         f64::round,
         |a, b| ((a + b) / 2.0).floor(),
@@ -338,12 +374,18 @@ pub fn loop_margins(base: &Scenario, lp: Loop, judge: &Judge) -> Result<LoopMarg
 }
 
 /// The margins of every loop of `base`, the loops searched on `jobs` threads.
-pub fn margins(base: &Scenario, c: Criterion, jobs: usize) -> Result<Margins, SimError> {
+pub fn margins(
+    base: &Scenario,
+    c: Criterion,
+    scan: Scan,
+    jobs: usize,
+) -> Result<Margins, SimError> {
     let unperturbed = sim::simulate(base, |_| Ok(()))?;
     let judge = Judge::new(c, &unperturbed);
     if let Some(why) = judge.departure(&unperturbed) {
         return Ok(Margins {
             criterion: c,
+            scan,
             nominal_departs: Some(why),
             loops: BTreeMap::new(),
         });
@@ -359,7 +401,7 @@ pub fn margins(base: &Scenario, c: Criterion, jobs: usize) -> Result<Margins, Si
                         let Some(&lp) = Loop::ALL.get(i) else {
                             return out;
                         };
-                        out.push((lp, loop_margins(base, lp, &judge)));
+                        out.push((lp, loop_margins(base, lp, &judge, scan)));
                     }
                 })
             })
@@ -375,6 +417,7 @@ pub fn margins(base: &Scenario, c: Criterion, jobs: usize) -> Result<Margins, Si
     }
     Ok(Margins {
         criterion: c,
+        scan,
         nominal_departs: None,
         loops,
     })
@@ -394,7 +437,7 @@ mod tests {
     fn a_margin_is_the_last_perturbation_that_does_not_depart() {
         let s = scenario::builtin("case1").unwrap();
         let j = judge(&s, Criterion::DivergenceOrLimitCycle);
-        let m = loop_margins(&s, Loop::Rudder, &j).unwrap();
+        let m = loop_margins(&s, Loop::Rudder, &j, Scan::default()).unwrap();
         assert!(m.beyond.iter().all(|b| b != "delay"), "{m:?}");
         let run = |s: &Scenario| j.departure(&sim::simulate(s, |_| Ok(())).unwrap());
         let dt = s.base_period_s();
@@ -422,7 +465,7 @@ mod tests {
         let mut off = s.clone();
         off.controller.nn = scenario::NnMode::Off;
         let j_off = judge(&off, Criterion::DivergenceOrLimitCycle);
-        let m_off = loop_margins(&off, Loop::Rudder, &j_off).unwrap();
+        let m_off = loop_margins(&off, Loop::Rudder, &j_off, Scan::default()).unwrap();
         assert!(
             m_off.delay_margin_ms > m.delay_margin_ms,
             "{m_off:?} vs {m:?}"
@@ -442,7 +485,7 @@ mod tests {
         s.controller.actuator_aware.indi_estimator.kind = scenario::EstimatorKind::None;
         let unperturbed = sim::simulate(&s, |_| Ok(())).unwrap();
         let j = Judge::new(Criterion::DivergenceOrLimitCycle, &unperturbed);
-        let m = loop_margins(&s, Loop::All, &j).unwrap();
+        let m = loop_margins(&s, Loop::All, &j, Scan::default()).unwrap();
         let run = |s: &Scenario| j.departure(&sim::simulate(s, |_| Ok(())).unwrap());
         assert!(m.delay_margin_ms < 100.0, "{m:?}");
         let late = sim::simulate(&perturbed(&s, Loop::All, 1.0, 0.1), |_| Ok(())).unwrap();
@@ -463,13 +506,43 @@ mod tests {
         assert!(run(&perturbed(&s, Loop::All, 1.0, at + s.base_period_s())).is_some());
     }
 
+    /// A window of departure narrower than the scan's step is stepped over; a scan at a
+    /// step inside it finds it, and the bisection closes on its lower edge.
+    #[test]
+    fn a_finer_scan_finds_a_window_the_default_steps_over() {
+        let window = |g: f64| -> Result<Option<String>, SimError> {
+            Ok((5.2..5.8).contains(&g).then(|| "window".to_string()))
+        };
+        let scan = |step: f64| {
+            first_departure(
+                GAIN_RANGE_DB,
+                Scan::points(GAIN_RANGE_DB, step),
+                window,
+                |g| g,
+                |a, b| (a + b) / 2.0,
+                |a, b| (a - b).abs() <= GAIN_RESOLUTION_DB,
+            )
+            .unwrap()
+        };
+        assert_eq!(scan(Scan::default().gain_step_db), None);
+        let (ok, why) = scan(0.5).unwrap();
+        assert!(
+            (5.0..5.2).contains(&ok) && 5.2 - ok <= GAIN_RESOLUTION_DB,
+            "{ok}"
+        );
+        assert_eq!(why, "window");
+        assert_eq!(Scan::points(20.0, 2.0), 10);
+        assert_eq!(Scan::points(20.0, 3.0), 7);
+        assert_eq!(Scan::points(200.0, 10.0), 20);
+    }
+
     /// A run that departs unperturbed has no margins, and says why.
     #[test]
     fn an_unperturbed_departure_gives_no_margins() {
         // Under the seed's law (its own, INDI, does not limit-cycle there).
         let mut s = scenario::builtin("case1_act40").unwrap();
         s.controller.law = scenario::Law::ShinKim;
-        let m = margins(&s, Criterion::DivergenceOrLimitCycle, 2).unwrap();
+        let m = margins(&s, Criterion::DivergenceOrLimitCycle, Scan::default(), 2).unwrap();
         assert!(m.loops.is_empty());
         assert!(
             m.nominal_departs

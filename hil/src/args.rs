@@ -159,12 +159,21 @@ pub struct MarginsArgs {
     #[arg(long, value_enum, default_value_t = CriterionArg::Tracking)]
     pub criterion: CriterionArg,
     /// One JSON object: `loops.<elevator|aileron|rudder|all>.{gain_margin_up_db,
-    /// gain_margin_down_db, delay_margin_ms, beyond, departures, runs}`.
+    /// gain_margin_down_db, delay_margin_ms, beyond, departures, runs}`, and the `scan`'s
+    /// steps.
     #[arg(long)]
     pub json: bool,
     /// Worker threads (default: every core).
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
+    /// The gain scan's step before the bisection [dB], 0.25-20: a departure window
+    /// narrower than the step can be stepped over; each point is a run.
+    #[arg(long, value_name = "DB", default_value_t = 2.0)]
+    pub scan_db: f64,
+    /// The delay scan's step before the bisection [ms], one base frame to 200 (whole
+    /// frames).
+    #[arg(long, value_name = "MS", default_value_t = 10.0)]
+    pub scan_ms: f64,
 }
 
 /// `hil margins --criterion`.

@@ -253,6 +253,18 @@ fn margins_name_every_loop_and_refuse_a_departing_run() {
         }
         assert!(l["delay_margin_ms"].as_f64().unwrap() > 0.0, "{lp}: {l}");
     }
+    // The scan's steps are in the result: the default 2 dB and 10 ms.
+    assert_eq!(v["scan"]["gain_step_db"], 2.0, "{v}");
+    assert_eq!(v["scan"]["delay_step_ms"], 10.0, "{v}");
+    for (flag, value, range) in [
+        ("--scan-db", "0.1", "allowed range [0.25, 20] dB"),
+        ("--scan-ms", "500", "allowed range [1, 200] ms"),
+    ] {
+        let o = hil(&["margins", flag, value]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {err}");
+        assert!(err.contains(&format!("{flag} {value}: {range}")), "{err}");
+    }
     // The seed's law on the seed's actuators limit-cycles (case1_act40's own, INDI, does not).
     let o = hil(&[
         "margins",

@@ -4,7 +4,7 @@
 use crate::args::{CriterionArg, MarginsArgs};
 use crate::error::CliError;
 use crate::prepare::resolve_scenario;
-use campaign::margins::{Criterion, Loop, Margins};
+use campaign::margins::{Criterion, Loop, Margins, Scan};
 use std::process::ExitCode;
 
 /// `hil margins`: exit 0 with the margins, 1 when the unperturbed run departs itself.
@@ -18,8 +18,9 @@ pub fn margins(a: &MarginsArgs) -> Result<ExitCode, CliError> {
     let jobs = a.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
     });
+    let scan = scan(a, s.base_period_s() * 1e3)?;
     let t = std::time::Instant::now();
-    let m = campaign::margins::margins(&s, criterion, jobs).map_err(CliError::failed)?;
+    let m = campaign::margins::margins(&s, criterion, scan, jobs).map_err(CliError::failed)?;
     if a.json {
         println!(
             "{}",
@@ -35,6 +36,27 @@ pub fn margins(a: &MarginsArgs) -> Result<ExitCode, CliError> {
     })
 }
 
+/// `--scan-db` and `--scan-ms`, checked against their ranges (`frame_ms`: the base period).
+fn scan(a: &MarginsArgs, frame_ms: f64) -> Result<Scan, CliError> {
+    use campaign::margins::{DELAY_RANGE_S, GAIN_RANGE_DB, GAIN_RESOLUTION_DB};
+    let (db, ms) = (a.scan_db, a.scan_ms);
+    if !(GAIN_RESOLUTION_DB..=GAIN_RANGE_DB).contains(&db) {
+        return Err(CliError::usage(format!(
+            "--scan-db {db}: allowed range [{GAIN_RESOLUTION_DB}, {GAIN_RANGE_DB}] dB"
+        )));
+    }
+    let max_ms = DELAY_RANGE_S * 1e3;
+    if !(frame_ms..=max_ms).contains(&ms) {
+        return Err(CliError::usage(format!(
+            "--scan-ms {ms}: allowed range [{frame_ms}, {max_ms}] ms (one base frame to the delay range)"
+        )));
+    }
+    Ok(Scan {
+        gain_step_db: db,
+        delay_step_ms: ms,
+    })
+}
+
 fn print(s: &scenario::Scenario, m: &Margins, seconds: f64) {
     let criterion = match m.criterion {
         Criterion::Divergence => "divergence",
@@ -42,9 +64,11 @@ fn print(s: &scenario::Scenario, m: &Margins, seconds: f64) {
         Criterion::Tracking => "divergence, a limit cycle or tracking lost",
     };
     runtime::say!(
-        "hil margins {} (nn {}): a loop at a time, departure = {criterion}",
+        "hil margins {} (nn {}): a loop at a time, departure = {criterion}; scanned in {} dB and {} ms steps",
         s.name,
-        s.controller.nn.name()
+        s.controller.nn.name(),
+        m.scan.gain_step_db,
+        m.scan.delay_step_ms
     );
     if let Some(why) = &m.nominal_departs {
         runtime::say!("the unperturbed run departs ({why}): no margins");
