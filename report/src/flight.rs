@@ -111,7 +111,8 @@ pub struct NnFigures {
     pub w2_norm_max: f64,
     /// Largest |V2|_F.
     pub v2_norm_max: f64,
-    /// |W1|_F, |V1|_F, |W2|_F, |V2|_F at the end.
+    /// |W1|_F, |V1|_F, |W2|_F, |V2|_F as the last controller step began (a step reports
+    /// the networks it started from: its own update is not in it).
     pub norms_final: [f64; 4],
     /// Controller steps that held the last command (ill-conditioned G1/G2).
     pub held_steps: u64,
