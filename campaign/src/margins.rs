@@ -232,7 +232,8 @@ pub struct LoopMargins {
 pub struct Margins {
     /// What counts as departing.
     pub criterion: Criterion,
-    /// The scan's steps.
+    /// The scan's steps (the defaults in results from before they were recorded).
+    #[serde(default)]
     pub scan: Scan,
     /// Why the unperturbed run departs, when it does (then there are no margins).
     pub nominal_departs: Option<String>,
