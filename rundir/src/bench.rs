@@ -4,6 +4,7 @@
 
 use crate::run::MachineFacts;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// What a row measured.
@@ -87,6 +88,15 @@ pub struct Row {
     /// `samples`, and the row's percentiles are this histogram's.
     #[serde(default)]
     pub histogram_us: Vec<[u64; 2]>,
+    /// The chain: each stage's step time (`plant`, `sensor`, `controller`, `actuator`;
+    /// the controller's on its controller frames), median over the slices [us]: the work
+    /// the ring does not do (the sensor's, controller's and actuator's inside the
+    /// turnaround, the plant's after it).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub compute_p50_us: BTreeMap<String, f64>,
+    /// Likewise, 99th percentile [us].
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub compute_p99_us: BTreeMap<String, f64>,
 }
 
 fn one() -> u32 {

@@ -275,7 +275,23 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
             .0 as f64;
         assert!(hist_p99 == p99, "p99 {hist_p99} vs {r}");
         if r["kind"] == "chain" {
+            // Each stage's step time, pooled over the slices, for the work the ring skips.
+            for st in ["plant", "sensor", "controller", "actuator"] {
+                let (p50, p99) = (
+                    r["compute_p50_us"][st].as_f64().unwrap(),
+                    r["compute_p99_us"][st].as_f64().unwrap(),
+                );
+                assert!(p50 <= p99, "{st}: {r}");
+            }
+            assert!(
+                r["compute_p50_us"]["controller"].as_f64().unwrap() > 0.0,
+                "{r}"
+            );
             assert_eq!(r["misses_attributed"], true, "{r}");
+        } else {
+            assert!(r.get("compute_p99_us").is_none(), "{r}");
+        }
+        if r["kind"] == "chain" {
             assert!(r["status"].is_string() && r["run"].is_string(), "{r}");
             assert!(r["wake_late_p99_us"].as_f64().is_some(), "{r}");
             let run = r["run"].as_str().unwrap();

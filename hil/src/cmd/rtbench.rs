@@ -141,7 +141,13 @@ struct Part {
     ended_early: Option<String>,
     /// The chain's run directory or the ring's result file.
     run: Option<PathBuf>,
+    /// The chain: each stage's step time [ns] ([`STAGES`] order; the controller's on its
+    /// controller frames only).
+    compute: Vec<latency::Histogram<u64>>,
 }
+
+/// The chain's stages, as `compute_<stage>` in a run's latency logs.
+const STAGES: [&str; 4] = ["plant", "sensor", "controller", "actuator"];
 
 /// Median, least and largest of the per-turn ratios `a[i] / b[i]` (`None` without turns).
 fn per_turn(a: &[f64], b: &[f64]) -> Option<(f64, f64, f64)> {
@@ -187,6 +193,25 @@ fn merge(parts: Vec<Part>) -> Option<Row> {
         ),
     };
     let slice_runs: Vec<PathBuf> = parts.iter().filter_map(|p| p.run.clone()).collect();
+    // Each stage's step time over the slices: what the chain does that the ring does not.
+    let (mut compute_p50_us, mut compute_p99_us) = (
+        std::collections::BTreeMap::new(),
+        std::collections::BTreeMap::new(),
+    );
+    for (i, stage) in STAGES.iter().enumerate() {
+        let mut h = latency::histogram();
+        for p in &parts {
+            if let Some(x) = p.compute.get(i) {
+                // Same bounds and precision (`latency::histogram`): the add cannot fail.
+                let _ = h.add(x);
+            }
+        }
+        if !h.is_empty() {
+            let us = |q: f64| (h.value_at_quantile(q) as f64 / 10.0).round() / 100.0;
+            compute_p50_us.insert((*stage).to_string(), us(0.5));
+            compute_p99_us.insert((*stage).to_string(), us(0.99));
+        }
+    }
     Some(Row {
         load: first.load.into(),
         kind,
@@ -215,6 +240,8 @@ fn merge(parts: Vec<Part>) -> Option<Row> {
             Vec::new()
         },
         histogram_us,
+        compute_p50_us,
+        compute_p99_us,
     })
 }
 
@@ -329,6 +356,7 @@ fn cyclictest(
         attributed: true,
         ended_early: None,
         run: None,
+        compute: Vec::new(),
     })
 }
 
@@ -418,6 +446,7 @@ fn ring(
         attributed: true,
         ended_early: None,
         run: Some(result),
+        compute: Vec::new(),
     })
 }
 
@@ -474,15 +503,20 @@ fn chain(a: &RealtimeBenchArgs, slice: &Slice, dir: &Path) -> Result<Part, CliEr
     let causes: u64 = summary.deadline.causes.values().sum();
     // The whole run's turnaround and wake-up lateness from their interval logs, the run's
     // own record of them.
-    let whole = |name: &str| -> Result<Vec<[u64; 2]>, CliError> {
+    let log_of = |name: &str| -> Result<latency::Histogram<u64>, CliError> {
         let log = out.join("latency").join(format!("{name}.hlog"));
         let mut h = latency::histogram();
         for i in latency::read_log(&log).map_err(CliError::failed)? {
             h.add(&i.histogram)
                 .map_err(|e| CliError::failed(format!("{}: {e:?}", log.display())))?;
         }
-        Ok(latency::microsecond_counts(&h))
+        Ok(h)
     };
+    let whole = |name: &str| log_of(name).map(|h| latency::microsecond_counts(&h));
+    let compute = STAGES
+        .iter()
+        .map(|st| log_of(&format!("compute_{st}")))
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(Part {
         load,
         kind: RowKind::Chain,
@@ -495,6 +529,7 @@ fn chain(a: &RealtimeBenchArgs, slice: &Slice, dir: &Path) -> Result<Part, CliEr
         attributed: causes == summary.deadline.misses,
         ended_early,
         run: Some(out),
+        compute,
     })
 }
 
@@ -630,6 +665,20 @@ pub fn realtime(a: &RealtimeBenchArgs) -> Result<ExitCode, CliError> {
                 ch.slice_p99_us.len()
             );
         }
+        if let Some(ch) = of(RowKind::Chain).filter(|ch| !ch.compute_p99_us.is_empty()) {
+            let steps: Vec<String> = STAGES
+                .iter()
+                .filter_map(|st| {
+                    let (p50, p99) = (ch.compute_p50_us.get(*st)?, ch.compute_p99_us.get(*st)?);
+                    Some(format!("{st} {p50:.1} / {p99:.1}"))
+                })
+                .collect();
+            runtime::say!(
+                "{}: the chain's own work, each stage's step p50 / p99 [us]: {} (the controller's on its frames; the plant's step follows the turnaround, the others are in it)",
+                l.name(),
+                steps.join(", ")
+            );
+        }
         if let (Some(c), Some(ch)) = (of(RowKind::Cyclictest), of(RowKind::Chain)) {
             runtime::say!(
                 "{}: the chain's plant wakes {} its p99 late against cyclictest's {:.1} us ({}x); turnaround p99 {:.1} us; misses attributed: {}",
@@ -694,7 +743,36 @@ mod tests {
             attributed: misses < 3,
             ended_early: (!ended.is_empty()).then(|| ended.into()),
             run: Some(run.into()),
+            compute: Vec::new(),
         }
+    }
+
+    /// Step times [ns] for every stage: `n` of `ns` each.
+    fn steps(n: u64, ns: u64) -> Vec<latency::Histogram<u64>> {
+        STAGES
+            .iter()
+            .map(|_| {
+                let mut h = latency::histogram();
+                h.record_n(ns, n).unwrap();
+                h
+            })
+            .collect()
+    }
+
+    /// The stages' step times of a chain row are its slices' together.
+    #[test]
+    fn a_chain_row_pools_its_slices_step_times() {
+        let mut quiet = part(RowKind::Chain, vec![[40, 100]], 0, "a", "");
+        quiet.compute = steps(99, 5_000);
+        let mut busy = part(RowKind::Chain, vec![[40, 100]], 0, "b", "");
+        busy.compute = steps(101, 20_000);
+        let r = merge(vec![quiet, busy]).unwrap();
+        for st in STAGES {
+            assert!((r.compute_p50_us[st] - 20.0).abs() < 0.05, "{r:?}");
+            assert!((r.compute_p99_us[st] - 20.0).abs() < 0.05, "{r:?}");
+        }
+        let ring = merge(vec![part(RowKind::Ring, vec![[40, 10]], 0, "c", "")]).unwrap();
+        assert!(ring.compute_p99_us.is_empty());
     }
 
     /// A row of slices is their sum: a quiet slice and a busy one give the percentiles of
