@@ -513,9 +513,17 @@ fn chain(a: &RealtimeBenchArgs, slice: &Slice, dir: &Path) -> Result<Part, CliEr
         Ok(h)
     };
     let whole = |name: &str| log_of(name).map(|h| latency::microsecond_counts(&h));
+    // A stage that never stepped (a run ended early) has no log: nothing to add.
     let compute = STAGES
         .iter()
-        .map(|st| log_of(&format!("compute_{st}")))
+        .map(|st| {
+            let name = format!("compute_{st}");
+            if out.join("latency").join(format!("{name}.hlog")).exists() {
+                log_of(&name)
+            } else {
+                Ok(latency::histogram())
+            }
+        })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(Part {
         load,
