@@ -95,14 +95,6 @@ fn check_save_weights(f: &Path) -> Result<(), CliError> {
     )))
 }
 
-/// `SimFeed::start`'s error: the trim's failure is the scenario's, not the recorder's.
-pub fn recorder_start_error(e: launcher::sim_feed::FeedError) -> CliError {
-    match e {
-        launcher::sim_feed::FeedError::Trim(_) => CliError::error(e),
-        e => CliError::error(e).context("starting the recorder"),
-    }
-}
-
 /// The output directory: `--out`, or `out/<scenario>/<what>`.
 pub fn out_dir(out: Option<&Path>, s: &Scenario, what: &str) -> PathBuf {
     out.map(Path::to_owned)

@@ -159,6 +159,23 @@ fn the_timer_test_runs_beside_cyclictest() {
     );
 }
 
+/// `hil bench realtime ARGS --out OUT` in `s`'s iceoryx2 base, which must succeed; its
+/// `bench.json`.
+fn bench_realtime(s: &Scratch, out: &str, args: &[&str]) -> String {
+    let ipc = s.ipc_base();
+    let mut all = vec!["bench", "realtime"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", out, "--ipc-base", &ipc]);
+    let o = run_hil(&all);
+    assert!(
+        o.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::read_to_string(format!("{out}/bench.json")).unwrap()
+}
+
 /// `hil bench realtime`: cyclictest, the bare ring and the chain in turns (two slices each),
 /// idle and under a CPU load it starts and stops, in one invocation; `bench.json` has a row of each
 /// kind per load, every row counted, every miss of the chain attributed, and the load and
@@ -170,29 +187,20 @@ fn the_realtime_bench_puts_the_chain_beside_cyclictest_idle_and_loaded() {
     let _g = pipeline_lock();
     let s = Scratch::new("rtbench");
     let out = s.join("bench");
-    let o = run_hil(&[
-        "bench",
-        "realtime",
-        "--seconds",
-        "2",
-        "--slices",
-        "2",
-        "--load",
-        "none,cpu",
-        "--set",
-        "pipeline.realtime.cpu_idle=\"os\"",
-        "--out",
+    let text = bench_realtime(
+        &s,
         &out,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(
-        o.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
+        &[
+            "--seconds",
+            "2",
+            "--slices",
+            "2",
+            "--load",
+            "none,cpu",
+            "--set",
+            "pipeline.realtime.cpu_idle=\"os\"",
+        ],
     );
-    let text = std::fs::read_to_string(format!("{out}/bench.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(v["cpu_idle"], "os");
     // With "os" nothing keeps the cores polling, whatever the machine's cpuidle driver.
@@ -363,31 +371,21 @@ fn the_realtime_bench_ring_wakes_as_the_chain_does() {
     let _g = pipeline_lock();
     let s = Scratch::new("rtbench-event");
     let out = s.join("bench");
-    let o = run_hil(&[
-        "bench",
-        "realtime",
-        "--seconds",
-        "1",
-        "--slices",
-        "1",
-        "--load",
-        "none",
-        "--set",
-        "pipeline.wait=\"event\"",
-        "--out",
+    let text = bench_realtime(
+        &s,
         &out,
-        "--ipc-base",
-        &s.ipc_base(),
-    ]);
-    assert!(
-        o.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
+        &[
+            "--seconds",
+            "1",
+            "--slices",
+            "1",
+            "--load",
+            "none",
+            "--set",
+            "pipeline.wait=\"event\"",
+        ],
     );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(format!("{out}/bench.json")).unwrap())
-            .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(v["wait"], "event");
     let rows = v["rows"].as_array().unwrap();
     let ring = rows.iter().find(|r| r["kind"] == "ring").unwrap();

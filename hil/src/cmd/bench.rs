@@ -6,7 +6,7 @@
 use crate::args::PipelineBenchArgs;
 use crate::error::CliError;
 use crate::launcher::{Status, launch};
-use crate::prepare::{recorder_start_error, write_config};
+use crate::prepare::write_config;
 use crate::recording::{Compression, Recording};
 use crate::sim::simulate_to_csv_and;
 use crate::sim_feed::SimFeed;
@@ -145,7 +145,7 @@ fn time_one(base: &Scenario, v: &Variant, out: &Path, ipc_base: &Path) -> Result
         let mut feed = if v.record {
             Some(
                 SimFeed::start(&s, &cfg, out, ipc_base, &recording)
-                    .map_err(recorder_start_error)?,
+                    .map_err(|e| CliError::error(e).context("starting the recorder"))?,
             )
         } else {
             None

@@ -503,8 +503,9 @@ fn chain(a: &RealtimeBenchArgs, slice: &Slice, dir: &Path) -> Result<Part, CliEr
     let causes: u64 = summary.deadline.causes.values().sum();
     // The whole run's turnaround and wake-up lateness from their interval logs, the run's
     // own record of them.
+    let hlog = |name: &str| out.join("latency").join(format!("{name}.hlog"));
     let log_of = |name: &str| -> Result<latency::Histogram<u64>, CliError> {
-        let log = out.join("latency").join(format!("{name}.hlog"));
+        let log = hlog(name);
         let mut h = latency::histogram();
         for i in latency::read_log(&log).map_err(CliError::failed)? {
             h.add(&i.histogram)
@@ -518,7 +519,7 @@ fn chain(a: &RealtimeBenchArgs, slice: &Slice, dir: &Path) -> Result<Part, CliEr
         .iter()
         .map(|st| {
             let name = format!("compute_{st}");
-            if out.join("latency").join(format!("{name}.hlog")).exists() {
+            if hlog(&name).exists() {
                 log_of(&name)
             } else {
                 Ok(latency::histogram())

@@ -3,9 +3,7 @@
 
 use crate::args::SimArgs;
 use crate::error::CliError;
-use crate::prepare::{
-    out_dir, prepare_out_dir, recorder_start_error, resolve_scenario, write_config, write_json,
-};
+use crate::prepare::{out_dir, prepare_out_dir, resolve_scenario, write_config, write_json};
 use crate::sim::{SimOutcome, simulate_to_csv_and};
 use crate::sim_feed::SimFeed;
 use crate::summary::{Baseline, Improvement, RunMode, SimSummary};
@@ -143,7 +141,7 @@ pub fn sim(a: &SimArgs) -> Result<ExitCode, CliError> {
     let mut feed = if recording.enabled() {
         Some(
             SimFeed::start(&s, &config, &dir, &a.ipc_base, &recording)
-                .map_err(recorder_start_error)?,
+                .map_err(|e| CliError::error(e).context("starting the recorder"))?,
         )
     } else {
         None
